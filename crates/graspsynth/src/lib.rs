@@ -1,0 +1,1 @@
+//! graspsynth CLI library: the commands, callable from tests.

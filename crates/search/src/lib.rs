@@ -1,0 +1,1 @@
+//! graspsynth search crate.
