@@ -1,0 +1,269 @@
+//! Forward kinematics and Jacobians, as functions over (model, data).
+//!
+//! Everything is expressed in the palm frame P. Positional Jacobians map
+//! q_dot to the velocity of a point in P (m/s per rad/s or m/s per m/s);
+//! angular Jacobians map q_dot to the link's angular velocity in P.
+
+use crate::hand::{Hand, JointKind};
+use crate::math::{DMat, Iso3, Rot3, Vec3};
+
+/// Per-thread scratch of a hand: link poses and joint axes for the last
+/// configuration given to [`forward_kinematics`]. Preallocated by
+/// [`HandData::new`]; no call allocates afterwards.
+#[allow(non_snake_case)]
+#[derive(Debug, Clone)]
+pub struct HandData {
+    /// Pose of every link frame L in the palm frame P.
+    pub X_PL: Vec<Iso3>,
+    /// Unit axis of every joint, in P (zero for fixed/locked joints is NOT
+    /// used: check the joint's coordinate).
+    pub a_P: Vec<Vec3>,
+    /// Origin of every joint frame in P (m).
+    pub p_PJ: Vec<Vec3>,
+    /// Position of every joint (rad or m).
+    pub joint_pos: Vec<f64>,
+    /// The configuration (q) the data was computed for.
+    pub q: Vec<f64>,
+}
+
+impl HandData {
+    /// Scratch sized for `hand`, at q = 0 (call [`forward_kinematics`]).
+    pub fn new(hand: &Hand) -> Self {
+        let mut d = Self {
+            X_PL: vec![Iso3::identity(); hand.links.len()],
+            a_P: vec![Vec3::zeros(); hand.joints.len()],
+            p_PJ: vec![Vec3::zeros(); hand.joints.len()],
+            joint_pos: vec![0.0; hand.joints.len()],
+            q: vec![0.0; hand.nq()],
+        };
+        let q = vec![0.0; hand.nq()];
+        forward_kinematics(hand, &mut d, &q);
+        d
+    }
+}
+
+/// Compute the pose of every link for configuration `q` (length M).
+pub fn forward_kinematics(hand: &Hand, data: &mut HandData, q: &[f64]) {
+    assert_eq!(q.len(), hand.nq(), "q has the wrong length");
+    data.q.copy_from_slice(q);
+    data.X_PL[0] = Iso3::identity();
+    for (i, link) in hand.links.iter().enumerate().skip(1) {
+        let ji = link.joint.expect("non-palm link has a joint");
+        let j = &hand.joints[ji];
+        let x_pj = data.X_PL[j.parent] * j.X_PJ;
+        let v = j.position(q);
+        data.joint_pos[ji] = v;
+        data.p_PJ[ji] = x_pj.translation.vector;
+        data.a_P[ji] = x_pj.rotation * j.axis;
+        let motion = match j.kind {
+            JointKind::Revolute | JointKind::Continuous => Iso3::from_parts(
+                nalgebra::Translation3::identity(),
+                Rot3::from_scaled_axis(j.axis * v),
+            ),
+            JointKind::Prismatic => {
+                Iso3::from_parts(nalgebra::Translation3::from(j.axis * v), Rot3::identity())
+            }
+            JointKind::Fixed => Iso3::identity(),
+        };
+        data.X_PL[i] = x_pj * motion;
+    }
+}
+
+/// Position in P of point `p_L` fixed on `link` (m), from the last FK.
+#[allow(non_snake_case)]
+pub fn point_position(data: &HandData, link: usize, p_L: &Vec3) -> Vec3 {
+    data.X_PL[link].transform_point(&(*p_L).into()).coords
+}
+
+/// Positional Jacobian (3 x M) of point `p_L` fixed on `link`, written into
+/// `out` (resized only if its shape is wrong). Uses the last FK.
+#[allow(non_snake_case)]
+pub fn point_jacobian(hand: &Hand, data: &HandData, link: usize, p_L: &Vec3, out: &mut DMat) {
+    let p = point_position(data, link, p_L);
+    ensure_shape(out, 3, hand.nq());
+    out.fill(0.0);
+    let mut k = link;
+    while let Some(ji) = hand.links[k].joint {
+        let j = &hand.joints[ji];
+        if let Some((qi, c)) = j.coupling() {
+            let a = data.a_P[ji];
+            let col = match j.kind {
+                JointKind::Prismatic => a,
+                _ => a.cross(&(p - data.p_PJ[ji])),
+            };
+            for r in 0..3 {
+                out[(r, qi)] += c * col[r];
+            }
+        }
+        k = j.parent;
+    }
+}
+
+/// Angular Jacobian (3 x M) of `link`, written into `out`. Uses the last FK.
+pub fn angular_jacobian(hand: &Hand, data: &HandData, link: usize, out: &mut DMat) {
+    ensure_shape(out, 3, hand.nq());
+    out.fill(0.0);
+    let mut k = link;
+    while let Some(ji) = hand.links[k].joint {
+        let j = &hand.joints[ji];
+        if let Some((qi, c)) = j.coupling() {
+            if j.kind != JointKind::Prismatic {
+                let a = data.a_P[ji];
+                for r in 0..3 {
+                    out[(r, qi)] += c * a[r];
+                }
+            }
+        }
+        k = j.parent;
+    }
+}
+
+/// Centre of mass of `link` in P (m), from the last FK.
+pub fn com_position(hand: &Hand, data: &HandData, link: usize) -> Vec3 {
+    point_position(data, link, &hand.links[link].inertial.p_LC)
+}
+
+/// Jacobian (3 x M) of the centre of mass of `link`, into `out`.
+pub fn com_jacobian(hand: &Hand, data: &HandData, link: usize, out: &mut DMat) {
+    let c = hand.links[link].inertial.p_LC;
+    point_jacobian(hand, data, link, &c, out)
+}
+
+/// Position in P of a finger's tip point (m), from the last FK.
+pub fn tip_position(hand: &Hand, data: &HandData, finger: usize) -> Vec3 {
+    let f = &hand.fingers[finger];
+    point_position(data, f.tip_link, &f.p_LT)
+}
+
+fn ensure_shape(m: &mut DMat, r: usize, c: usize) {
+    if m.nrows() != r || m.ncols() != c {
+        *m = DMat::zeros(r, c);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testutil::{r1_hand, test_hand};
+
+    fn configs(hand: &Hand, n: usize) -> Vec<Vec<f64>> {
+        // Deterministic spread of configurations inside the limits.
+        (0..n)
+            .map(|k| {
+                (0..hand.nq())
+                    .map(|i| {
+                        let (lo, hi) = (hand.q_lower[i].max(-3.0), hand.q_upper[i].min(3.0));
+                        let s = ((k * 7 + i * 13) as f64 * 0.61803).fract();
+                        lo + s * (hi - lo)
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    fn check_jacobians(hand: &Hand) {
+        let mut d = HandData::new(hand);
+        let mut jp = DMat::zeros(3, hand.nq());
+        let mut jw = DMat::zeros(3, hand.nq());
+        let h = 1e-6;
+        for q in configs(hand, 5) {
+            for link in 0..hand.links.len() {
+                let p_l = Vec3::new(0.011, -0.007, 0.013);
+                forward_kinematics(hand, &mut d, &q);
+                point_jacobian(hand, &d, link, &p_l, &mut jp);
+                angular_jacobian(hand, &d, link, &mut jw);
+                for c in 0..hand.nq() {
+                    let mut qp = q.clone();
+                    qp[c] += h;
+                    forward_kinematics(hand, &mut d, &qp);
+                    let (pp, rp) = (point_position(&d, link, &p_l), d.X_PL[link].rotation);
+                    let mut qm = q.clone();
+                    qm[c] -= h;
+                    forward_kinematics(hand, &mut d, &qm);
+                    let (pm, rm) = (point_position(&d, link, &p_l), d.X_PL[link].rotation);
+                    let v_fd = (pp - pm) / (2.0 * h);
+                    let w_fd = (rp * rm.inverse()).scaled_axis() / (2.0 * h);
+                    for r in 0..3 {
+                        assert!(
+                            (jp[(r, c)] - v_fd[r]).abs() < 1e-7,
+                            "link {link} col {c}: J {} vs fd {}",
+                            jp[(r, c)],
+                            v_fd[r]
+                        );
+                        assert!((jw[(r, c)] - w_fd[r]).abs() < 1e-7);
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn jacobians_match_finite_differences_test_hand() {
+        check_jacobians(&test_hand());
+    }
+
+    #[test]
+    fn jacobians_match_finite_differences_r1() {
+        check_jacobians(&r1_hand());
+    }
+
+    #[test]
+    fn r1_tip_position_is_trigonometry() {
+        let hand = r1_hand();
+        assert_eq!(
+            hand.q_names,
+            ["f1_joint1", "f1_joint2", "f2_joint1", "f2_joint2"]
+        );
+        let mut d = HandData::new(&hand);
+        let q = [2.2, -0.9, 0.4, 1.3];
+        forward_kinematics(&hand, &mut d, &q);
+        let l = 0.05;
+        let t1 = tip_position(&hand, &d, 0);
+        let e1 = Vec3::new(
+            -0.005 + l * q[0].cos() + l * (q[0] + q[1]).cos(),
+            0.005 + l * q[0].sin() + l * (q[0] + q[1]).sin(),
+            0.0,
+        );
+        assert!((t1 - e1).norm() < 1e-12, "{t1} vs {e1}");
+        let t2 = tip_position(&hand, &d, 1);
+        let e2 = Vec3::new(
+            0.005 + l * q[2].cos() + l * (q[2] + q[3]).cos(),
+            0.005 + l * q[2].sin() + l * (q[2] + q[3]).sin(),
+            0.0,
+        );
+        assert!((t2 - e2).norm() < 1e-12);
+        assert!(hand.is_planar());
+        assert!(!test_hand().is_planar());
+    }
+
+    #[test]
+    fn mimic_adds_no_coordinate_and_couples() {
+        let hand = test_hand();
+        // a_j1, a_j2 (a_j3 mimics a_j2), b_slide, b_j2, b_j3; cam_tilt locked.
+        assert_eq!(hand.q_names, ["a_j1", "a_j2", "b_slide", "b_j2", "b_j3"]);
+        assert_eq!(hand.fingers[0].q_range, 0..2);
+        assert_eq!(hand.fingers[1].q_range, 2..5);
+        let j3 = hand.joints.iter().find(|j| j.name == "a_j3").unwrap();
+        assert!((j3.position(&[0.0, 0.5, 0.0, 0.0, 0.0]) - (0.7 * 0.5 + 0.1)).abs() < 1e-15);
+        let cam = hand.joints.iter().find(|j| j.name == "cam_tilt").unwrap();
+        // Locked at 0 clamped into [0.2, 0.5].
+        assert_eq!(cam.coord, crate::JointCoord::Locked { value: 0.2 });
+        assert!(hand.warnings.iter().any(|w| w.contains("cam_tilt")));
+        assert!(hand
+            .warnings
+            .iter()
+            .any(|w| w.contains("massless") && w.contains("mount")));
+    }
+
+    #[test]
+    fn parents_precede_children() {
+        for hand in [test_hand(), r1_hand()] {
+            for (i, p) in hand.parents().iter().enumerate() {
+                match p {
+                    None => assert_eq!(i, 0),
+                    Some(p) => assert!(*p < i),
+                }
+            }
+        }
+    }
+}
