@@ -225,7 +225,7 @@ pub fn hand_from_urdf_str(
             ]
             .iter()
             .all(|&v| v == 0.0));
-        if !has_inertial {
+        if !has_inertial && n > 0 {
             massless.push(ul.name.clone());
         }
         let mut collisions = Vec::new();
