@@ -15,6 +15,7 @@
 pub mod description;
 pub mod error;
 pub mod hand;
+pub mod ik;
 pub mod kinematics;
 pub mod load;
 pub mod math;

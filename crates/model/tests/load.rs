@@ -70,7 +70,8 @@ fn robotiq_loads_with_package_uris_and_missing_visuals() {
         .warnings
         .iter()
         .any(|w| w.contains("visual meshes not found")));
-    assert!(hand.warnings.iter().any(|w| w.contains("massless")));
+    // The palm has no inertial (massless; irrelevant for the fixed base, so not warned about).
+    assert!(!hand.links[0].has_inertial);
     let pkg_root = data.join("hands/robotiq_3f/robotiq_3f_gripper_visualization");
     for l in &hand.links {
         for c in &l.collisions {
