@@ -1,0 +1,641 @@
+//! Interference and link-contact detection for a hand configuration against
+//! an object (SPEC §4), with parry on the URDF collision geometry.
+//!
+//! [`HandShapes`] turns each link's collision descriptions into parry shapes
+//! once (meshes loaded once, shared); [`HandShapes::check`] runs the
+//! per-candidate check with per-thread [`CheckScratch`] and does not allocate
+//! in steady state (parry's composite-shape traversal aside).
+//!
+//! Rules (tolerances in [`CheckTolerances`]):
+//! - Links joined by fixed joints form one rigid body; each body makes at most
+//!   one contact (SPEC §4, paper assumption 3): its deepest touching point.
+//! - Finger body vs object: signed distance `d` of the body's deepest point.
+//!   `d > contact`: free. `-contact <= d <= contact`: a link contact at the
+//!   touching point, normal = the object's outward surface normal there.
+//!   `d < -contact`: interference.
+//! - The finger's tip body (the tip link and links fixed to it), when the
+//!   finger has a tip contact: per object piece, a contact point within
+//!   `tip_radius + tip_zone` of the tip contact point (and no deeper than
+//!   that) is the tip contact itself; penetration beyond `contact` elsewhere
+//!   is interference; touching elsewhere within `contact` is ignored (no
+//!   second contact on the body).
+//! - Palm group (links on no finger) vs object: penetration deeper than
+//!   `contact` is interference; touching is allowed and is not a contact.
+//! - Finger vs finger: links of different fingers penetrating deeper than
+//!   `contact`. Links of one finger are not checked against each other, nor
+//!   fingers against the palm (joints sit on the palm).
+//! - Order of checks (first failure reported): joint limits, finger/object,
+//!   finger/finger, palm/object.
+//!
+//! Link meshes are replaced by the convex hull of each of their connected
+//! components (conservative for interference); object pieces are convex
+//! polyhedra or triangle meshes (see [`crate::object`]). A link shape whose
+//! reference point lies inside a closed non-convex object piece without
+//! touching its surface is counted as penetrating by its distance to the
+//! surface.
+
+use crate::error::GeometryError;
+use crate::mesh::{load_mesh, P3, V3};
+use crate::object::{ObjectModel, Piece};
+use model::math::{Iso3, Rot3};
+use model::{GeometryDesc, Hand, HandData, JointKind};
+use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
+use parry3d_f64::shape::{ConvexPolyhedron, SharedShape};
+use std::collections::HashMap;
+use std::path::PathBuf;
+
+/// One collision shape of a link.
+#[allow(non_snake_case)]
+#[derive(Clone)]
+pub struct LinkShape {
+    /// Link index in the hand.
+    pub link: usize,
+    /// Index of the collision description in `Link::collisions`.
+    pub collision: usize,
+    /// Pose of the parry shape's frame in the link frame (the URDF geometry
+    /// pose, with cylinders/capsules turned from parry's y axis to URDF's z).
+    pub X_LS: Iso3,
+    /// The parry shape.
+    pub shape: SharedShape,
+    /// Bounding box in the shape frame (m).
+    pub local_aabb: Aabb,
+}
+
+impl std::fmt::Debug for LinkShape {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LinkShape")
+            .field("link", &self.link)
+            .field("collision", &self.collision)
+            .field("shape", &self.shape.shape_type())
+            .finish()
+    }
+}
+
+/// Parry shapes of every link of a hand, built once; immutable, `Send + Sync`.
+#[derive(Debug, Clone)]
+pub struct HandShapes {
+    /// All shapes, grouped by link in link order.
+    pub shapes: Vec<LinkShape>,
+    /// `shapes[link_range[l]]` are the shapes of link l.
+    pub link_range: Vec<std::ops::Range<usize>>,
+    /// Rigid body of each link (links joined by fixed joints share one; the
+    /// body id is its root link's index).
+    pub body: Vec<usize>,
+    /// Finger of each link (`None` = palm group).
+    pub finger: Vec<Option<usize>>,
+    /// Pairs of shape indices (links of different fingers) checked for finger/finger interference.
+    pub finger_pairs: Vec<(u32, u32)>,
+    /// Notes from building (mesh repairs, hulls).
+    pub warnings: Vec<String>,
+}
+
+/// Tolerances of [`HandShapes::check`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CheckTolerances {
+    /// Joint limit slack (rad or m).
+    pub joint_limit: f64,
+    /// Contact tolerance (m): signed distance within `±contact` is touching;
+    /// deeper penetration is interference.
+    pub contact: f64,
+    /// Radius (m) beyond the tip radius around the tip contact point inside
+    /// which the tip body's contact with the object is the tip contact.
+    pub tip_zone: f64,
+}
+
+impl Default for CheckTolerances {
+    /// `joint_limit = 1e-9`, `contact = 1e-3 m`, `tip_zone = 5e-3 m`.
+    fn default() -> Self {
+        Self {
+            joint_limit: 1e-9,
+            contact: 1e-3,
+            tip_zone: 5e-3,
+        }
+    }
+}
+
+/// The expected tip contact of a finger (from the sampled candidate).
+#[allow(non_snake_case)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TipContact {
+    /// Contact point on the object surface, in W (m).
+    pub p_W: V3,
+    /// Outward object normal there, in W.
+    pub n_W: V3,
+}
+
+/// A contact found on a non-tip link.
+#[allow(non_snake_case)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinkContact {
+    /// Finger index.
+    pub finger: usize,
+    /// Link index (the link whose shape touches).
+    pub link: usize,
+    /// Contact point on the object surface, in W (m).
+    pub p_W: V3,
+    /// Outward object normal at the contact, in W (the finger pushes along `-n_W`).
+    pub n_W: V3,
+    /// The touching point on the link, in the link frame L (m).
+    pub p_L: V3,
+    /// Signed distance link-object (m): negative = penetration (>= -contact tol).
+    pub distance: f64,
+}
+
+/// Why a configuration was pruned.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PruneReason {
+    /// Coordinate `coordinate` of q is outside its limits.
+    JointLimit {
+        /// Index into q.
+        coordinate: usize,
+    },
+    /// A finger link penetrates the object beyond its contact.
+    FingerObject {
+        /// Finger index.
+        finger: usize,
+        /// Link index.
+        link: usize,
+    },
+    /// Links of two fingers interpenetrate.
+    FingerFinger {
+        /// Link index (lower finger).
+        link_a: usize,
+        /// Link index (other finger).
+        link_b: usize,
+    },
+    /// A palm-group link penetrates the object.
+    PalmObject {
+        /// Link index.
+        link: usize,
+    },
+}
+
+/// Category of a [`PruneReason`], for counting.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum PruneKind {
+    /// Joint limits.
+    JointLimit = 0,
+    /// Finger/object.
+    FingerObject = 1,
+    /// Finger/finger.
+    FingerFinger = 2,
+    /// Palm/object.
+    PalmObject = 3,
+}
+
+impl PruneKind {
+    /// All kinds, in check order.
+    pub const ALL: [PruneKind; 4] = [
+        PruneKind::JointLimit,
+        PruneKind::FingerObject,
+        PruneKind::FingerFinger,
+        PruneKind::PalmObject,
+    ];
+    /// Short name ("joint limit", "finger/object", ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            PruneKind::JointLimit => "joint limit",
+            PruneKind::FingerObject => "finger/object",
+            PruneKind::FingerFinger => "finger/finger",
+            PruneKind::PalmObject => "palm/object",
+        }
+    }
+}
+
+impl PruneReason {
+    /// The category.
+    pub fn kind(&self) -> PruneKind {
+        match self {
+            PruneReason::JointLimit { .. } => PruneKind::JointLimit,
+            PruneReason::FingerObject { .. } => PruneKind::FingerObject,
+            PruneReason::FingerFinger { .. } => PruneKind::FingerFinger,
+            PruneReason::PalmObject { .. } => PruneKind::PalmObject,
+        }
+    }
+}
+
+/// Result of [`HandShapes::check`]: the link contacts (borrowed from the
+/// scratch), or why the configuration is pruned.
+pub type CheckOutcome<'s> = Result<&'s [LinkContact], PruneReason>;
+
+#[allow(non_snake_case)]
+#[derive(Debug, Clone, Copy)]
+struct Best {
+    dist: f64,
+    shape: u32,
+    p_O: P3,
+    n_O: V3,
+    p_S: P3,
+}
+
+/// Per-thread scratch for [`HandShapes::check`].
+#[allow(non_snake_case)]
+#[derive(Debug, Clone)]
+pub struct CheckScratch {
+    X_OS: Vec<Iso3>,
+    aabb_O: Vec<Aabb>,
+    best: Vec<Option<Best>>,
+    contacts: Vec<LinkContact>,
+}
+
+impl CheckScratch {
+    /// Scratch sized for `shapes`.
+    pub fn new(shapes: &HandShapes) -> Self {
+        Self {
+            X_OS: vec![Iso3::identity(); shapes.shapes.len()],
+            aabb_O: vec![Aabb::new_invalid(); shapes.shapes.len()],
+            best: vec![None; shapes.body.len()],
+            contacts: Vec::with_capacity(shapes.body.len()),
+        }
+    }
+}
+
+/// Centre of a fingertip ball of `radius` (m) touching the surface at `p`
+/// with outward normal `n` (unit): `p + radius n`. The IK target of the tip point.
+pub fn tip_center(p: &V3, n: &V3, radius: f64) -> V3 {
+    p + n * radius
+}
+
+/// Distance (m) between finger `finger`'s tip point (from the last FK, palm
+/// at `X_WP`) and the centre its tip ball must have to touch `tip`.
+#[allow(non_snake_case)]
+pub fn tip_error(
+    hand: &Hand,
+    data: &HandData,
+    X_WP: &Iso3,
+    finger: usize,
+    tip: &TipContact,
+) -> f64 {
+    let f = &hand.fingers[finger];
+    let p_W = X_WP * (data.X_PL[f.tip_link] * P3::from(f.p_LT));
+    (p_W.coords - tip_center(&tip.p_W, &tip.n_W, f.tip_radius)).norm()
+}
+
+fn hull_pieces(
+    path: &std::path::Path,
+    scale: V3,
+) -> Result<(Vec<SharedShape>, String), GeometryError> {
+    let (m, rep) = load_mesh(path, scale)?;
+    let comps = m.components();
+    let mut out = Vec::with_capacity(comps.len());
+    for (ci, c) in comps.iter().enumerate() {
+        let sub = m.submesh(c);
+        let hull = ConvexPolyhedron::from_convex_hull(&sub.vertices).ok_or_else(|| {
+            GeometryError::Shape {
+                path: path.to_path_buf(),
+                element: format!("component {ci}"),
+                message: "convex hull is degenerate (flat or fewer than 4 points)".into(),
+            }
+        })?;
+        out.push(SharedShape::new(hull));
+    }
+    let note = format!(
+        "{}: {} triangles -> convex hull of {} component(s) ({} degenerate, {} duplicate triangles removed)",
+        path.display(),
+        m.triangles.len(),
+        comps.len(),
+        rep.degenerate_removed,
+        rep.duplicates_removed
+    );
+    Ok((out, note))
+}
+
+impl HandShapes {
+    /// Build the parry shapes of every link's collision geometry. Boxes,
+    /// spheres, cylinders and capsules (URDF axes: along z, centred) map to
+    /// parry primitives (a capsule of radius 0 is a segment); meshes are
+    /// loaded once per (file, scale) and replaced by the convex hull of each
+    /// connected component.
+    pub fn new(hand: &Hand) -> Result<Self, GeometryError> {
+        let mut cache: HashMap<(PathBuf, [u64; 3]), Vec<SharedShape>> = HashMap::new();
+        let mut shapes = Vec::new();
+        let mut link_range = Vec::with_capacity(hand.links.len());
+        let mut warnings = Vec::new();
+        // parry's cylinders and capsules run along y; URDF's along z.
+        let y_to_z = Iso3::from_parts(
+            nalgebra::Translation3::identity(),
+            Rot3::from_axis_angle(&V3::x_axis(), std::f64::consts::FRAC_PI_2),
+        );
+        let bad = |li: usize, ci: usize, m: String| GeometryError::BadValue {
+            path: hand.source.clone(),
+            element: format!("link '{}' collision {ci}", hand.links[li].name),
+            message: m,
+        };
+        for (li, link) in hand.links.iter().enumerate() {
+            let start = shapes.len();
+            for (ci, c) in link.collisions.iter().enumerate() {
+                let mut push = |x: Iso3, s: SharedShape| {
+                    let local_aabb = s.compute_local_aabb();
+                    shapes.push(LinkShape {
+                        link: li,
+                        collision: ci,
+                        X_LS: x,
+                        shape: s,
+                        local_aabb,
+                    });
+                };
+                let pos = |v: f64| v.is_finite() && v > 0.0;
+                match &c.geometry {
+                    GeometryDesc::Box { size } => {
+                        if !size.iter().all(|&v| pos(v)) {
+                            return Err(bad(li, ci, format!("box size {size:?} must be positive")));
+                        }
+                        push(
+                            c.X_LG,
+                            SharedShape::cuboid(size.x / 2.0, size.y / 2.0, size.z / 2.0),
+                        );
+                    }
+                    GeometryDesc::Sphere { radius } => {
+                        if !pos(*radius) {
+                            return Err(bad(
+                                li,
+                                ci,
+                                format!("sphere radius {radius} must be positive"),
+                            ));
+                        }
+                        push(c.X_LG, SharedShape::ball(*radius));
+                    }
+                    GeometryDesc::Cylinder { radius, length } => {
+                        if !(pos(*radius) && pos(*length)) {
+                            return Err(bad(
+                                li,
+                                ci,
+                                "cylinder radius and length must be positive".into(),
+                            ));
+                        }
+                        push(
+                            c.X_LG * y_to_z,
+                            SharedShape::cylinder(length / 2.0, *radius),
+                        );
+                    }
+                    GeometryDesc::Capsule { radius, length } => {
+                        if !(radius.is_finite()
+                            && *radius >= 0.0
+                            && length.is_finite()
+                            && *length >= 0.0)
+                        {
+                            return Err(bad(
+                                li,
+                                ci,
+                                "capsule radius and length must be >= 0".into(),
+                            ));
+                        }
+                        let h = length / 2.0;
+                        if *radius == 0.0 {
+                            if *length == 0.0 {
+                                return Err(bad(
+                                    li,
+                                    ci,
+                                    "capsule of zero radius and length".into(),
+                                ));
+                            }
+                            push(
+                                c.X_LG,
+                                SharedShape::segment(P3::new(0.0, 0.0, -h), P3::new(0.0, 0.0, h)),
+                            );
+                        } else {
+                            push(c.X_LG, SharedShape::capsule_z(h, *radius));
+                        }
+                    }
+                    GeometryDesc::Mesh { path, scale, .. } => {
+                        let key = (
+                            path.clone(),
+                            [scale.x.to_bits(), scale.y.to_bits(), scale.z.to_bits()],
+                        );
+                        if !cache.contains_key(&key) {
+                            let (v, note) = hull_pieces(path, *scale)?;
+                            warnings.push(note);
+                            cache.insert(key.clone(), v);
+                        }
+                        for s in &cache[&key] {
+                            push(c.X_LG, s.clone());
+                        }
+                    }
+                }
+            }
+            link_range.push(start..shapes.len());
+        }
+        // Rigid bodies: merge links attached by fixed joints (parents first).
+        let mut body: Vec<usize> = (0..hand.links.len()).collect();
+        for (li, link) in hand.links.iter().enumerate().skip(1) {
+            if let (Some(j), Some(p)) = (link.joint, link.parent) {
+                if hand.joints[j].kind == JointKind::Fixed {
+                    body[li] = body[p];
+                }
+            }
+        }
+        let finger: Vec<Option<usize>> = hand.links.iter().map(|l| l.finger).collect();
+        let mut finger_pairs = Vec::new();
+        for i in 0..shapes.len() {
+            for j in i + 1..shapes.len() {
+                let (fa, fb) = (finger[shapes[i].link], finger[shapes[j].link]);
+                if let (Some(a), Some(b)) = (fa, fb) {
+                    if a != b {
+                        finger_pairs.push((i as u32, j as u32));
+                    }
+                }
+            }
+        }
+        Ok(Self {
+            shapes,
+            link_range,
+            body,
+            finger,
+            finger_pairs,
+            warnings,
+        })
+    }
+
+    /// The per-candidate check (SPEC §4) of the hand at the configuration of
+    /// the last forward kinematics in `data` (`data.q`), palm at `X_WP`,
+    /// object at `X_WO`. `tips[f]` is finger f's expected tip contact (`None`:
+    /// the finger has no tip contact, its tip body is treated like any link).
+    /// Returns the link contacts found (in `scratch`, at most one per rigid
+    /// body, in link order) or the first failed check.
+    #[allow(non_snake_case, clippy::too_many_arguments)]
+    pub fn check<'s>(
+        &self,
+        hand: &Hand,
+        data: &HandData,
+        X_WP: &Iso3,
+        object: &ObjectModel,
+        X_WO: &Iso3,
+        tips: &[Option<TipContact>],
+        tol: &CheckTolerances,
+        scratch: &'s mut CheckScratch,
+    ) -> CheckOutcome<'s> {
+        // 1. Joint limits.
+        for (i, (&v, (&lo, &hi))) in data
+            .q
+            .iter()
+            .zip(hand.q_lower.iter().zip(&hand.q_upper))
+            .enumerate()
+        {
+            if !(v >= lo - tol.joint_limit && v <= hi + tol.joint_limit) {
+                return Err(PruneReason::JointLimit { coordinate: i });
+            }
+        }
+        // Shape poses in O.
+        let X_OP = X_WO.inv_mul(X_WP);
+        for (k, s) in self.shapes.iter().enumerate() {
+            let x = X_OP * data.X_PL[s.link] * s.X_LS;
+            scratch.X_OS[k] = x;
+            scratch.aabb_O[k] = s.local_aabb.transform_by(&x);
+        }
+        scratch.contacts.clear();
+        for b in scratch.best.iter_mut() {
+            *b = None;
+        }
+        let obj_box = object.aabb.loosened(tol.contact);
+        // 2. Finger bodies vs object: deepest touching point per body; any
+        // penetration beyond the tolerance (outside the tip zone) prunes at once.
+        for (k, s) in self.shapes.iter().enumerate() {
+            let Some(f) = self.finger[s.link] else {
+                continue;
+            };
+            if !scratch.aabb_O[k].intersects(&obj_box) {
+                continue;
+            }
+            let body = self.body[s.link];
+            let finger = &hand.fingers[f];
+            // Tip zone (in O) when this is the finger's tip body with a tip contact.
+            let zone = match tips.get(f) {
+                Some(Some(t)) if self.body[finger.tip_link] == body => Some((
+                    X_WO.inverse_transform_point(&P3::from(t.p_W)),
+                    finger.tip_radius + tol.tip_zone,
+                )),
+                _ => None,
+            };
+            for piece in &object.pieces {
+                if !scratch.aabb_O[k].intersects(&piece.aabb.loosened(tol.contact)) {
+                    continue;
+                }
+                let Some(b) =
+                    piece_contact(piece, &scratch.X_OS[k], &s.shape, tol.contact, k as u32)
+                else {
+                    continue;
+                };
+                match zone {
+                    Some((p_tip, r)) => {
+                        let in_zone = (b.p_O - p_tip).norm() <= r && -b.dist <= r;
+                        if !in_zone && b.dist < -tol.contact {
+                            return Err(PruneReason::FingerObject {
+                                finger: f,
+                                link: s.link,
+                            });
+                        }
+                        // In the zone: the tip contact itself. Touching elsewhere: ignored.
+                    }
+                    None => {
+                        if b.dist < -tol.contact {
+                            return Err(PruneReason::FingerObject {
+                                finger: f,
+                                link: s.link,
+                            });
+                        }
+                        if scratch.best[body].is_none_or(|o| b.dist < o.dist) {
+                            scratch.best[body] = Some(b);
+                        }
+                    }
+                }
+            }
+        }
+        for body in 0..scratch.best.len() {
+            let Some(b) = scratch.best[body] else {
+                continue;
+            };
+            let s = &self.shapes[b.shape as usize];
+            let f = self.finger[s.link].expect("finger link");
+            let p_L = s.X_LS * b.p_S;
+            scratch.contacts.push(LinkContact {
+                finger: f,
+                link: s.link,
+                p_W: (X_WO * b.p_O).coords,
+                n_W: X_WO.rotation * b.n_O,
+                p_L: p_L.coords,
+                distance: b.dist,
+            });
+        }
+        // 3. Finger vs finger.
+        for &(i, j) in &self.finger_pairs {
+            let (i, j) = (i as usize, j as usize);
+            if !scratch.aabb_O[i].intersects(&scratch.aabb_O[j]) {
+                continue;
+            }
+            let (si, sj) = (&self.shapes[i], &self.shapes[j]);
+            if let Ok(Some(c)) = parry3d_f64::query::contact(
+                &scratch.X_OS[i],
+                &*si.shape,
+                &scratch.X_OS[j],
+                &*sj.shape,
+                0.0,
+            ) {
+                if c.dist < -tol.contact {
+                    return Err(PruneReason::FingerFinger {
+                        link_a: si.link,
+                        link_b: sj.link,
+                    });
+                }
+            }
+        }
+        // 4. Palm vs object.
+        for (k, s) in self.shapes.iter().enumerate() {
+            if self.finger[s.link].is_some() || !scratch.aabb_O[k].intersects(&object.aabb) {
+                continue;
+            }
+            for piece in &object.pieces {
+                if !scratch.aabb_O[k].intersects(&piece.aabb) {
+                    continue;
+                }
+                if let Some(b) = piece_contact(piece, &scratch.X_OS[k], &s.shape, 0.0, k as u32) {
+                    if b.dist < -tol.contact {
+                        return Err(PruneReason::PalmObject { link: s.link });
+                    }
+                }
+            }
+        }
+        Ok(&scratch.contacts)
+    }
+}
+
+/// Contact (signed distance within `prediction`) of a shape at `X_OS`
+/// against one object piece. Points: on the object in O, on the shape in the
+/// shape frame.
+#[allow(non_snake_case)]
+fn piece_contact(
+    piece: &Piece,
+    X_OS: &Iso3,
+    shape: &SharedShape,
+    prediction: f64,
+    k: u32,
+) -> Option<Best> {
+    let id = Iso3::identity();
+    match parry3d_f64::query::contact(X_OS, &**shape, &id, &*piece.shape, prediction) {
+        Ok(Some(c)) => Some(Best {
+            dist: c.dist,
+            shape: k,
+            p_O: c.point2,
+            n_O: c.normal2.into_inner(),
+            p_S: X_OS.inverse_transform_point(&c.point1),
+        }),
+        _ if !piece.convex && piece.closed => {
+            // Entirely inside a non-convex closed piece, away from its surface?
+            let p = P3::from(X_OS.translation.vector);
+            let proj = piece.shape.project_local_point(&p, false);
+            if proj.is_inside {
+                let d = proj.point - p;
+                let dn = d.norm();
+                Some(Best {
+                    dist: -dn,
+                    shape: k,
+                    p_O: proj.point,
+                    n_O: if dn > 0.0 { d / dn } else { V3::z() },
+                    p_S: P3::origin(),
+                })
+            } else {
+                None
+            }
+        }
+        _ => None,
+    }
+}

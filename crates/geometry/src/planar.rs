@@ -1,0 +1,406 @@
+//! Planar geometry for the R1 rules (SPEC §5) on plain 2D points (m).
+//!
+//! Links are line segments (zero thickness); the object is a simple polygon
+//! given counter-clockwise (convex or not). The search computes the segments
+//! from forward kinematics and calls these functions.
+//!
+//! - [`segment_depth`]: exact penetration depth of a segment into a polygon
+//!   (largest distance from the boundary of a segment point inside).
+//! - [`classify_link`]: the R1 link rules (vertex contact with `delta`, tip
+//!   link touching only at the tip, otherwise interference).
+//! - [`segments_cross`]: proper crossing (finger/finger).
+//! - [`polygon_intersects_rect`]: palm/object (interiors overlap by more than
+//!   a tolerance; touching is allowed).
+
+use nalgebra::Vector2;
+
+/// 2D point or vector (m).
+pub type V2 = Vector2<f64>;
+
+/// z component of the cross product `a x b` (m^2).
+pub fn cross2(a: V2, b: V2) -> f64 {
+    a.x * b.y - a.y * b.x
+}
+
+fn orient(a: V2, b: V2, c: V2) -> f64 {
+    cross2(b - a, c - a)
+}
+
+/// Whether segments `ab` and `cd` properly cross: they intersect at a single
+/// point interior to both (touching at an endpoint, or collinear overlap, is
+/// not a proper crossing). Exact sign tests on the inputs.
+pub fn segments_cross(a: V2, b: V2, c: V2, d: V2) -> bool {
+    let o1 = orient(a, b, c);
+    let o2 = orient(a, b, d);
+    let o3 = orient(c, d, a);
+    let o4 = orient(c, d, b);
+    ((o1 > 0.0 && o2 < 0.0) || (o1 < 0.0 && o2 > 0.0))
+        && ((o3 > 0.0 && o4 < 0.0) || (o3 < 0.0 && o4 > 0.0))
+}
+
+/// Whether closed segments `ab` and `cd` share any point (including touching
+/// and collinear overlap).
+pub fn segments_intersect(a: V2, b: V2, c: V2, d: V2) -> bool {
+    if segments_cross(a, b, c, d) {
+        return true;
+    }
+    let on = |p: V2, q: V2, r: V2| {
+        orient(p, q, r) == 0.0
+            && r.x >= p.x.min(q.x)
+            && r.x <= p.x.max(q.x)
+            && r.y >= p.y.min(q.y)
+            && r.y <= p.y.max(q.y)
+    };
+    on(a, b, c) || on(a, b, d) || on(c, d, a) || on(c, d, b)
+}
+
+/// Distance (m) from point `p` to segment `ab`, and the parameter `t` in
+/// [0, 1] of the closest point `a + t (b - a)`.
+pub fn point_segment_distance(p: V2, a: V2, b: V2) -> (f64, f64) {
+    let d = b - a;
+    let l2 = d.norm_squared();
+    let t = if l2 > 0.0 {
+        ((p - a).dot(&d) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    ((a + d * t - p).norm(), t)
+}
+
+/// Whether `p` is strictly inside the polygon (even-odd rule; points on the
+/// boundary may go either way, which does not matter where this is used:
+/// their depth is 0).
+pub fn point_in_polygon(p: V2, poly: &[V2]) -> bool {
+    let n = poly.len();
+    let mut inside = false;
+    let mut j = n - 1;
+    for i in 0..n {
+        let (a, b) = (poly[i], poly[j]);
+        if (a.y > p.y) != (b.y > p.y) {
+            let x = a.x + (p.y - a.y) * (b.x - a.x) / (b.y - a.y);
+            if p.x < x {
+                inside = !inside;
+            }
+        }
+        j = i;
+    }
+    inside
+}
+
+/// Depth (m) of point `p`: its distance to the polygon boundary if inside, 0 otherwise.
+pub fn point_depth(p: V2, poly: &[V2]) -> f64 {
+    if !point_in_polygon(p, poly) {
+        return 0.0;
+    }
+    let n = poly.len();
+    (0..n)
+        .map(|i| point_segment_distance(p, poly[i], poly[(i + 1) % n]).0)
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The squared distance from `a + t (b - a)` to edge `pq`, as a quadratic in
+/// t valid on a t-interval where the closest feature of `pq` does not
+/// change: `(c0, c1, c2)` with value `c0 + c1 t + c2 t^2`.
+fn sq_dist_quadratic(a: V2, d: V2, p: V2, q: V2, tmid: f64) -> [f64; 3] {
+    let e = q - p;
+    let l2 = e.norm_squared();
+    let x = a + d * tmid;
+    let s = if l2 > 0.0 { (x - p).dot(&e) / l2 } else { 0.0 };
+    if s <= 0.0 || s >= 1.0 || l2 == 0.0 {
+        // Distance to an endpoint c: |a - c + t d|^2.
+        let c = if s >= 1.0 && l2 > 0.0 { q } else { p };
+        let w = a - c;
+        [w.norm_squared(), 2.0 * w.dot(&d), d.norm_squared()]
+    } else {
+        // Distance to the line: (cross(e, a - p + t d) / |e|)^2.
+        let u = cross2(e, a - p) / l2.sqrt();
+        let v = cross2(e, d) / l2.sqrt();
+        [u * u, 2.0 * u * v, v * v]
+    }
+}
+
+/// Exact penetration depth (m) of segment `ab` into the polygon `poly`: the
+/// largest distance from the polygon boundary of any point of the segment
+/// inside the polygon (0 if the segment does not enter).
+///
+/// Along the segment the depth is `min_j g_j(t)` on the inside intervals, with
+/// `g_j` the distance to edge j, which is convex in t. Its maximum is
+/// therefore at an interval end or where two `g_j` are equal; those points
+/// are found exactly by solving `g_i^2 = g_j^2` (quadratics) on each interval
+/// where every `g_j` has a fixed closest feature. Works for convex and
+/// non-convex polygons; returns the depth and the parameter t where it is
+/// attained.
+pub fn segment_depth(a: V2, b: V2, poly: &[V2]) -> (f64, f64) {
+    let n = poly.len();
+    let d = b - a;
+    let mut ts: Vec<f64> = vec![0.0, 1.0];
+    let l2 = d.norm_squared();
+    if l2 == 0.0 {
+        return (point_depth(a, poly), 0.0);
+    }
+    for i in 0..n {
+        let (p, q) = (poly[i], poly[(i + 1) % n]);
+        // Crossings with the edge (boundary crossings split inside/outside).
+        let e = q - p;
+        let den = cross2(d, e);
+        if den != 0.0 {
+            let t = cross2(p - a, e) / den;
+            let s = cross2(p - a, d) / den;
+            if (0.0..=1.0).contains(&t) && (0.0..=1.0).contains(&s) {
+                ts.push(t);
+            }
+        }
+        // Changes of closest feature of the edge: projection parameter 0 or 1,
+        // i.e. (a + t d - p).e = 0 and (a + t d - q).e = 0.
+        let de = d.dot(&e);
+        if de != 0.0 {
+            for c in [p, q] {
+                let t = (c - a).dot(&e) / de;
+                if t > 0.0 && t < 1.0 {
+                    ts.push(t);
+                }
+            }
+        }
+    }
+    ts.sort_by(|x, y| x.total_cmp(y));
+    ts.dedup();
+    let mut cand: Vec<f64> = ts.clone();
+    let mut qs: Vec<[f64; 3]> = Vec::with_capacity(n);
+    for w in ts.windows(2) {
+        let (t0, t1) = (w[0], w[1]);
+        if t1 - t0 <= 0.0 {
+            continue;
+        }
+        let tm = 0.5 * (t0 + t1);
+        if !point_in_polygon(a + d * tm, poly) {
+            continue;
+        }
+        qs.clear();
+        for i in 0..n {
+            qs.push(sq_dist_quadratic(a, d, poly[i], poly[(i + 1) % n], tm));
+        }
+        for i in 0..n {
+            for j in i + 1..n {
+                let c0 = qs[i][0] - qs[j][0];
+                let c1 = qs[i][1] - qs[j][1];
+                let c2 = qs[i][2] - qs[j][2];
+                for r in quadratic_roots(c0, c1, c2) {
+                    if r > t0 && r < t1 {
+                        cand.push(r);
+                    }
+                }
+            }
+        }
+    }
+    let mut best = (0.0, 0.0);
+    for &t in &cand {
+        let dep = point_depth(a + d * t, poly);
+        if dep > best.0 {
+            best = (dep, t);
+        }
+    }
+    best
+}
+
+/// Real roots of `c0 + c1 t + c2 t^2 = 0` (a linear or constant equation
+/// when `c2` vanishes relative to the others; a zero polynomial has no
+/// isolated roots).
+fn quadratic_roots(c0: f64, c1: f64, c2: f64) -> Vec<f64> {
+    let scale = c0.abs().max(c1.abs()).max(c2.abs());
+    if scale == 0.0 {
+        return vec![];
+    }
+    if c2.abs() <= 1e-14 * scale {
+        if c1.abs() <= 1e-14 * scale {
+            return vec![];
+        }
+        return vec![-c0 / c1];
+    }
+    let disc = c1 * c1 - 4.0 * c2 * c0;
+    if disc < 0.0 {
+        return vec![];
+    }
+    let sq = disc.sqrt();
+    // Numerically stable form.
+    let q = -0.5 * (c1 + c1.signum() * sq);
+    let mut r = vec![];
+    if q != 0.0 {
+        r.push(c0 / q);
+    }
+    r.push(q / c2);
+    r
+}
+
+/// Parameters of the R1 link rules (task-file values, SPEC §5).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanarRules {
+    /// `delta` (m): a non-tip link touches an object vertex if the vertex is
+    /// within `delta` of the link and the link enters no deeper than `delta`.
+    pub delta: f64,
+    /// Largest depth (m) counted as touching rather than entering: the tip
+    /// link may enter no deeper (SPEC: 1e-6), and a non-tip link entering at
+    /// most this deep near no vertex is free.
+    pub touch_tol: f64,
+}
+
+/// Role of a link in [`classify_link`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LinkRole {
+    /// A link before the tip link (R1 link 1): may make a vertex contact.
+    Proximal,
+    /// The tip link (R1 link 2): may touch the object only at its tip.
+    Tip,
+}
+
+/// Outcome of the R1 rules for one link.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LinkClass {
+    /// No contact, no interference (a tip link passes here when it touches
+    /// only at its tip).
+    Free,
+    /// A proximal link in contact with object vertex `vertex`.
+    VertexContact {
+        /// Index of the polygon vertex.
+        vertex: usize,
+        /// Unit normal of the link pointing from the vertex toward the
+        /// object's centre (the direction of the contact force on the object).
+        normal: V2,
+        /// Parameter in [0, 1] along the link of the point closest to the vertex.
+        t: f64,
+        /// Distance from the vertex to the link (m).
+        distance: f64,
+        /// Penetration depth of the link (m).
+        depth: f64,
+    },
+    /// Interference: the link enters too deep or away from any vertex.
+    Interference {
+        /// Penetration depth (m).
+        depth: f64,
+    },
+}
+
+/// Apply the R1 rules (SPEC §5) to the link segment `a -> b` against the
+/// object polygon `poly` (CCW), whose centre (for the contact normal) is
+/// `centre`.
+///
+/// - Tip link: `depth <= touch_tol` is [`LinkClass::Free`], else interference.
+/// - Proximal link: if `depth > delta`, interference. Else, if some vertex is
+///   within `delta` of the segment, a vertex contact at the nearest such
+///   vertex (lowest index on ties; at most one contact per link). Else if
+///   `depth > touch_tol`, interference (entering near no vertex); else free.
+pub fn classify_link(
+    a: V2,
+    b: V2,
+    poly: &[V2],
+    centre: V2,
+    role: LinkRole,
+    rules: &PlanarRules,
+) -> LinkClass {
+    let (depth, _) = segment_depth(a, b, poly);
+    match role {
+        LinkRole::Tip => {
+            if depth <= rules.touch_tol {
+                LinkClass::Free
+            } else {
+                LinkClass::Interference { depth }
+            }
+        }
+        LinkRole::Proximal => {
+            if depth > rules.delta {
+                return LinkClass::Interference { depth };
+            }
+            let mut best: Option<(usize, f64, f64)> = None;
+            for (i, &v) in poly.iter().enumerate() {
+                let (dist, t) = point_segment_distance(v, a, b);
+                if dist <= rules.delta && best.is_none_or(|(_, bd, _)| dist < bd) {
+                    best = Some((i, dist, t));
+                }
+            }
+            match best {
+                Some((vertex, distance, t)) => {
+                    let dir = (b - a).normalize();
+                    let mut normal = V2::new(-dir.y, dir.x);
+                    if normal.dot(&(centre - poly[vertex])) < 0.0 {
+                        normal = -normal;
+                    }
+                    LinkClass::VertexContact {
+                        vertex,
+                        normal,
+                        t,
+                        distance,
+                        depth,
+                    }
+                }
+                None if depth > rules.touch_tol => LinkClass::Interference { depth },
+                None => LinkClass::Free,
+            }
+        }
+    }
+}
+
+/// Whether the object polygon `poly` (CCW, any simple polygon) and the palm
+/// rectangle (centre `centre`, rotation `angle` rad, half extents `half`, m)
+/// overlap by more than `tol` (m): the polygon is clipped against the
+/// rectangle shrunk by `tol` on every side and any area left counts as
+/// intersection. So a palm touching the object along its boundary (or
+/// entering at most `tol`) does not intersect it — SPEC §5's base grid has
+/// the palm just touching the object at its top row.
+pub fn polygon_intersects_rect(poly: &[V2], centre: V2, angle: f64, half: V2, tol: f64) -> bool {
+    let hx = half.x - tol;
+    let hy = half.y - tol;
+    if hx <= 0.0 || hy <= 0.0 {
+        return false;
+    }
+    let (s, c) = angle.sin_cos();
+    // Polygon in the rectangle frame.
+    let mut cur: Vec<V2> = poly
+        .iter()
+        .map(|p| {
+            let d = p - centre;
+            V2::new(c * d.x + s * d.y, -s * d.x + c * d.y)
+        })
+        .collect();
+    // Quick reject on bounding boxes.
+    let (mut lo, mut hi) = (V2::repeat(f64::INFINITY), V2::repeat(f64::NEG_INFINITY));
+    for p in &cur {
+        lo = lo.inf(p);
+        hi = hi.sup(p);
+    }
+    if lo.x >= hx || hi.x <= -hx || lo.y >= hy || hi.y <= -hy {
+        return false;
+    }
+    // Sutherland-Hodgman against the four half-planes n.p <= h.
+    let planes = [
+        (V2::new(1.0, 0.0), hx),
+        (V2::new(-1.0, 0.0), hx),
+        (V2::new(0.0, 1.0), hy),
+        (V2::new(0.0, -1.0), hy),
+    ];
+    let mut next = Vec::with_capacity(cur.len() + 4);
+    for (nrm, h) in planes {
+        next.clear();
+        let m = cur.len();
+        for i in 0..m {
+            let p = cur[i];
+            let q = cur[(i + 1) % m];
+            let dp = nrm.dot(&p) - h;
+            let dq = nrm.dot(&q) - h;
+            if dp <= 0.0 {
+                next.push(p);
+            }
+            if (dp < 0.0 && dq > 0.0) || (dp > 0.0 && dq < 0.0) {
+                next.push(p + (q - p) * (dp / (dp - dq)));
+            }
+        }
+        std::mem::swap(&mut cur, &mut next);
+        if cur.len() < 3 {
+            return false;
+        }
+    }
+    let m = cur.len();
+    let area: f64 = (0..m)
+        .map(|i| cross2(cur[i], cur[(i + 1) % m]))
+        .sum::<f64>()
+        / 2.0;
+    area.abs() > 1e-12 * (4.0 * half.x * half.y)
+}

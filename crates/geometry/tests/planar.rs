@@ -1,0 +1,380 @@
+//! The R1 rules (SPEC §5) on hand-made configurations.
+
+use approx::assert_relative_eq;
+use geometry::planar::*;
+use nalgebra::Vector2;
+
+fn v(x: f64, y: f64) -> Vector2<f64> {
+    Vector2::new(x, y)
+}
+
+/// The R1 object: 0.05 x 0.1 rectangle centred at the origin, CCW.
+fn r1() -> Vec<Vector2<f64>> {
+    vec![
+        v(-0.025, -0.05),
+        v(0.025, -0.05),
+        v(0.025, 0.05),
+        v(-0.025, 0.05),
+    ]
+}
+
+const RULES: PlanarRules = PlanarRules {
+    delta: 0.002,
+    touch_tol: 1e-6,
+};
+
+#[test]
+fn exact_depth_of_segments() {
+    let p = r1();
+    // Outside: 0.
+    assert_eq!(segment_depth(v(-0.1, -0.06), v(0.1, -0.06), &p).0, 0.0);
+    // Along the boundary: 0.
+    assert!(segment_depth(v(-0.1, -0.05), v(0.1, -0.05), &p).0 < 1e-15);
+    // Horizontal line 0.003 above the bottom, across the whole width: depth 0.003.
+    assert_relative_eq!(
+        segment_depth(v(-0.1, -0.047), v(0.1, -0.047), &p).0,
+        0.003,
+        epsilon = 1e-15
+    );
+    // Through the centre horizontally: depth = half width 0.025.
+    assert_relative_eq!(
+        segment_depth(v(-0.1, 0.0), v(0.1, 0.0), &p).0,
+        0.025,
+        epsilon = 1e-15
+    );
+    // Diagonal 45-degree cut of the lower-left corner: x + y = -0.075 + k;
+    // deepest point on the bisector, depth k / 2.
+    for k in [0.001, 0.002, 0.006] {
+        let c = -0.075 + k;
+        let (d, _) = segment_depth(v(-0.06, c + 0.06), v(c + 0.06, -0.06), &p);
+        assert_relative_eq!(d, k / 2.0, epsilon = 1e-15);
+    }
+    // Endpoint inside: depth at the endpoint.
+    assert_relative_eq!(
+        segment_depth(v(0.0, -0.1), v(0.0, -0.04), &p).0,
+        0.01,
+        epsilon = 1e-15
+    );
+    // A non-convex polygon (U shape): a segment through both arms.
+    let u = vec![
+        v(0.0, 0.0),
+        v(3.0, 0.0),
+        v(3.0, 3.0),
+        v(2.0, 3.0),
+        v(2.0, 1.0),
+        v(1.0, 1.0),
+        v(1.0, 3.0),
+        v(0.0, 3.0),
+    ];
+    let (d, _) = segment_depth(v(-1.0, 2.0), v(4.0, 2.0), &u);
+    assert_relative_eq!(d, 0.5, epsilon = 1e-12);
+    // Along the bottom bar at y = 0.5, the deepest point is 0.5 from the boundary.
+    let (d, _) = segment_depth(v(-1.0, 0.5), v(4.0, 0.5), &u);
+    assert_relative_eq!(d, 0.5, epsilon = 1e-12);
+    // Toward the reflex corner (1, 1) along the diagonal: depth min(s, sqrt2 (1 - s))
+    // (medial axis crossing), largest at s = sqrt2 / (1 + sqrt2).
+    let (d, _) = segment_depth(v(0.5, 0.5), v(0.9, 0.9), &u);
+    let s2 = std::f64::consts::SQRT_2;
+    assert_relative_eq!(d, s2 / (1.0 + s2), epsilon = 1e-12);
+}
+
+#[test]
+fn depth_matches_dense_sampling() {
+    let p = vec![
+        v(0.0, 0.0),
+        v(2.0, 0.0),
+        v(2.5, 1.5),
+        v(1.0, 2.5),
+        v(-0.5, 1.0),
+    ];
+    let u = vec![
+        v(0.0, 0.0),
+        v(3.0, 0.0),
+        v(3.0, 3.0),
+        v(2.0, 3.0),
+        v(2.0, 1.0),
+        v(1.0, 1.0),
+        v(1.0, 3.0),
+        v(0.0, 3.0),
+    ];
+    let mut seed = 1u64;
+    let mut rnd = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 4.0 - 0.5
+    };
+    for poly in [&p, &u] {
+        for _ in 0..200 {
+            let (a, b) = (v(rnd(), rnd()), v(rnd(), rnd()));
+            let (d, _) = segment_depth(a, b, poly);
+            let mut best: f64 = 0.0;
+            for i in 0..=4000 {
+                best = best.max(point_depth(a + (b - a) * (i as f64 / 4000.0), poly));
+            }
+            assert!(d >= best - 1e-12, "exact {d} < sampled {best}");
+            assert!(d <= best + 2e-3, "exact {d} >> sampled {best}");
+        }
+    }
+}
+
+#[test]
+fn link_cutting_a_corner_by_1mm_is_a_vertex_contact() {
+    let p = r1();
+    let c = v(0.0, 0.0);
+    // Horizontal link 1 mm above the bottom, cutting the lower-left corner by 1 mm.
+    let cls = classify_link(
+        v(-0.07, -0.049),
+        v(-0.02, -0.049),
+        &p,
+        c,
+        LinkRole::Proximal,
+        &RULES,
+    );
+    match cls {
+        LinkClass::VertexContact {
+            vertex,
+            normal,
+            distance,
+            depth,
+            ..
+        } => {
+            assert_eq!(vertex, 0);
+            assert_relative_eq!(distance, 0.001, epsilon = 1e-15);
+            assert_relative_eq!(depth, 0.001, epsilon = 1e-15);
+            assert_relative_eq!(normal, v(0.0, 1.0), epsilon = 1e-15); // toward the centre
+        }
+        other => panic!("expected a vertex contact, got {other:?}"),
+    }
+    // Diagonal cut, depth 1 mm (vertex 1.41 mm from the link).
+    let k = 0.002;
+    let cc = -0.075 + k;
+    let cls = classify_link(
+        v(-0.06, cc + 0.06),
+        v(cc + 0.06, -0.06),
+        &p,
+        c,
+        LinkRole::Proximal,
+        &RULES,
+    );
+    match cls {
+        LinkClass::VertexContact {
+            vertex,
+            normal,
+            depth,
+            ..
+        } => {
+            assert_eq!(vertex, 0);
+            assert_relative_eq!(depth, 0.001, epsilon = 1e-15);
+            let s = std::f64::consts::FRAC_1_SQRT_2;
+            assert_relative_eq!(normal, v(s, s), epsilon = 1e-12);
+        }
+        other => panic!("expected a vertex contact, got {other:?}"),
+    }
+    // Passing 1 mm outside the corner (not entering) is also a contact (within delta).
+    let cls = classify_link(
+        v(-0.07, -0.051),
+        v(-0.02, -0.051),
+        &p,
+        c,
+        LinkRole::Proximal,
+        &RULES,
+    );
+    assert!(
+        matches!(cls, LinkClass::VertexContact { vertex: 0, depth, .. } if depth == 0.0),
+        "{cls:?}"
+    );
+    // Normal toward the centre even when the link runs the other way.
+    let cls = classify_link(
+        v(-0.02, -0.049),
+        v(-0.07, -0.049),
+        &p,
+        c,
+        LinkRole::Proximal,
+        &RULES,
+    );
+    assert!(
+        matches!(cls, LinkClass::VertexContact { normal, .. } if normal.y > 0.99),
+        "{cls:?}"
+    );
+}
+
+#[test]
+fn link_cutting_a_corner_by_3mm_is_interference() {
+    let p = r1();
+    let cls = classify_link(
+        v(-0.07, -0.047),
+        v(-0.02, -0.047),
+        &p,
+        v(0.0, 0.0),
+        LinkRole::Proximal,
+        &RULES,
+    );
+    assert!(
+        matches!(cls, LinkClass::Interference { depth } if (depth - 0.003).abs() < 1e-15),
+        "{cls:?}"
+    );
+    let k = 0.006;
+    let cc = -0.075 + k;
+    let cls = classify_link(
+        v(-0.06, cc + 0.06),
+        v(cc + 0.06, -0.06),
+        &p,
+        v(0.0, 0.0),
+        LinkRole::Proximal,
+        &RULES,
+    );
+    assert!(
+        matches!(cls, LinkClass::Interference { depth } if (depth - 0.003).abs() < 1e-15),
+        "{cls:?}"
+    );
+}
+
+#[test]
+fn link_crossing_an_edge_away_from_corners_is_interference() {
+    let p = r1();
+    // Enters the bottom edge at x = 0, 1 mm deep: no vertex within delta.
+    let cls = classify_link(
+        v(-0.01, -0.06),
+        v(0.0, -0.049),
+        &p,
+        v(0.0, 0.0),
+        LinkRole::Proximal,
+        &RULES,
+    );
+    assert!(matches!(cls, LinkClass::Interference { .. }), "{cls:?}");
+    // Lying flat on the bottom edge: touching, not entering: free.
+    let cls = classify_link(
+        v(-0.01, -0.05),
+        v(0.01, -0.05),
+        &p,
+        v(0.0, 0.0),
+        LinkRole::Proximal,
+        &RULES,
+    );
+    assert_eq!(cls, LinkClass::Free);
+    // Far away: free.
+    let cls = classify_link(
+        v(-0.1, -0.1),
+        v(-0.05, -0.1),
+        &p,
+        v(0.0, 0.0),
+        LinkRole::Proximal,
+        &RULES,
+    );
+    assert_eq!(cls, LinkClass::Free);
+}
+
+#[test]
+fn tip_link_touches_only_at_the_tip() {
+    let p = r1();
+    // Tip exactly on the bottom edge (a sampled point), link coming from below.
+    let cls = classify_link(
+        v(-0.03, -0.09),
+        v(-0.01, -0.05),
+        &p,
+        v(0.0, 0.0),
+        LinkRole::Tip,
+        &RULES,
+    );
+    assert_eq!(cls, LinkClass::Free);
+    // Tip 0.5 um inside: still within 1e-6.
+    let cls = classify_link(
+        v(-0.03, -0.09),
+        v(-0.01, -0.0499995),
+        &p,
+        v(0.0, 0.0),
+        LinkRole::Tip,
+        &RULES,
+    );
+    assert_eq!(cls, LinkClass::Free);
+    // Cutting the corner by 1 mm is a contact for link 1 but interference for link 2.
+    let cls = classify_link(
+        v(-0.07, -0.049),
+        v(-0.02, -0.049),
+        &p,
+        v(0.0, 0.0),
+        LinkRole::Tip,
+        &RULES,
+    );
+    assert!(matches!(cls, LinkClass::Interference { .. }), "{cls:?}");
+}
+
+#[test]
+fn finger_segments_cross_only_properly() {
+    assert!(segments_cross(
+        v(0.0, 0.0),
+        v(1.0, 1.0),
+        v(0.0, 1.0),
+        v(1.0, 0.0)
+    ));
+    // Touching at an endpoint / shared joint: not a crossing.
+    assert!(!segments_cross(
+        v(0.0, 0.0),
+        v(1.0, 1.0),
+        v(1.0, 1.0),
+        v(2.0, 0.0)
+    ));
+    assert!(!segments_cross(
+        v(0.0, 0.0),
+        v(1.0, 1.0),
+        v(0.5, 0.5),
+        v(2.0, 0.0)
+    ));
+    // Collinear overlap: not proper.
+    assert!(!segments_cross(
+        v(0.0, 0.0),
+        v(2.0, 0.0),
+        v(1.0, 0.0),
+        v(3.0, 0.0)
+    ));
+    // Disjoint.
+    assert!(!segments_cross(
+        v(0.0, 0.0),
+        v(1.0, 0.0),
+        v(0.0, 1.0),
+        v(1.0, 1.0)
+    ));
+}
+
+#[test]
+fn palm_rectangle_against_object() {
+    let p = r1();
+    let half = v(0.015, 0.005);
+    // SPEC §5: palm at y = -0.055 just touches the object (top face at -0.05): allowed.
+    assert!(!polygon_intersects_rect(
+        &p,
+        v(0.0, -0.055),
+        0.0,
+        half,
+        1e-9
+    ));
+    // 1 mm higher: intersects.
+    assert!(polygon_intersects_rect(&p, v(0.0, -0.054), 0.0, half, 1e-9));
+    // Far below: no.
+    assert!(!polygon_intersects_rect(
+        &p,
+        v(0.0, -0.155),
+        0.0,
+        half,
+        1e-9
+    ));
+    // Rotated palm touching the corner region.
+    assert!(polygon_intersects_rect(
+        &p,
+        v(-0.03, -0.055),
+        0.5,
+        half,
+        1e-9
+    ));
+    // Side by side touching along x: allowed.
+    assert!(!polygon_intersects_rect(&p, v(0.04, 0.0), 0.0, half, 1e-9));
+    // Palm entirely inside the object: intersects.
+    assert!(polygon_intersects_rect(
+        &p,
+        v(0.0, 0.0),
+        0.0,
+        v(0.001, 0.001),
+        1e-9
+    ));
+}
