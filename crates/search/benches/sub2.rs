@@ -1,0 +1,117 @@
+//! Subproblem 2 timings: kept solver (update_b only; update_A + update_b for
+//! a new grasp of the same pattern) vs a fresh solver per solve.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use search::math::DVec;
+use search::sub2::{
+    program_size, solve_fresh, ConeKind, PyramidPlacement, Sub2Instance, Sub2Solver,
+};
+use search::synth::{random_planar_grasp, random_spatial_instance, SplitMix64};
+use std::hint::black_box;
+
+type Case = (Sub2Instance, DVec, DVec, DVec);
+
+fn feasible(c: &Case) -> bool {
+    solve_fresh(&c.0, &c.1, &c.2, &c.3)
+        .map(|r| r.rho().is_some())
+        .unwrap_or(false)
+}
+
+/// `n` feasible planar cases with `cpf` contacts per finger.
+fn planar_cases(n: usize, cpf: usize) -> Vec<Case> {
+    let mut rng = SplitMix64::new(1000 + cpf as u64);
+    let mut out = Vec::new();
+    while out.len() < n {
+        let g = random_planar_grasp(&mut rng, cpf);
+        let r_dd = if cpf == 1 {
+            DVec::from_vec(vec![rng.range(-0.5, 0.5), rng.range(-0.5, 0.5), 0.0])
+        } else {
+            DVec::zeros(3)
+        };
+        let a = rng.range(0.0, std::f64::consts::PI);
+        let w_d = DVec::from_vec(vec![4.0 * a.cos(), 4.0 * a.sin(), 0.0]);
+        let g_r = g.gravity_torque([0.0, -9.81]);
+        let c = (g.instance(), r_dd, w_d, g_r);
+        if feasible(&c) {
+            out.push(c);
+        }
+    }
+    out
+}
+
+fn spatial_cases(n: usize, cone: ConeKind) -> Vec<Case> {
+    let mut rng = SplitMix64::new(77);
+    let mut out = Vec::new();
+    while out.len() < n {
+        let c = random_spatial_instance(&mut rng, cone);
+        if feasible(&c) {
+            out.push(c);
+        }
+    }
+    out
+}
+
+fn bench_cases(c: &mut Criterion, name: &str, cases: &[Case]) {
+    let (nv, nr) = program_size(&cases[0].0);
+    let mut group = c.benchmark_group(format!("{name} ({nv} vars x {nr} rows)"));
+    // Same grasp, changing vertex: update_b + solve.
+    let mut ws = Sub2Solver::new();
+    if ws.set_grasp(&cases[0].0).is_err() {
+        return;
+    }
+    let mut i = 0;
+    group.bench_function("kept, update_b", |b| {
+        b.iter(|| {
+            let cs = &cases[i % cases.len()];
+            i += 1;
+            black_box(ws.solve_value(&cs.1, &cs.2, &cs.3).ok())
+        })
+    });
+    // New grasp of the same pattern each solve: update_A + update_b + solve.
+    let mut i = 0;
+    group.bench_function("kept, update_A + update_b", |b| {
+        b.iter(|| {
+            let cs = &cases[i % cases.len()];
+            i += 1;
+            let _ = ws.set_grasp(&cs.0);
+            black_box(ws.solve_value(&cs.1, &cs.2, &cs.3).ok())
+        })
+    });
+    let mut i = 0;
+    group.bench_function("kept, update_A only (no solve)", |b| {
+        b.iter(|| {
+            let cs = &cases[i % cases.len()];
+            i += 1;
+            black_box(ws.set_grasp(&cs.0).is_ok())
+        })
+    });
+    let mut i = 0;
+    group.bench_function("fresh solver", |b| {
+        b.iter(|| {
+            let cs = &cases[i % cases.len()];
+            i += 1;
+            black_box(solve_fresh(&cs.0, &cs.1, &cs.2, &cs.3).ok())
+        })
+    });
+    group.finish();
+}
+
+fn sub2(c: &mut Criterion) {
+    bench_cases(c, "planar 1 contact/finger", &planar_cases(16, 1));
+    bench_cases(c, "planar 2 contacts/finger", &planar_cases(16, 2));
+    bench_cases(c, "spatial 3x3 SOC", &spatial_cases(16, ConeKind::Exact));
+    bench_cases(
+        c,
+        "spatial 3x3 pyramid-8",
+        &spatial_cases(
+            16,
+            ConeKind::Pyramid {
+                edges: 8,
+                placement: PyramidPlacement::Inscribed,
+            },
+        ),
+    );
+}
+
+criterion_group!(benches, sub2);
+criterion_main!(benches);

@@ -1,0 +1,757 @@
+//! The paper's branch and bound (Watanabe & Yoshikawa, §4.1, steps 1-7),
+//! exact, with top-K tables, early exit, parallel probe sweeps and exhaustive
+//! reference modes.
+//!
+//! # Procedure ([`branch_and_bound`])
+//!
+//! 1. LIST = all candidates given by the [`Evaluator`] (step 1's geometric
+//!    filtering is the caller's job).
+//! 2. Full Subproblem 1 on the live candidate with the lowest index; if it is
+//!    infeasible, eliminate it and repeat.
+//! 3. Its rho enters the table; its binding triple `(I, j, xi)` becomes the
+//!    probe.
+//! 4. Probe sweep (parallel, rayon, one [`Sub2Solver`] per worker): Subproblem
+//!    2 at the probe triple on every live unevaluated candidate; infeasible →
+//!    eliminated; the value raises the candidate's lower bound; candidates
+//!    whose lower bound exceeds the bound (see below) are eliminated. A probe
+//!    triple already swept is not swept again (the values would be
+//!    identical); pruning against the current bound is still applied.
+//! 5. Pick the live unevaluated candidate with the least value at the latest
+//!    swept probe (ties: lower candidate index).
+//! 6. Full Subproblem 1 on it, with early exit against the bound (option),
+//!    reusing its probe values. Infeasible or exceeded → eliminated. Feasible
+//!    → it enters the table if it ranks within the top K; if it does, its
+//!    binding triple becomes the next probe (for K = 1: the new incumbent's,
+//!    exactly as in the paper).
+//! 7. If a new probe is pending go to 4, else to 5; stop when no live
+//!    unevaluated candidate remains.
+//!
+//! # Ranking, bound and exactness
+//!
+//! Candidates are ranked by `(rho, index)` (lexicographic, exact float
+//! comparison): equal rho → lower index first. The table holds the K best
+//! evaluated candidates; the bound is the K-th best rho once the table is
+//! full (+inf before). A candidate is eliminated only when a lower bound of
+//! its rho is **strictly** greater than `threshold(bound) = bound + tol_abs +
+//! tol_rel |bound|` (defaults `tol_abs = 1e-12`, `tol_rel = 1e-9`); the same
+//! threshold is Subproblem 1's early-exit bound. Since every Subproblem 2
+//! value is a pure function of (candidate, triple) (see [`crate::sub2`]), the
+//! lower bounds are exact maxima of a subset of the candidate's values, so an
+//! eliminated candidate has `rho > bound >= final K-th best` and can never be
+//! in the final table, not even on a tie. The table is therefore identical
+//! (same candidates, same rho bit for bit, same binding triples) to the
+//! exhaustive one, for any tolerance `>= 0`; the tolerance only keeps
+//! near-ties fully evaluated, as a safety margin.
+//!
+//! # Determinism
+//!
+//! The sequence of decisions depends only on Subproblem 2 values, which do not
+//! depend on which worker's solver computed them; sweeps are collected in
+//! candidate order. Table and counters are identical for any number of
+//! threads (wall times are not). The search runs in the current rayon pool
+//! (use `ThreadPool::install` to choose the thread count).
+//!
+//! # Example
+//!
+//! ```
+//! use search::bnb::{branch_and_bound, exhaustive, SearchOptions};
+//! use search::synth::planar_candidate_set;
+//!
+//! // 20 random planar candidates, 2 poses x 2 accelerations x 3 forces.
+//! let set = planar_candidate_set(1, 20, 2, 2, 3);
+//! let opts = SearchOptions { top_k: 3, ..SearchOptions::default() };
+//! let bb = branch_and_bound(&set, &opts)?;
+//! let ex = exhaustive(&set, &SearchOptions { early_exit: false, ..opts.clone() })?;
+//! assert_eq!(bb.table, ex.table);
+//! # Ok::<(), search::Error>(())
+//! ```
+
+use crate::error::{Error, Result};
+use crate::sub1::{sub1, sub2_at, Evaluator, Sub1Options, Sub1Result, VertexIdx};
+use crate::sub2::{Sub2Solver, Sub2Value};
+use rayon::prelude::*;
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+/// Options of the search.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SearchOptions {
+    /// Size K of the table (>= 1).
+    pub top_k: usize,
+    /// Relative pruning tolerance (>= 0).
+    pub tol_rel: f64,
+    /// Absolute pruning tolerance (N m, >= 0).
+    pub tol_abs: f64,
+    /// Early exit of Subproblem 1 against the bound.
+    pub early_exit: bool,
+}
+
+impl Default for SearchOptions {
+    fn default() -> Self {
+        SearchOptions {
+            top_k: 1,
+            tol_rel: 1e-9,
+            tol_abs: 1e-12,
+            early_exit: true,
+        }
+    }
+}
+
+impl SearchOptions {
+    /// Pruning / early-exit threshold for a bound (N m).
+    pub fn threshold(&self, bound: f64) -> f64 {
+        bound + self.tol_abs + self.tol_rel * bound.abs()
+    }
+
+    /// Checks the options.
+    pub fn validate(&self) -> Result<()> {
+        if self.top_k == 0 {
+            return Err(Error::InvalidOptions("top_k must be >= 1".into()));
+        }
+        if !(self.tol_rel >= 0.0
+            && self.tol_abs >= 0.0
+            && self.tol_rel.is_finite()
+            && self.tol_abs.is_finite())
+        {
+            return Err(Error::InvalidOptions(
+                "tolerances must be finite and >= 0".into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// One entry of the result table.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ranked {
+    /// Candidate index.
+    pub candidate: usize,
+    /// Its Subproblem 1 value (worst-case peak joint torque, N m).
+    pub rho: f64,
+    /// Its binding triple.
+    pub argmax: VertexIdx,
+}
+
+/// What happened to a candidate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Fate {
+    /// Never evaluated nor pruned (only while the search runs).
+    Live,
+    /// Full Subproblem 1 completed (feasible); it may or may not be in the
+    /// table.
+    Evaluated,
+    /// Eliminated: a probe Subproblem 2 was infeasible.
+    ProbeInfeasible,
+    /// Eliminated: its probe lower bound exceeded the bound.
+    ProbeBound,
+    /// Eliminated: Subproblem 1 found an infeasible triple.
+    Sub1Infeasible,
+    /// Eliminated: Subproblem 1 exited early above the bound.
+    Sub1Exceeded,
+}
+
+/// Counters and timings of a search. Counters are deterministic; times are
+/// wall-clock.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SearchStats {
+    /// Number of candidates.
+    pub candidates: usize,
+    /// Subproblem 2 solves in steps 2-3 (first candidate(s)).
+    pub sub2_first: usize,
+    /// Subproblem 2 solves in probe sweeps (step 4).
+    pub sub2_probe: usize,
+    /// Subproblem 2 solves in step 6 (and in the exhaustive modes).
+    pub sub2_sub1: usize,
+    /// Probe sweeps run.
+    pub probe_sweeps: usize,
+    /// Probe triples not swept because they had been swept before.
+    pub probes_skipped: usize,
+    /// Candidates with a completed, feasible Subproblem 1.
+    pub evaluated: usize,
+    /// Eliminated by an infeasible probe.
+    pub pruned_probe_infeasible: usize,
+    /// Eliminated by a probe lower bound above the bound.
+    pub pruned_probe_bound: usize,
+    /// Eliminated by an infeasible Subproblem 1.
+    pub pruned_sub1_infeasible: usize,
+    /// Eliminated by Subproblem 1's early exit.
+    pub pruned_early_exit: usize,
+    /// Wall time of steps 2-3.
+    pub time_first: Duration,
+    /// Wall time of the probe sweeps.
+    pub time_probe: Duration,
+    /// Wall time of step 6 (and of the exhaustive modes).
+    pub time_sub1: Duration,
+    /// Total wall time.
+    pub time_total: Duration,
+}
+
+impl SearchStats {
+    /// Total Subproblem 2 solves.
+    pub fn sub2_total(&self) -> usize {
+        self.sub2_first + self.sub2_probe + self.sub2_sub1
+    }
+
+    /// The counters only (times zeroed), for determinism comparisons.
+    pub fn counters(&self) -> SearchStats {
+        SearchStats {
+            time_first: Duration::ZERO,
+            time_probe: Duration::ZERO,
+            time_sub1: Duration::ZERO,
+            time_total: Duration::ZERO,
+            ..self.clone()
+        }
+    }
+}
+
+/// Result of a search.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SearchResult {
+    /// The K best candidates, best first, ranked by `(rho, index)`. Fewer than
+    /// K entries if fewer candidates are feasible.
+    pub table: Vec<Ranked>,
+    /// Fate of every candidate.
+    pub fates: Vec<Fate>,
+    /// Counters and timings.
+    pub stats: SearchStats,
+}
+
+impl SearchResult {
+    /// The best candidate, if any is feasible.
+    pub fn best(&self) -> Option<&Ranked> {
+        self.table.first()
+    }
+}
+
+/// The top-K table.
+struct Table {
+    k: usize,
+    entries: Vec<Ranked>,
+}
+
+impl Table {
+    fn new(k: usize) -> Self {
+        Table {
+            k,
+            entries: Vec::with_capacity(k + 1),
+        }
+    }
+
+    fn key_less(a: &Ranked, b: &Ranked) -> bool {
+        a.rho < b.rho || (a.rho == b.rho && a.candidate < b.candidate)
+    }
+
+    /// Inserts if it ranks within the top K; returns whether it did.
+    fn insert(&mut self, r: Ranked) -> bool {
+        if self.entries.len() == self.k {
+            match self.entries.last() {
+                Some(last) if Self::key_less(&r, last) => {}
+                _ => return false,
+            }
+        }
+        let pos = self.entries.partition_point(|e| Self::key_less(e, &r));
+        self.entries.insert(pos, r);
+        self.entries.truncate(self.k);
+        true
+    }
+
+    /// The K-th best rho once the table is full.
+    fn bound(&self) -> Option<f64> {
+        (self.entries.len() == self.k).then(|| self.entries[self.k - 1].rho)
+    }
+}
+
+/// Shared stock of solvers for parallel sweeps.
+#[derive(Default)]
+struct SolverPool {
+    free: Mutex<Vec<Sub2Solver>>,
+}
+
+/// A solver taken from the pool, returned on drop.
+struct Pooled<'a> {
+    pool: &'a SolverPool,
+    ws: Option<Sub2Solver>,
+}
+
+impl SolverPool {
+    fn take(&self) -> Pooled<'_> {
+        let ws = self
+            .free
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .pop()
+            .unwrap_or_default();
+        Pooled {
+            pool: self,
+            ws: Some(ws),
+        }
+    }
+}
+
+impl Pooled<'_> {
+    fn get(&mut self) -> &mut Sub2Solver {
+        self.ws.get_or_insert_with(Sub2Solver::new)
+    }
+}
+
+impl Drop for Pooled<'_> {
+    fn drop(&mut self) {
+        if let Some(ws) = self.ws.take() {
+            self.pool
+                .free
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .push(ws);
+        }
+    }
+}
+
+/// The paper's branch and bound (see the module docs). Returns the same table
+/// as [`exhaustive`].
+pub fn branch_and_bound<E: Evaluator + ?Sized>(
+    eval: &E,
+    opts: &SearchOptions,
+) -> Result<SearchResult> {
+    opts.validate()?;
+    eval.vertices().validate()?;
+    let t_total = Instant::now();
+    let n = eval.n_candidates();
+    let mut st = SearchStats {
+        candidates: n,
+        ..SearchStats::default()
+    };
+    let mut fate = vec![Fate::Live; n];
+    let mut lb = vec![f64::NEG_INFINITY; n];
+    let mut last_probe = vec![f64::INFINITY; n];
+    let mut known: Vec<Vec<(VertexIdx, f64)>> = vec![Vec::new(); n];
+    let mut swept: Vec<VertexIdx> = Vec::new();
+    let mut table = Table::new(opts.top_k);
+    let pool = SolverPool::default();
+    let mut ws = Sub2Solver::new();
+
+    // Steps 2-3.
+    let t = Instant::now();
+    let mut pending = None;
+    for (k, fk) in fate.iter_mut().enumerate() {
+        let out = sub1(&mut ws, eval, k, &Sub1Options::default())?;
+        st.sub2_first += out.solves;
+        match out.result {
+            Sub1Result::Feasible { rho, argmax } => {
+                *fk = Fate::Evaluated;
+                st.evaluated += 1;
+                table.insert(Ranked {
+                    candidate: k,
+                    rho,
+                    argmax,
+                });
+                pending = Some(argmax);
+                break;
+            }
+            Sub1Result::Infeasible { .. } => {
+                *fk = Fate::Sub1Infeasible;
+                st.pruned_sub1_infeasible += 1;
+            }
+            Sub1Result::Exceeded { .. } => {
+                *fk = Fate::Sub1Exceeded;
+                st.pruned_early_exit += 1;
+            }
+        }
+    }
+    st.time_first = t.elapsed();
+
+    loop {
+        // Step 4: probe sweep.
+        if let Some(v) = pending.take() {
+            if swept.contains(&v) {
+                st.probes_skipped += 1;
+            } else {
+                swept.push(v);
+                let t = Instant::now();
+                let live: Vec<usize> = (0..n).filter(|&k| fate[k] == Fate::Live).collect();
+                let values: Vec<Result<Sub2Value>> = live
+                    .par_iter()
+                    .map_init(|| pool.take(), |p, &k| sub2_at(p.get(), eval, k, v))
+                    .collect();
+                st.probe_sweeps += 1;
+                st.sub2_probe += live.len();
+                for (&k, value) in live.iter().zip(values) {
+                    match value? {
+                        Sub2Value::Infeasible => {
+                            fate[k] = Fate::ProbeInfeasible;
+                            st.pruned_probe_infeasible += 1;
+                        }
+                        Sub2Value::Optimal { rho, .. } => {
+                            last_probe[k] = rho;
+                            lb[k] = lb[k].max(rho);
+                            known[k].push((v, rho));
+                        }
+                    }
+                }
+                st.time_probe += t.elapsed();
+            }
+        }
+        // Step 4 (cont.): eliminate against the bound.
+        if let Some(b) = table.bound() {
+            let thr = opts.threshold(b);
+            for k in 0..n {
+                if fate[k] == Fate::Live && lb[k] > thr {
+                    fate[k] = Fate::ProbeBound;
+                    st.pruned_probe_bound += 1;
+                }
+            }
+        }
+        // Step 5.
+        let pick = (0..n)
+            .filter(|&k| fate[k] == Fate::Live)
+            .min_by(|&a, &b| last_probe[a].total_cmp(&last_probe[b]).then(a.cmp(&b)));
+        let Some(k) = pick else {
+            break;
+        };
+        // Step 6.
+        let t = Instant::now();
+        let bound = if opts.early_exit {
+            table.bound().map(|b| opts.threshold(b))
+        } else {
+            None
+        };
+        let sopts = Sub1Options {
+            bound,
+            hint: known[k].last().map(|&(v, _)| v),
+            known: &known[k],
+        };
+        let out = sub1(&mut ws, eval, k, &sopts)?;
+        st.sub2_sub1 += out.solves;
+        match out.result {
+            Sub1Result::Feasible { rho, argmax } => {
+                fate[k] = Fate::Evaluated;
+                st.evaluated += 1;
+                if table.insert(Ranked {
+                    candidate: k,
+                    rho,
+                    argmax,
+                }) {
+                    pending = Some(argmax);
+                }
+            }
+            Sub1Result::Infeasible { .. } => {
+                fate[k] = Fate::Sub1Infeasible;
+                st.pruned_sub1_infeasible += 1;
+            }
+            Sub1Result::Exceeded { .. } => {
+                fate[k] = Fate::Sub1Exceeded;
+                st.pruned_early_exit += 1;
+            }
+        }
+        st.time_sub1 += t.elapsed();
+        // Step 7: loop.
+    }
+    st.time_total = t_total.elapsed();
+    Ok(SearchResult {
+        table: table.entries,
+        fates: fate,
+        stats: st,
+    })
+}
+
+/// Exhaustive reference: Subproblem 1 on every candidate.
+///
+/// With `opts.early_exit == false`, every candidate is fully evaluated, in
+/// parallel (current rayon pool). With `opts.early_exit == true`, candidates
+/// are evaluated sequentially in index order with early exit against the
+/// current top-K bound (`opts.threshold`), for comparisons with
+/// [`branch_and_bound`]. Both return the same table.
+pub fn exhaustive<E: Evaluator + ?Sized>(eval: &E, opts: &SearchOptions) -> Result<SearchResult> {
+    opts.validate()?;
+    eval.vertices().validate()?;
+    let t_total = Instant::now();
+    let n = eval.n_candidates();
+    let mut st = SearchStats {
+        candidates: n,
+        ..SearchStats::default()
+    };
+    let mut fate = vec![Fate::Live; n];
+    let mut table = Table::new(opts.top_k);
+    let mut record = |k: usize, res: Sub1Result, st: &mut SearchStats, table: &mut Table| match res
+    {
+        Sub1Result::Feasible { rho, argmax } => {
+            fate[k] = Fate::Evaluated;
+            st.evaluated += 1;
+            table.insert(Ranked {
+                candidate: k,
+                rho,
+                argmax,
+            });
+        }
+        Sub1Result::Infeasible { .. } => {
+            fate[k] = Fate::Sub1Infeasible;
+            st.pruned_sub1_infeasible += 1;
+        }
+        Sub1Result::Exceeded { .. } => {
+            fate[k] = Fate::Sub1Exceeded;
+            st.pruned_early_exit += 1;
+        }
+    };
+    let t = Instant::now();
+    if opts.early_exit {
+        let mut ws = Sub2Solver::new();
+        for k in 0..n {
+            let sopts = Sub1Options {
+                bound: table.bound().map(|b| opts.threshold(b)),
+                ..Sub1Options::default()
+            };
+            let out = sub1(&mut ws, eval, k, &sopts)?;
+            st.sub2_sub1 += out.solves;
+            record(k, out.result, &mut st, &mut table);
+        }
+    } else {
+        let pool = SolverPool::default();
+        let outs: Vec<_> = (0..n)
+            .into_par_iter()
+            .map_init(
+                || pool.take(),
+                |p, k| sub1(p.get(), eval, k, &Sub1Options::default()),
+            )
+            .collect();
+        for (k, out) in outs.into_iter().enumerate() {
+            let out = out?;
+            st.sub2_sub1 += out.solves;
+            record(k, out.result, &mut st, &mut table);
+        }
+    }
+    st.time_sub1 = t.elapsed();
+    st.time_total = t_total.elapsed();
+    Ok(SearchResult {
+        table: table.entries,
+        fates: fate,
+        stats: st,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sub1::CandidateSet;
+    use crate::synth::planar_candidate_set;
+    use std::sync::OnceLock;
+
+    fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(f)
+    }
+
+    /// 200 random planar candidates, 3 poses x 2 accelerations x 5 forces.
+    fn set200() -> &'static CandidateSet {
+        static SET: OnceLock<CandidateSet> = OnceLock::new();
+        SET.get_or_init(|| planar_candidate_set(2024, 200, 3, 2, 5))
+    }
+
+    fn opts(top_k: usize) -> SearchOptions {
+        SearchOptions {
+            top_k,
+            ..SearchOptions::default()
+        }
+    }
+
+    #[test]
+    fn bnb_equals_exhaustive_top1_and_top5() {
+        let set = set200();
+        for k in [1, 5] {
+            let ex = in_pool(2, || {
+                exhaustive(
+                    set,
+                    &SearchOptions {
+                        early_exit: false,
+                        ..opts(k)
+                    },
+                )
+            })
+            .unwrap();
+            let ex_ee = exhaustive(set, &opts(k)).unwrap();
+            let bb = in_pool(2, || branch_and_bound(set, &opts(k))).unwrap();
+            let bb0 = in_pool(2, || {
+                branch_and_bound(
+                    set,
+                    &SearchOptions {
+                        tol_rel: 0.0,
+                        tol_abs: 0.0,
+                        ..opts(k)
+                    },
+                )
+            })
+            .unwrap();
+            let bb_noee = in_pool(2, || {
+                branch_and_bound(
+                    set,
+                    &SearchOptions {
+                        early_exit: false,
+                        ..opts(k)
+                    },
+                )
+            })
+            .unwrap();
+            assert_eq!(ex.table.len(), k);
+            assert_eq!(ex.table, ex_ee.table, "exhaustive with early exit, K = {k}");
+            assert_eq!(ex.table, bb.table, "branch and bound, K = {k}");
+            assert_eq!(ex.table, bb0.table, "branch and bound, tol 0, K = {k}");
+            assert_eq!(
+                ex.table, bb_noee.table,
+                "branch and bound w/o early exit, K = {k}"
+            );
+            // The full exhaustive table is sorted by (rho, index).
+            for w in ex.table.windows(2) {
+                assert!(
+                    w[0].rho < w[1].rho
+                        || (w[0].rho == w[1].rho && w[0].candidate < w[1].candidate)
+                );
+            }
+            // Every feasible candidate's rho is >= the K-th best (independent
+            // check of the table from the exhaustive fates).
+            let st = &bb.stats;
+            assert_eq!(
+                st.evaluated
+                    + st.pruned_probe_bound
+                    + st.pruned_probe_infeasible
+                    + st.pruned_sub1_infeasible
+                    + st.pruned_early_exit,
+                set.candidates.len()
+            );
+            assert!(bb.fates.iter().all(|f| *f != Fate::Live));
+            assert!(
+                st.sub2_total() < ex.stats.sub2_total(),
+                "{} vs {}",
+                st.sub2_total(),
+                ex.stats.sub2_total()
+            );
+            let feasible = ex.fates.iter().filter(|f| **f == Fate::Evaluated).count();
+            assert!((20..200).contains(&feasible), "feasible {feasible}");
+            eprintln!(
+                "K={k}: exhaustive {} solves, early-exit exhaustive {}, B&B {} (first {}, probe {} in {} sweeps, sub1 {}), feasible {feasible}, B&B evaluated {}, pruned: probe-inf {}, probe-bound {}, sub1-inf {}, early-exit {}",
+                ex.stats.sub2_total(), ex_ee.stats.sub2_total(), st.sub2_total(), st.sub2_first, st.sub2_probe, st.probe_sweeps, st.sub2_sub1,
+                st.evaluated, st.pruned_probe_infeasible, st.pruned_probe_bound, st.pruned_sub1_infeasible, st.pruned_early_exit
+            );
+        }
+    }
+
+    #[test]
+    fn results_do_not_depend_on_thread_count() {
+        let set = set200();
+        for k in [1, 3] {
+            let a = in_pool(1, || branch_and_bound(set, &opts(k))).unwrap();
+            let b = in_pool(2, || branch_and_bound(set, &opts(k))).unwrap();
+            let c = in_pool(3, || branch_and_bound(set, &opts(k))).unwrap();
+            assert_eq!(a.table, b.table);
+            assert_eq!(a.table, c.table);
+            assert_eq!(a.fates, b.fates);
+            assert_eq!(a.fates, c.fates);
+            assert_eq!(a.stats.counters(), b.stats.counters());
+            assert_eq!(a.stats.counters(), c.stats.counters());
+            let e1 = in_pool(1, || {
+                exhaustive(
+                    set,
+                    &SearchOptions {
+                        early_exit: false,
+                        ..opts(k)
+                    },
+                )
+            })
+            .unwrap();
+            let e2 = in_pool(2, || {
+                exhaustive(
+                    set,
+                    &SearchOptions {
+                        early_exit: false,
+                        ..opts(k)
+                    },
+                )
+            })
+            .unwrap();
+            assert_eq!(e1.table, e2.table);
+            assert_eq!(e1.fates, e2.fates);
+            assert_eq!(e1.stats.counters(), e2.stats.counters());
+        }
+    }
+
+    #[test]
+    fn exact_ties_go_to_the_lower_index() {
+        // Copies of the best candidate at a lower and a higher index: all
+        // three have bit-identical rho; the lowest index must win and the
+        // top-3 must hold all copies in index order.
+        let base = planar_candidate_set(77, 40, 2, 2, 3);
+        let best = exhaustive(&base, &opts(1)).unwrap().table[0];
+        let mut set = base.clone();
+        let c = base.candidates[best.candidate].clone();
+        set.candidates.insert(3, c.clone());
+        set.candidates.push(c);
+        let orig = best.candidate + usize::from(best.candidate >= 3);
+        let last = set.candidates.len() - 1;
+        for tol in [0.0, 1e-9] {
+            let o = |k| SearchOptions {
+                top_k: k,
+                tol_rel: tol,
+                tol_abs: 0.0,
+                early_exit: true,
+            };
+            let r1 = branch_and_bound(&set, &o(1)).unwrap();
+            assert_eq!(r1.table[0].candidate, 3.min(orig));
+            assert_eq!(r1.table[0].rho.to_bits(), best.rho.to_bits());
+            let r3 = branch_and_bound(&set, &o(3)).unwrap();
+            let idx: Vec<usize> = r3.table.iter().map(|r| r.candidate).collect();
+            let mut want = vec![3, orig, last];
+            want.sort_unstable();
+            assert_eq!(idx, want);
+            assert!(r3
+                .table
+                .iter()
+                .all(|r| r.rho.to_bits() == best.rho.to_bits()));
+            assert_eq!(
+                r3.table,
+                exhaustive(
+                    &set,
+                    &SearchOptions {
+                        early_exit: false,
+                        ..o(3)
+                    }
+                )
+                .unwrap()
+                .table
+            );
+        }
+    }
+
+    #[test]
+    fn infeasible_everything_gives_an_empty_table() {
+        // All contacts push downwards: no upward load can be held.
+        let mut set = planar_candidate_set(9, 10, 2, 2, 3);
+        for c in &mut set.candidates {
+            for p in &mut c.poses {
+                for n in &mut p.inst.normals {
+                    *n = crate::math::DVec::from_vec(vec![0.0, -1.0]);
+                }
+            }
+        }
+        let ex = exhaustive(
+            &set,
+            &SearchOptions {
+                early_exit: false,
+                ..opts(2)
+            },
+        )
+        .unwrap();
+        let bb = branch_and_bound(&set, &opts(2)).unwrap();
+        assert!(ex.table.is_empty() && bb.table.is_empty());
+        assert!(bb.fates.iter().all(|f| *f == Fate::Sub1Infeasible));
+        let empty = CandidateSet {
+            vertices: set.vertices.clone(),
+            candidates: vec![],
+        };
+        let r = branch_and_bound(&empty, &opts(1)).unwrap();
+        assert!(r.table.is_empty() && r.best().is_none());
+        assert!(matches!(
+            branch_and_bound(&set, &opts(0)),
+            Err(Error::InvalidOptions(_))
+        ));
+    }
+}
