@@ -2,6 +2,9 @@
 //! end-to-end tests can call them.
 
 pub mod inspect;
+pub mod render;
+pub mod run;
+pub mod table;
 
 pub use inspect::{inspect, InspectReport};
 
@@ -23,6 +26,63 @@ pub struct Cli {
 pub enum Command {
     /// Print a hand's joints, fingertip positions and Jacobians, M_r and g_r.
     Inspect(InspectArgs),
+    /// Solve a task: candidates, branch and bound, grasp table (table.json, table.csv).
+    Solve(SolveArgs),
+    /// Generate and prune the candidates of a task without solving; counts per reason, pruned.csv.
+    Check(CheckArgs),
+    /// Draw a grasp of a table (planar: SVG).
+    Render(RenderArgs),
+}
+
+/// Arguments of `solve`.
+#[derive(Debug, clap::Args)]
+pub struct SolveArgs {
+    /// Task file (TOML, docs/tasks.md).
+    pub task: PathBuf,
+    /// Size of the grasp table (default: the task's search.top_k).
+    #[arg(long)]
+    pub top: Option<usize>,
+    /// Output directory (default out/<task name>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Worker threads (default: the task's search.threads; 0 = all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Evaluate every candidate (with early exit against the K-th best unless --no-early-exit).
+    #[arg(long)]
+    pub exhaustive: bool,
+    /// Evaluate every Subproblem 1 to the end (reference for benchmarks).
+    #[arg(long)]
+    pub no_early_exit: bool,
+    /// No progress line.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Arguments of `check`.
+#[derive(Debug, clap::Args)]
+pub struct CheckArgs {
+    /// Task file.
+    pub task: PathBuf,
+    /// Output directory for pruned.csv (default out/<task name>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Worker threads (0 = all).
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+/// Arguments of `render`.
+#[derive(Debug, clap::Args)]
+pub struct RenderArgs {
+    /// A table.json written by `solve`.
+    pub table: PathBuf,
+    /// Rank of the grasp to draw.
+    #[arg(long, default_value_t = 1)]
+    pub rank: usize,
+    /// Write an SVG picture (planar tables).
+    #[arg(long)]
+    pub svg: PathBuf,
 }
 
 /// Arguments of `inspect`.
@@ -90,6 +150,38 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Inspect(a) => {
             let out = run_inspect(&a)?;
             print!("{out}");
+        }
+        Command::Solve(a) => {
+            let args = run::RunArgs {
+                task: a.task,
+                top: a.top,
+                threads: a.threads,
+                exhaustive: a.exhaustive,
+                no_early_exit: a.no_early_exit,
+                out: a.out,
+                progress: !a.quiet,
+            };
+            let (t, dir) = run::run_solve(&args)?;
+            print!("{}", run::summary(&t));
+            println!("wrote {}/table.json and table.csv", dir.display());
+        }
+        Command::Check(a) => {
+            let args = run::RunArgs {
+                task: a.task,
+                threads: a.threads,
+                out: a.out,
+                progress: true,
+                ..Default::default()
+            };
+            let (report, path) = run::run_check(&args)?;
+            print!("{report}");
+            println!("wrote {}", path.display());
+        }
+        Command::Render(a) => {
+            let t = render::read_table(&a.table)?;
+            let svg = render::render_svg(&t, a.rank)?;
+            table::write_atomic(&a.svg, svg.as_bytes())?;
+            println!("wrote {}", a.svg.display());
         }
     }
     Ok(())

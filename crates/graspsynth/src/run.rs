@@ -1,0 +1,257 @@
+//! `solve` and `check`.
+
+use crate::table::{planar_table, table_csv, write_atomic, TableFile};
+use anyhow::{bail, Context, Result};
+use search::candidate::PruneReason;
+use search::setup::{planar_setup, PlanarSetup};
+use search::solve::{run_planar, Progress, RunOptions, RunOutput};
+use search::task::{Method, Task, TaskMode};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::Ordering;
+use std::time::Instant;
+
+/// Options of `solve` / `check` from the command line.
+#[derive(Debug, Clone, Default)]
+pub struct RunArgs {
+    /// Task file.
+    pub task: PathBuf,
+    /// Override of `search.top_k`.
+    pub top: Option<usize>,
+    /// Override of `search.threads`.
+    pub threads: Option<usize>,
+    /// Force the exhaustive method.
+    pub exhaustive: bool,
+    /// Disable early exit (exhaustive: evaluate every Subproblem 1 to the end).
+    pub no_early_exit: bool,
+    /// Output directory (default `out/<task name>`).
+    pub out: Option<PathBuf>,
+    /// Show a progress line on stderr.
+    pub progress: bool,
+}
+
+/// Load the planar setup of a task.
+pub fn load_setup(task: &Path) -> Result<PlanarSetup> {
+    let t = Task::from_file(task)?;
+    if t.file.mode != TaskMode::Planar {
+        bail!(
+            "{}: spatial tasks are not supported by this version yet (mode = \"spatial\")",
+            task.display()
+        );
+    }
+    Ok(planar_setup(&t)?)
+}
+
+fn with_progress<T>(show: bool, progress: &Progress, f: impl FnOnce() -> T) -> T {
+    if !show {
+        return f();
+    }
+    let bar = indicatif::ProgressBar::new_spinner();
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+    );
+    let done = std::sync::atomic::AtomicBool::new(false);
+    std::thread::scope(|sc| {
+        sc.spawn(|| {
+            while !done.load(Ordering::Relaxed) {
+                let phase = match progress.phase.load(Ordering::Relaxed) {
+                    0 => "generating candidates",
+                    1 => "kinematic test",
+                    2 => "branch and bound",
+                    3 => "table",
+                    _ => "done",
+                };
+                bar.set_message(format!(
+                    "{phase}: {} candidate-pose data loads",
+                    progress.pose_loads.load(Ordering::Relaxed)
+                ));
+                bar.tick();
+                std::thread::sleep(std::time::Duration::from_millis(100));
+            }
+            bar.finish_and_clear();
+        });
+        let r = f();
+        done.store(true, Ordering::Relaxed);
+        r
+    })
+}
+
+/// Run `solve`: returns the table and where it was written.
+pub fn run_solve(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
+    let t0 = Instant::now();
+    let s = load_setup(&a.task)?;
+    let sp = &s.task.file.search;
+    let method = if a.exhaustive {
+        Method::Exhaustive
+    } else {
+        sp.method
+    };
+    let opts = RunOptions {
+        method,
+        top_k: a.top.unwrap_or(sp.top_k),
+        threads: a.threads.unwrap_or(sp.threads),
+        record_pruned: false,
+        early_exit: !a.no_early_exit,
+    };
+    anyhow::ensure!(opts.top_k >= 1, "--top must be >= 1");
+    let progress = Progress::default();
+    let out: RunOutput = with_progress(a.progress, &progress, || run_planar(&s, &opts, &progress))?;
+    let mname = match method {
+        Method::BranchAndBound => "branch_and_bound",
+        Method::Exhaustive => "exhaustive",
+    };
+    let table = planar_table(&s, &out, mname, opts.top_k, t0.elapsed().as_secs_f64());
+    let dir = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(&s.task.name));
+    write_atomic(
+        &dir.join("table.json"),
+        (serde_json::to_string_pretty(&table)? + "\n").as_bytes(),
+    )?;
+    write_atomic(&dir.join("table.csv"), table_csv(&table).as_bytes())?;
+    Ok((table, dir))
+}
+
+/// Human summary of a table.
+pub fn summary(t: &TableFile) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "task '{}' ({}), method {}",
+        t.task_name, t.mode, t.method
+    );
+    let _ = writeln!(
+        s,
+        "candidates: {} considered, {} kept by the geometric checks, {} searched",
+        t.counts["considered"], t.counts["kept_geometric"], t.counts["searched"]
+    );
+    let pr: Vec<String> = t
+        .pruned
+        .iter()
+        .filter(|(_, v)| **v > 0)
+        .map(|(k, v)| format!("{k} {v}"))
+        .collect();
+    let _ = writeln!(s, "pruned: {}", pr.join(", "));
+    if let Some(n) = t.search.get("sub2_total") {
+        let _ = writeln!(
+            s,
+            "Subproblem 2 solves: {n} (first {}, probe {}, Subproblem 1 {}), {} probe sweeps",
+            t.search["sub2_first"],
+            t.search["sub2_probe"],
+            t.search["sub2_sub1"],
+            t.search["probe_sweeps"]
+        );
+    }
+    let ts = &t.timings_s;
+    let _ = writeln!(
+        s,
+        "wall time: {:.3} s (generate {:.3}, kinematic {:.3}, search {:.3}, table {:.3})",
+        ts["total"], ts["generate"], ts["kinematic"], ts["search"], ts["table"]
+    );
+    for g in &t.grasps {
+        let _ = writeln!(
+            s,
+            "#{:<3} rho = {:.6} N m  base ({:.3}, {:.3})  tips {:?}  contacts/finger {:?}{}  binding pose {} acc {} force {}",
+            g.rank,
+            g.rho,
+            g.base[0],
+            g.base[1],
+            g.tips,
+            g.contacts_per_finger,
+            if g.enveloping { " (enveloping)" } else { "" },
+            g.binding.pose,
+            g.binding.acc,
+            g.binding.force
+        );
+    }
+    s
+}
+
+/// Run `check`: counts per reason per pose and pruned.csv. Returns the
+/// printed report and the path of pruned.csv.
+pub fn run_check(a: &RunArgs) -> Result<(String, PathBuf)> {
+    let s = load_setup(&a.task)?;
+    let opts = RunOptions {
+        method: Method::BranchAndBound,
+        top_k: 0,
+        threads: a.threads.unwrap_or(s.task.file.search.threads),
+        record_pruned: true,
+        early_exit: true,
+    };
+    let progress = Progress::default();
+    let out = with_progress(a.progress, &progress, || run_planar(&s, &opts, &progress))?;
+    use std::fmt::Write;
+    let mut r = String::new();
+    let _ = writeln!(
+        r,
+        "task '{}': {} base poses, {} candidates considered (base x tip assignment x IK branch), {} pass every check",
+        s.task.name,
+        out.gen.bases,
+        out.gen.considered,
+        out.searched.len()
+    );
+    let _ = write!(r, "{:<10}", "pose");
+    for reason in PruneReason::ALL.iter().take(7) {
+        let _ = write!(r, " {:>24}", reason.name());
+    }
+    let _ = writeln!(r);
+    for (i, row) in out.gen.pruned.iter().enumerate() {
+        let _ = write!(
+            r,
+            "{:<10}",
+            if i == 0 {
+                "0 (B_r)".to_string()
+            } else {
+                i.to_string()
+            }
+        );
+        for v in row.iter().take(7) {
+            let _ = write!(r, " {v:>24}");
+        }
+        let _ = writeln!(r);
+    }
+    let _ = write!(r, "{:<10}", "total");
+    for reason in PruneReason::ALL.iter().take(7) {
+        let _ = write!(r, " {:>24}", out.gen.total(*reason));
+    }
+    let _ = writeln!(r);
+    let mut csv =
+        String::from("base_index,base_x,base_y,base_theta,tips,branches,reason,pose,detail\n");
+    let mut recs = out.pruned.clone();
+    recs.sort_by(|a, b| {
+        (a.base_index, &a.tips, &a.branches).cmp(&(b.base_index, &b.tips, &b.branches))
+    });
+    for p in &recs {
+        let b = s.problem.bases[p.base_index];
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{},\"{}\"",
+            p.base_index,
+            b[0],
+            b[1],
+            b[2],
+            p.tips
+                .iter()
+                .map(|t| t.to_string())
+                .collect::<Vec<_>>()
+                .join(" "),
+            p.branches
+                .iter()
+                .map(|t| t.to_string())
+                .collect::<Vec<_>>()
+                .join(" "),
+            p.reason.name(),
+            p.pose,
+            p.detail.replace('"', "'")
+        );
+    }
+    let dir = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(&s.task.name));
+    let path = dir.join("pruned.csv");
+    write_atomic(&path, csv.as_bytes()).context("pruned.csv")?;
+    Ok((r, path))
+}

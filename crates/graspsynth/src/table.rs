@@ -1,0 +1,315 @@
+//! The grasp table files: `table.json` (format `graspsynth.table/1`, see
+//! docs/table.md) and `table.csv`, written atomically.
+
+use anyhow::{Context, Result};
+use search::candidate::{ContactKind, PruneReason};
+use search::setup::PlanarSetup;
+use search::solve::RunOutput;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::Path;
+
+/// Format tag of table.json.
+pub const TABLE_FORMAT: &str = "graspsynth.table/1";
+
+/// A contact in the table.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct ContactOut {
+    /// Finger name.
+    pub finger: String,
+    /// Link name.
+    pub link: String,
+    /// `tip`, `vertex` or `surface`.
+    pub kind: String,
+    /// Contact candidate index (tip) or outline vertex index (vertex).
+    pub index: Option<usize>,
+    /// Contact point in W (m).
+    pub p_w: [f64; 3],
+    /// Unit normal into the object, W.
+    pub n_w: [f64; 3],
+    /// Contact point on the object, object frame (m).
+    pub p_o: [f64; 3],
+    /// Contact point on the link, link frame (m).
+    pub p_l: [f64; 3],
+}
+
+/// The grasp at one pose.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct PoseOut {
+    /// Pose index in S_B (0 = B_r).
+    pub pose: usize,
+    /// Object pose in W: planar [x, y, theta].
+    pub object: Vec<f64>,
+    /// Joint coordinates (rad / m), in the order of `joints`.
+    pub q: Vec<f64>,
+    /// Contacts.
+    pub contacts: Vec<ContactOut>,
+}
+
+/// The binding vertex of a grasp.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct BindingOut {
+    /// Pose index.
+    pub pose: usize,
+    /// Acceleration vertex index.
+    pub acc: usize,
+    /// Force vertex index.
+    pub force: usize,
+    /// The acceleration vertex r_dd (m/s^2, rad/s^2).
+    pub r_dd: Vec<f64>,
+    /// The force vertex w_d (N, N m).
+    pub w_d: Vec<f64>,
+}
+
+/// One grasp of the table.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct GraspOut {
+    /// Rank, 1 = best.
+    pub rank: usize,
+    /// Worst-case peak joint torque (N m).
+    pub rho: f64,
+    /// Base pose index and pose in W (planar [x, y, theta]).
+    pub base_index: usize,
+    /// Palm pose in W.
+    pub base: Vec<f64>,
+    /// Tip contact candidate per finger.
+    pub tips: Vec<usize>,
+    /// IK branch per finger.
+    pub branches: Vec<u8>,
+    /// Contacts per finger at B_r.
+    pub contacts_per_finger: Vec<usize>,
+    /// Some finger has more than one contact.
+    pub enveloping: bool,
+    /// Binding vertex.
+    pub binding: BindingOut,
+    /// Largest |tau_k| per joint over all poses and vertices (N m).
+    pub worst_torque: Vec<f64>,
+    /// The grasp at every pose.
+    pub poses: Vec<PoseOut>,
+}
+
+/// table.json.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct TableFile {
+    /// `graspsynth.table/1`.
+    pub format: String,
+    /// Task file path.
+    pub task: String,
+    /// Task name.
+    pub task_name: String,
+    /// `planar` or `spatial`.
+    pub mode: String,
+    /// Method used.
+    pub method: String,
+    /// K.
+    pub top_k: usize,
+    /// Coordinate names.
+    pub joints: Vec<String>,
+    /// Finger names.
+    pub fingers: Vec<String>,
+    /// Counts: candidates considered, kept by the geometric checks, searched.
+    pub counts: BTreeMap<String, u64>,
+    /// Pruned per reason (all poses).
+    pub pruned: BTreeMap<String, u64>,
+    /// Search counters (Subproblem 2 solves by phase, prunes).
+    pub search: BTreeMap<String, u64>,
+    /// Wall times per phase (s). Not deterministic.
+    pub timings_s: BTreeMap<String, f64>,
+    /// The grasps, best first.
+    pub grasps: Vec<GraspOut>,
+}
+
+fn a3(v: &model::math::Vec3) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+/// Build the table of a planar run.
+pub fn planar_table(
+    s: &PlanarSetup,
+    out: &RunOutput,
+    method: &str,
+    top_k: usize,
+    total: f64,
+) -> TableFile {
+    let hand = &s.hand;
+    let mut counts = BTreeMap::new();
+    counts.insert("bases".into(), out.gen.bases as u64);
+    counts.insert("considered".into(), out.gen.considered);
+    counts.insert("kept_geometric".into(), out.candidates.len() as u64);
+    counts.insert("searched".into(), out.searched.len() as u64);
+    let mut pruned = BTreeMap::new();
+    for r in PruneReason::ALL {
+        pruned.insert(r.name().to_string(), out.gen.total(r));
+    }
+    let mut search = BTreeMap::new();
+    if let Some(st) = &out.search {
+        for (k, v) in [
+            ("sub2_first", st.sub2_first),
+            ("sub2_probe", st.sub2_probe),
+            ("sub2_sub1", st.sub2_sub1),
+            ("sub2_total", st.sub2_total()),
+            ("probe_sweeps", st.probe_sweeps),
+            ("probes_skipped", st.probes_skipped),
+            ("evaluated", st.evaluated),
+            ("pruned_probe_infeasible", st.pruned_probe_infeasible),
+            ("pruned_probe_bound", st.pruned_probe_bound),
+            ("pruned_sub1_infeasible", st.pruned_sub1_infeasible),
+            ("pruned_early_exit", st.pruned_early_exit),
+        ] {
+            search.insert(k.to_string(), v as u64);
+        }
+    }
+    let t = &out.timings;
+    let mut timings = BTreeMap::new();
+    timings.insert("generate".into(), t.generate.as_secs_f64());
+    timings.insert("kinematic".into(), t.kinematic.as_secs_f64());
+    timings.insert("search".into(), t.search.as_secs_f64());
+    timings.insert("table".into(), t.table.as_secs_f64());
+    timings.insert("total".into(), total);
+    let grasps = out
+        .table
+        .iter()
+        .map(|row| {
+            let c = &out.candidates[row.candidate];
+            let cpf = c.contacts_per_finger(hand.fingers.len());
+            let (_, _, yaw) = c.X_WP.rotation.euler_angles();
+            GraspOut {
+                rank: row.rank,
+                rho: row.rho,
+                base_index: c.base_index,
+                base: vec![c.X_WP.translation.x, c.X_WP.translation.y, yaw],
+                tips: c.tips.clone(),
+                branches: c.branches.clone(),
+                enveloping: cpf.iter().any(|&n| n > 1),
+                contacts_per_finger: cpf,
+                binding: BindingOut {
+                    pose: row.binding.pose,
+                    acc: row.binding.acc,
+                    force: row.binding.force,
+                    r_dd: out.vertices.acc[row.binding.pose][row.binding.acc]
+                        .iter()
+                        .copied()
+                        .collect(),
+                    w_d: out.vertices.force[row.binding.pose][row.binding.force]
+                        .iter()
+                        .copied()
+                        .collect(),
+                },
+                worst_torque: row.worst_torque.clone(),
+                poses: c
+                    .poses
+                    .iter()
+                    .enumerate()
+                    .map(|(i, p)| {
+                        let (_, _, th) = p.X_WO.rotation.euler_angles();
+                        PoseOut {
+                            pose: i,
+                            object: vec![p.X_WO.translation.x, p.X_WO.translation.y, th],
+                            q: p.q.clone(),
+                            contacts: p
+                                .contacts
+                                .iter()
+                                .map(|k| {
+                                    let (kind, index) = match k.kind {
+                                        ContactKind::Tip { point } => ("tip", Some(point)),
+                                        ContactKind::Vertex { vertex } => ("vertex", Some(vertex)),
+                                        ContactKind::Surface => ("surface", None),
+                                    };
+                                    ContactOut {
+                                        finger: hand.fingers[k.finger].name.clone(),
+                                        link: hand.links[k.link].name.clone(),
+                                        kind: kind.into(),
+                                        index,
+                                        p_w: a3(&k.p_W),
+                                        n_w: a3(&k.n_W),
+                                        p_o: a3(&k.p_O),
+                                        p_l: a3(&k.p_L),
+                                    }
+                                })
+                                .collect(),
+                        }
+                    })
+                    .collect(),
+            }
+        })
+        .collect();
+    TableFile {
+        format: TABLE_FORMAT.into(),
+        task: s.task.path.display().to_string(),
+        task_name: s.task.name.clone(),
+        mode: "planar".into(),
+        method: method.into(),
+        top_k,
+        joints: hand.q_names.clone(),
+        fingers: hand.fingers.iter().map(|f| f.name.clone()).collect(),
+        counts,
+        pruned,
+        search,
+        timings_s: timings,
+        grasps,
+    }
+}
+
+/// The flat CSV of a table (one row per grasp; joint angles at B_r).
+pub fn table_csv(t: &TableFile) -> String {
+    let mut s = String::from("rank,rho_Nm,base_index,base_x,base_y,base_theta,enveloping");
+    for f in &t.fingers {
+        s += &format!(",tip_{f},branch_{f},contacts_{f}");
+    }
+    s += ",binding_pose,binding_acc,binding_force";
+    for j in &t.joints {
+        s += &format!(",q_{j}");
+    }
+    for j in &t.joints {
+        s += &format!(",worst_tau_{j}");
+    }
+    s += "\n";
+    for g in &t.grasps {
+        s += &format!(
+            "{},{:.9},{},{},{},{},{}",
+            g.rank, g.rho, g.base_index, g.base[0], g.base[1], g.base[2], g.enveloping
+        );
+        for f in 0..t.fingers.len() {
+            s += &format!(
+                ",{},{},{}",
+                g.tips[f], g.branches[f], g.contacts_per_finger[f]
+            );
+        }
+        s += &format!(",{},{},{}", g.binding.pose, g.binding.acc, g.binding.force);
+        for q in &g.poses[0].q {
+            s += &format!(",{q:.9}");
+        }
+        for w in &g.worst_torque {
+            s += &format!(",{w:.9}");
+        }
+        s += "\n";
+    }
+    s
+}
+
+/// Write `bytes` to `path` atomically (temporary file in the same directory, then rename).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let tmp = dir.join(format!(
+        ".{}.{}.tmp",
+        path.file_name()
+            .map(|f| f.to_string_lossy())
+            .unwrap_or_default(),
+        std::process::id()
+    ));
+    {
+        let mut f = std::fs::File::create(&tmp)
+            .with_context(|| format!("cannot write {}", tmp.display()))?;
+        f.write_all(bytes)
+            .with_context(|| format!("cannot write {}", tmp.display()))?;
+        f.sync_all().ok();
+    }
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))?;
+    Ok(())
+}

@@ -1,0 +1,512 @@
+//! Planar candidate generation (SPEC §4-§5): base grid x tip assignment x
+//! IK branch, checked at every object pose with the R1 link rules.
+//!
+//! Check order, which decides the "first failing reason" of a pruned
+//! candidate: poses in task order (B_r first); within a pose, palm/object,
+//! then finger by finger unreachable, joint limit, finger/object, contact set
+//! changed (vs. B_r), then finger/finger.
+
+use crate::candidate::{
+    Candidate, ContactKind, GenStats, GraspContact, PoseGrasp, PruneReason, PruneRecord,
+};
+use geometry::planar::{
+    classify_link, polygon_intersects_rect, segments_cross, LinkClass, LinkRole, PlanarRules, V2,
+};
+use geometry::{PlanarCandidate, PlanarOutline};
+use model::ik::{IkOutcome, Planar2R};
+use model::math::{Iso3, Rot3, Vec3};
+use model::{forward_kinematics, GeometryDesc, Hand, HandData};
+use rayon::prelude::*;
+
+/// A planar pose (x, y, theta) in W (m, m, rad).
+pub type Pose2 = [f64; 3];
+
+/// The 3D isometry of a planar pose.
+pub fn iso_of(p: &Pose2) -> Iso3 {
+    Iso3::from_parts(
+        nalgebra::Translation3::new(p[0], p[1], 0.0),
+        Rot3::from_axis_angle(&Vec3::z_axis(), p[2]),
+    )
+}
+
+/// Everything the planar generator needs.
+#[allow(non_snake_case)]
+#[derive(Debug, Clone)]
+pub struct PlanarProblem {
+    /// Object outline in the object frame (CCW).
+    pub outline: PlanarOutline,
+    /// Contact candidates on the outline (object frame, inward normals).
+    pub points: Vec<PlanarCandidate>,
+    /// Centre used for vertex-contact normals (object frame): the centroid.
+    pub centre_O: V2,
+    /// Candidate palm poses in W.
+    pub bases: Vec<Pose2>,
+    /// Object poses in W, S_B in order.
+    pub poses: Vec<Pose2>,
+    /// R1 rules.
+    pub rules: PlanarRules,
+    /// Tips may not share a candidate point.
+    pub tips_distinct: bool,
+}
+
+/// Why a hand cannot be used by the planar generator.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("{0}")]
+pub struct PlanarHandError(pub String);
+
+/// Per-hand data the generator precomputes.
+struct HandGeo {
+    ik: Vec<Planar2R>,
+    /// Per link, collision segments in the link frame.
+    segs: Vec<Vec<(Vec3, Vec3)>>,
+    /// Palm-group rectangles: (link, centre in link frame, angle in link frame, half extents).
+    rects: Vec<(usize, Vec3, f64, V2)>,
+}
+
+fn hand_geo(hand: &Hand) -> Result<HandGeo, PlanarHandError> {
+    if !hand.is_planar() {
+        return Err(PlanarHandError(format!(
+            "hand '{}' is not planar (every moving joint axis must be parallel to the palm z axis)",
+            hand.name
+        )));
+    }
+    let ik = (0..hand.fingers.len())
+        .map(|f| Planar2R::new(hand, f).map_err(|e| PlanarHandError(e.0)))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut segs = vec![Vec::new(); hand.links.len()];
+    let mut rects = Vec::new();
+    for (i, l) in hand.links.iter().enumerate() {
+        for c in &l.collisions {
+            match &c.geometry {
+                GeometryDesc::Capsule { length, .. } | GeometryDesc::Cylinder { length, .. } => {
+                    let a = c.X_LG.transform_point(&nalgebra::Point3::new(0.0, 0.0, -length / 2.0));
+                    let b = c.X_LG.transform_point(&nalgebra::Point3::new(0.0, 0.0, length / 2.0));
+                    segs[i].push((a.coords, b.coords));
+                }
+                GeometryDesc::Box { size } if l.finger.is_none() => {
+                    let (_, _, yaw) = c.X_LG.rotation.euler_angles();
+                    rects.push((i, c.X_LG.translation.vector, yaw, V2::new(size.x / 2.0, size.y / 2.0)));
+                }
+                other => {
+                    return Err(PlanarHandError(format!(
+                        "link '{}': planar mode needs segment links (capsule or cylinder) and box palms, got {other:?}",
+                        l.name
+                    )))
+                }
+            }
+        }
+    }
+    Ok(HandGeo { ik, segs, rects })
+}
+
+/// One finger's option (tip point x branch) over the poses.
+struct FingerOption {
+    tip: usize,
+    branch: u8,
+    /// First failure: (pose, order within pose, reason, detail).
+    fail: Option<(usize, u8, PruneReason, String)>,
+    /// Finger coordinates per pose (until the failing pose, exclusive).
+    q: Vec<[f64; 2]>,
+    /// Vertex contacts per pose: (link, vertex, normal in W).
+    vertex: Vec<Vec<(usize, usize, V2)>>,
+    /// Link segments in W per pose (up to and including the failing pose when
+    /// the failure is not IK).
+    segs: Vec<Vec<(V2, V2)>>,
+}
+
+fn v2(v: &Vec3) -> V2 {
+    V2::new(v.x, v.y)
+}
+
+/// Output of [`generate`].
+#[derive(Debug, Clone, Default)]
+pub struct Generated {
+    /// Surviving candidates, in deterministic order (base, then tips, then branches).
+    pub candidates: Vec<Candidate>,
+    /// Counts.
+    pub stats: GenStats,
+    /// Every pruned candidate (only when asked for).
+    pub pruned: Vec<PruneRecord>,
+}
+
+/// Generate the planar candidates of `p` for `hand` (SPEC §4-§5). Bases are
+/// processed in parallel (rayon); the result does not depend on the thread
+/// count. `record_pruned` keeps a record of every pruned candidate.
+pub fn generate(
+    hand: &Hand,
+    p: &PlanarProblem,
+    record_pruned: bool,
+) -> Result<Generated, PlanarHandError> {
+    let geo = hand_geo(hand)?;
+    if hand.fingers.is_empty() {
+        return Err(PlanarHandError("hand has no fingers".into()));
+    }
+    let per_base: Vec<Generated> = p
+        .bases
+        .par_iter()
+        .enumerate()
+        .map_init(
+            || HandData::new(hand),
+            |data, (bi, base)| generate_base(hand, &geo, p, bi, base, data, record_pruned),
+        )
+        .collect();
+    let mut out = Generated::default();
+    out.stats.pruned = vec![[0; 8]; p.poses.len()];
+    for g in per_base {
+        out.stats.merge(&g.stats);
+        out.candidates.extend(g.candidates);
+        out.pruned.extend(g.pruned);
+    }
+    Ok(out)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn generate_base(
+    hand: &Hand,
+    geo: &HandGeo,
+    p: &PlanarProblem,
+    bi: usize,
+    base: &Pose2,
+    data: &mut HandData,
+    record: bool,
+) -> Generated {
+    let x_wp = iso_of(base);
+    let x_pw = x_wp.inverse();
+    let np = p.poses.len();
+    let x_wo: Vec<Iso3> = p.poses.iter().map(iso_of).collect();
+    // Object geometry in W per pose.
+    let verts: Vec<Vec<V2>> = x_wo
+        .iter()
+        .map(|x| {
+            p.outline
+                .vertices
+                .iter()
+                .map(|v| {
+                    v2(&x
+                        .transform_point(&nalgebra::Point3::new(v.x, v.y, 0.0))
+                        .coords)
+                })
+                .collect()
+        })
+        .collect();
+    let centre: Vec<V2> = x_wo
+        .iter()
+        .map(|x| {
+            v2(&x
+                .transform_point(&nalgebra::Point3::new(p.centre_O.x, p.centre_O.y, 0.0))
+                .coords)
+        })
+        .collect();
+    // Palm vs object.
+    let mut palm_fail: Option<(usize, String)> = None;
+    'poses: for (i, vi) in verts.iter().enumerate() {
+        for (link, c, ang, half) in &geo.rects {
+            // Palm-group links do not move with q; use the zero-configuration FK.
+            let x = x_wp * data_link_pose_static(hand, *link);
+            let cw = x.transform_point(&(*c).into()).coords;
+            let (_, _, yaw) = x.rotation.euler_angles();
+            if polygon_intersects_rect(vi, v2(&cw), yaw + ang, *half, p.rules.touch_tol) {
+                palm_fail = Some((i, hand.links[*link].name.clone()));
+                break 'poses;
+            }
+        }
+    }
+    // Finger options.
+    let nf = hand.fingers.len();
+    let mut q = hand.q_mid();
+    let mut options: Vec<Vec<FingerOption>> = Vec::with_capacity(nf);
+    for (f, finger) in hand.fingers.iter().enumerate() {
+        let mut opts = Vec::with_capacity(p.points.len() * 2);
+        for (ci, cand) in p.points.iter().enumerate() {
+            let mut prev_sol: Option<[f64; 2]> = None;
+            for br in 0..2u8 {
+                let mut o = FingerOption {
+                    tip: ci,
+                    branch: br,
+                    fail: None,
+                    q: Vec::with_capacity(np),
+                    vertex: Vec::with_capacity(np),
+                    segs: Vec::with_capacity(np),
+                };
+                let mut duplicate = false;
+                for i in 0..np {
+                    let pw = x_wo[i]
+                        .transform_point(&nalgebra::Point3::new(cand.p_O.x, cand.p_O.y, 0.0))
+                        .coords;
+                    let nw = x_wo[i].rotation * Vec3::new(cand.n_O.x, cand.n_O.y, 0.0);
+                    let target = x_pw
+                        .transform_point(&(pw - finger.tip_radius * nw).into())
+                        .coords;
+                    let sol = match geo.ik[f].solve(&target, br as usize) {
+                        IkOutcome::Solved(s) => s,
+                        IkOutcome::Unreachable => {
+                            o.fail = Some((i, 1, PruneReason::Unreachable, finger.name.clone()));
+                            break;
+                        }
+                        IkOutcome::JointLimit(_) => {
+                            o.fail = Some((i, 2, PruneReason::JointLimit, finger.name.clone()));
+                            break;
+                        }
+                    };
+                    if i == 0 && br == 1 {
+                        if let Some(s0) = prev_sol {
+                            if (s0[0] - sol[0]).abs() < 1e-12 && (s0[1] - sol[1]).abs() < 1e-12 {
+                                duplicate = true; // both branches coincide (stretched finger)
+                                break;
+                            }
+                        }
+                    }
+                    if i == 0 && br == 0 {
+                        prev_sol = Some(sol);
+                    }
+                    let q0 = geo.ik[f].q0;
+                    q[q0] = sol[0];
+                    q[q0 + 1] = sol[1];
+                    forward_kinematics(hand, data, &q);
+                    o.q.push(sol);
+                    let mut segs = Vec::new();
+                    let mut vc = Vec::new();
+                    let mut fail = None;
+                    for &l in &finger.links {
+                        let x = x_wp * data.X_PL[l];
+                        for (a, b) in &geo.segs[l] {
+                            let (aw, bw) = (
+                                v2(&x.transform_point(&(*a).into()).coords),
+                                v2(&x.transform_point(&(*b).into()).coords),
+                            );
+                            segs.push((aw, bw));
+                            let role = if l == finger.tip_link {
+                                LinkRole::Tip
+                            } else {
+                                LinkRole::Proximal
+                            };
+                            match classify_link(aw, bw, &verts[i], centre[i], role, &p.rules) {
+                                LinkClass::Free => {}
+                                LinkClass::VertexContact { vertex, normal, .. } => {
+                                    if !vc.iter().any(|(ll, _, _)| *ll == l) {
+                                        vc.push((l, vertex, normal));
+                                    }
+                                }
+                                LinkClass::Interference { depth } => {
+                                    if fail.is_none() {
+                                        fail = Some(format!(
+                                            "{} (depth {:.2e} m)",
+                                            hand.links[l].name, depth
+                                        ));
+                                    }
+                                }
+                            }
+                        }
+                    }
+                    o.segs.push(segs);
+                    if let Some(d) = fail {
+                        o.fail = Some((i, 3, PruneReason::FingerObject, d));
+                        break;
+                    }
+                    if i > 0 {
+                        let same = vc.len() == o.vertex[0].len()
+                            && vc
+                                .iter()
+                                .zip(&o.vertex[0])
+                                .all(|(a, b)| a.0 == b.0 && a.1 == b.1);
+                        if !same {
+                            o.fail =
+                                Some((i, 4, PruneReason::ContactSetChanged, finger.name.clone()));
+                            break;
+                        }
+                    }
+                    o.vertex.push(vc);
+                }
+                if !duplicate {
+                    opts.push(o);
+                }
+            }
+        }
+        options.push(opts);
+    }
+    // Combinations (odometer over fingers).
+    let mut out = Generated::default();
+    out.stats.bases = 1;
+    out.stats.pruned = vec![[0; 8]; np];
+    if options.iter().any(|o| o.is_empty()) {
+        return out;
+    }
+    let mut idx = vec![0usize; nf];
+    loop {
+        let combo: Vec<&FingerOption> = (0..nf).map(|f| &options[f][idx[f]]).collect();
+        let distinct = !p.tips_distinct || {
+            let mut t: Vec<usize> = combo.iter().map(|o| o.tip).collect();
+            t.sort_unstable();
+            t.windows(2).all(|w| w[0] != w[1])
+        };
+        if distinct {
+            out.stats.considered += 1;
+            // First failure.
+            let mut first: Option<(usize, u8, PruneReason, String)> = palm_fail
+                .as_ref()
+                .map(|(i, n)| (*i, 0, PruneReason::PalmObject, n.clone()));
+            for o in &combo {
+                if let Some(f) = &o.fail {
+                    if first.as_ref().is_none_or(|b| (f.0, f.1) < (b.0, b.1)) {
+                        first = Some(f.clone());
+                    }
+                }
+            }
+            // Finger/finger up to the first failing pose (inclusive when the
+            // segments exist there).
+            let limit = first.as_ref().map(|f| f.0 + 1).unwrap_or(np);
+            'ff: for i in 0..limit {
+                for a in 0..nf {
+                    for b in a + 1..nf {
+                        let (Some(sa), Some(sb)) = (combo[a].segs.get(i), combo[b].segs.get(i))
+                        else {
+                            continue;
+                        };
+                        for s in sa {
+                            for t in sb {
+                                if segments_cross(s.0, s.1, t.0, t.1) {
+                                    let cand = (
+                                        i,
+                                        5u8,
+                                        PruneReason::FingerFinger,
+                                        format!(
+                                            "{} x {}",
+                                            hand.fingers[a].name, hand.fingers[b].name
+                                        ),
+                                    );
+                                    if first.as_ref().is_none_or(|b| (cand.0, cand.1) < (b.0, b.1))
+                                    {
+                                        first = Some(cand);
+                                    }
+                                    break 'ff;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            match first {
+                Some((i, _, r, detail)) => {
+                    out.stats.add(i, r, 1);
+                    if record {
+                        out.pruned.push(PruneRecord {
+                            base_index: bi,
+                            tips: combo.iter().map(|o| o.tip).collect(),
+                            branches: combo.iter().map(|o| o.branch).collect(),
+                            reason: r,
+                            pose: i,
+                            detail,
+                        });
+                    }
+                }
+                None => {
+                    out.stats.kept += 1;
+                    out.candidates
+                        .push(build_candidate(hand, p, bi, &x_wp, &x_wo, &combo, data));
+                }
+            }
+        }
+        // Advance.
+        let mut f = nf;
+        loop {
+            if f == 0 {
+                return out;
+            }
+            f -= 1;
+            idx[f] += 1;
+            if idx[f] < options[f].len() {
+                break;
+            }
+            idx[f] = 0;
+        }
+    }
+}
+
+/// Pose of a palm-group link in P (independent of q for links off the fingers).
+fn data_link_pose_static(hand: &Hand, link: usize) -> Iso3 {
+    let mut x = Iso3::identity();
+    let mut k = link;
+    while let Some(ji) = hand.links[k].joint {
+        let j = &hand.joints[ji];
+        let v = j.position(&[]);
+        let motion = match j.kind {
+            model::JointKind::Prismatic => {
+                Iso3::from_parts(nalgebra::Translation3::from(j.axis * v), Rot3::identity())
+            }
+            model::JointKind::Fixed => Iso3::identity(),
+            _ => Iso3::from_parts(
+                nalgebra::Translation3::identity(),
+                Rot3::from_scaled_axis(j.axis * v),
+            ),
+        };
+        x = j.X_PJ * motion * x;
+        k = j.parent;
+    }
+    x
+}
+
+fn build_candidate(
+    hand: &Hand,
+    p: &PlanarProblem,
+    bi: usize,
+    x_wp: &Iso3,
+    x_wo: &[Iso3],
+    combo: &[&FingerOption],
+    data: &mut HandData,
+) -> Candidate {
+    let mut poses = Vec::with_capacity(x_wo.len());
+    for (i, xo) in x_wo.iter().enumerate() {
+        let mut q = hand.q_mid();
+        for (f, o) in combo.iter().enumerate() {
+            let q0 = hand.fingers[f].q_range.start;
+            q[q0] = o.q[i][0];
+            q[q0 + 1] = o.q[i][1];
+        }
+        forward_kinematics(hand, data, &q);
+        let mut contacts = Vec::new();
+        for (f, o) in combo.iter().enumerate() {
+            let finger = &hand.fingers[f];
+            let cand = &p.points[o.tip];
+            let p_o = Vec3::new(cand.p_O.x, cand.p_O.y, 0.0);
+            let pw = xo.transform_point(&p_o.into()).coords;
+            let nw = xo.rotation * Vec3::new(cand.n_O.x, cand.n_O.y, 0.0);
+            let x_wl = x_wp * data.X_PL[finger.tip_link];
+            contacts.push(GraspContact {
+                finger: f,
+                link: finger.tip_link,
+                kind: ContactKind::Tip { point: o.tip },
+                p_L: x_wl.inverse_transform_point(&pw.into()).coords,
+                p_W: pw,
+                n_W: nw,
+                p_O: p_o,
+            });
+            for &(l, v, n) in &o.vertex[i] {
+                let vo = p.outline.vertices[v];
+                let p_o = Vec3::new(vo.x, vo.y, 0.0);
+                let pw = xo.transform_point(&p_o.into()).coords;
+                let x_wl = x_wp * data.X_PL[l];
+                contacts.push(GraspContact {
+                    finger: f,
+                    link: l,
+                    kind: ContactKind::Vertex { vertex: v },
+                    p_L: x_wl.inverse_transform_point(&pw.into()).coords,
+                    p_W: pw,
+                    n_W: Vec3::new(n.x, n.y, 0.0),
+                    p_O: p_o,
+                });
+            }
+        }
+        poses.push(PoseGrasp {
+            q,
+            contacts,
+            X_WO: *xo,
+        });
+    }
+    Candidate {
+        base_index: bi,
+        X_WP: *x_wp,
+        tips: combo.iter().map(|o| o.tip).collect(),
+        branches: combo.iter().map(|o| o.branch).collect(),
+        poses,
+    }
+}

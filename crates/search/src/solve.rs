@@ -1,0 +1,339 @@
+//! The whole pipeline of a planar task: candidates, kinematic test, branch
+//! and bound (or exhaustive), and the grasp table.
+
+use crate::bnb::{branch_and_bound, exhaustive, SearchOptions, SearchResult, SearchStats};
+use crate::candidate::{Candidate, GenStats, PruneReason, PruneRecord};
+use crate::eval::{GraspEvaluator, ObjectInertia};
+use crate::math::{DMat, DVec};
+use crate::planar_gen::{generate, PlanarHandError};
+use crate::setup::PlanarSetup;
+use crate::sub1::{Evaluator, TaskVertices, VertexIdx};
+use crate::sub2::{ConeKind, Sub2Result, Sub2Solver};
+use crate::task::Method;
+use dynamics::Mode;
+use model::math::{Mat3, Vec3};
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+/// Error of the pipeline.
+#[derive(Debug, thiserror::Error)]
+pub enum SolveError {
+    /// The hand does not fit the planar generator.
+    #[error(transparent)]
+    Hand(#[from] PlanarHandError),
+    /// A numerical failure in Subproblem 2.
+    #[error(transparent)]
+    Search(#[from] crate::Error),
+    /// Thread pool.
+    #[error("cannot start the thread pool: {0}")]
+    Pool(String),
+}
+
+/// Options of a run (the task's `[search]`, possibly overridden).
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// Method.
+    pub method: Method,
+    /// Size of the table.
+    pub top_k: usize,
+    /// Threads (0 = all).
+    pub threads: usize,
+    /// Keep a record of every pruned candidate (for `check`).
+    pub record_pruned: bool,
+    /// Early exit of Subproblem 1 (exhaustive mode: against the K-th best so far).
+    pub early_exit: bool,
+}
+
+/// Progress counters, readable from another thread while a run goes on.
+#[derive(Debug, Default)]
+pub struct Progress {
+    /// Current phase (0 generate, 1 kinematic test, 2 search, 3 table, 4 done).
+    pub phase: AtomicU64,
+    /// Subproblem 2 data assemblies so far (one per candidate and pose visited).
+    pub pose_loads: AtomicU64,
+}
+
+/// One grasp of the table.
+#[derive(Debug, Clone)]
+pub struct TableRow {
+    /// Rank (1 = best).
+    pub rank: usize,
+    /// Candidate index in the run's candidate list.
+    pub candidate: usize,
+    /// rho (N m): worst-case peak joint torque.
+    pub rho: f64,
+    /// Binding (pose, acceleration vertex, force vertex).
+    pub binding: VertexIdx,
+    /// Per joint: the largest |tau_k| over every pose and vertex pair, at the
+    /// Subproblem 2 optima (N m).
+    pub worst_torque: Vec<f64>,
+}
+
+/// Timings of a run.
+#[derive(Debug, Clone, Default)]
+pub struct Timings {
+    /// Candidate generation.
+    pub generate: Duration,
+    /// Kinematic feasibility test.
+    pub kinematic: Duration,
+    /// Branch and bound / exhaustive.
+    pub search: Duration,
+    /// Table (worst torques per joint).
+    pub table: Duration,
+}
+
+/// Everything a run produced.
+#[derive(Debug, Clone)]
+pub struct RunOutput {
+    /// Candidates surviving the geometric checks (before the kinematic test).
+    pub candidates: Vec<Candidate>,
+    /// Indices (into `candidates`) passed to the search.
+    pub searched: Vec<usize>,
+    /// Generation counts (the kinematic test adds to them).
+    pub gen: GenStats,
+    /// Pruned records (when asked for).
+    pub pruned: Vec<PruneRecord>,
+    /// The search result (indices into `searched`).
+    pub search: Option<SearchStats>,
+    /// The table.
+    pub table: Vec<TableRow>,
+    /// Vertex sets.
+    pub vertices: TaskVertices,
+    /// Timings.
+    pub timings: Timings,
+}
+
+/// Build the evaluator of a planar setup over `candidates`.
+pub fn planar_evaluator<'a>(s: &'a PlanarSetup, candidates: &'a [Candidate]) -> GraspEvaluator<'a> {
+    let np = s.problem.poses.len();
+    let vertices = TaskVertices {
+        acc: (0..np)
+            .map(|i| {
+                s.ras[i]
+                    .iter()
+                    .map(|a| DVec::from_column_slice(a))
+                    .collect()
+            })
+            .collect(),
+        force: (0..np)
+            .map(|_| {
+                s.refs
+                    .iter()
+                    .map(|r| DVec::from_column_slice(&r.w_d))
+                    .collect()
+            })
+            .collect(),
+    };
+    let gravity = s.refs.iter().map(|r| Vec3::from(r.gravity)).collect();
+    let mut inertia = Mat3::zeros();
+    inertia[(2, 2)] = s.mass.izz;
+    GraspEvaluator {
+        hand: &s.hand,
+        candidates,
+        vertices,
+        gravity,
+        object: ObjectInertia {
+            mass: s.mass.mass,
+            com_o: Vec3::new(s.mass.com.x, s.mass.com.y, 0.0),
+            inertia_o: inertia,
+        },
+        mu: s.mu,
+        mode: Mode::Planar,
+        cone: ConeKind::Exact,
+    }
+}
+
+/// Kinematic feasibility (SPEC §3): every required acceleration must be
+/// generable with no-slip contacts, G^T a in the range of J. Returns the
+/// first (pose, acceleration vertex) where it fails. Relative tolerance 1e-8
+/// on the least-squares residual (the equality tolerance of Subproblem 2).
+pub fn kinematic_failure<E: Evaluator + ?Sized>(
+    eval: &E,
+    k: usize,
+) -> crate::Result<Option<(usize, usize)>> {
+    let tv = eval.vertices();
+    for pose in 0..tv.n_poses() {
+        let pd = eval.pose_data(k, pose)?;
+        let j: &DMat = &pd.inst.j;
+        let svd = j.clone().svd(true, true);
+        let smax = svd.singular_values.max();
+        let tol = 1e-10 * smax.max(1e-300);
+        for (ai, a) in tv.acc[pose].iter().enumerate() {
+            let b = pd.inst.g.transpose() * a;
+            let x = svd
+                .solve(&b, tol)
+                .map_err(|e| crate::Error::Setup(e.to_string()))?;
+            let r = (j * x - &b).norm();
+            if r > 1e-8 * b.norm().max(1e-12) && r > 1e-12 {
+                return Ok(Some((pose, ai)));
+            }
+        }
+    }
+    Ok(None)
+}
+
+/// Run a planar task.
+pub fn run_planar(
+    s: &PlanarSetup,
+    opts: &RunOptions,
+    progress: &Progress,
+) -> Result<RunOutput, SolveError> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads)
+        .build()
+        .map_err(|e| SolveError::Pool(e.to_string()))?;
+    pool.install(|| run_planar_in_pool(s, opts, progress))
+}
+
+fn run_planar_in_pool(
+    s: &PlanarSetup,
+    opts: &RunOptions,
+    progress: &Progress,
+) -> Result<RunOutput, SolveError> {
+    let mut timings = Timings::default();
+    let t = Instant::now();
+    progress.phase.store(0, Ordering::Relaxed);
+    let g = generate(&s.hand, &s.problem, opts.record_pruned)?;
+    timings.generate = t.elapsed();
+    let mut gen = g.stats;
+    let mut pruned = g.pruned;
+    let candidates = g.candidates;
+
+    // Kinematic test.
+    progress.phase.store(1, Ordering::Relaxed);
+    let t = Instant::now();
+    let eval = planar_evaluator(s, &candidates);
+    let kin: Vec<Option<(usize, usize)>> = (0..candidates.len())
+        .into_par_iter()
+        .map(|k| kinematic_failure(&eval, k))
+        .collect::<crate::Result<_>>()?;
+    let mut searched = Vec::new();
+    for (k, f) in kin.iter().enumerate() {
+        match f {
+            None => searched.push(k),
+            Some((pose, _)) => {
+                gen.add(*pose, PruneReason::KinematicallyInfeasible, 1);
+                gen.kept -= 1;
+                if opts.record_pruned {
+                    let c = &candidates[k];
+                    pruned.push(PruneRecord {
+                        base_index: c.base_index,
+                        tips: c.tips.clone(),
+                        branches: c.branches.clone(),
+                        reason: PruneReason::KinematicallyInfeasible,
+                        pose: *pose,
+                        detail: "G^T a not in the range of J".into(),
+                    });
+                }
+            }
+        }
+    }
+    timings.kinematic = t.elapsed();
+    let kept: Vec<Candidate> = searched.iter().map(|&k| candidates[k].clone()).collect();
+    let eval = CountingEval {
+        inner: planar_evaluator(s, &kept),
+        progress,
+    };
+    let vertices = eval.inner.vertices.clone();
+    if opts.record_pruned && opts.top_k == 0 {
+        return Ok(RunOutput {
+            candidates,
+            searched,
+            gen,
+            pruned,
+            search: None,
+            table: vec![],
+            vertices,
+            timings,
+        });
+    }
+    progress.phase.store(2, Ordering::Relaxed);
+    let t = Instant::now();
+    let so = SearchOptions {
+        top_k: opts.top_k.max(1),
+        early_exit: opts.early_exit,
+        ..SearchOptions::default()
+    };
+    let res: SearchResult = match opts.method {
+        Method::BranchAndBound => branch_and_bound(&eval, &so)?,
+        Method::Exhaustive => exhaustive(&eval, &so)?,
+    };
+    timings.search = t.elapsed();
+    progress.phase.store(3, Ordering::Relaxed);
+    let t = Instant::now();
+    let table = res
+        .table
+        .par_iter()
+        .enumerate()
+        .map(|(r, e)| {
+            let worst = worst_torques(&eval, e.candidate)?;
+            Ok(TableRow {
+                rank: r + 1,
+                candidate: searched[e.candidate],
+                rho: e.rho,
+                binding: e.argmax,
+                worst_torque: worst,
+            })
+        })
+        .collect::<crate::Result<Vec<_>>>()?;
+    timings.table = t.elapsed();
+    progress.phase.store(4, Ordering::Relaxed);
+    Ok(RunOutput {
+        candidates,
+        searched,
+        gen,
+        pruned,
+        search: Some(res.stats),
+        table,
+        vertices,
+        timings,
+    })
+}
+
+/// Largest |tau_k| per joint over every triple of candidate `k`.
+pub fn worst_torques<E: Evaluator + ?Sized>(eval: &E, k: usize) -> crate::Result<Vec<f64>> {
+    let tv = eval.vertices();
+    let mut ws = Sub2Solver::new();
+    let mut worst: Vec<f64> = Vec::new();
+    for pose in 0..tv.n_poses() {
+        let pd = eval.pose_data(k, pose)?;
+        ws.set_grasp(&pd.inst)?;
+        if worst.is_empty() {
+            worst = vec![0.0; pd.inst.n_joints()];
+        }
+        for a in &tv.acc[pose] {
+            for (xi, w) in tv.force[pose].iter().enumerate() {
+                if let Sub2Result::Optimal { tau, .. } = ws.solve(a, w, pd.g_r_for(xi)?)? {
+                    for (wk, t) in worst.iter_mut().zip(tau.iter()) {
+                        *wk = wk.max(t.abs());
+                    }
+                }
+            }
+        }
+    }
+    Ok(worst)
+}
+
+/// An evaluator that counts pose loads for progress display.
+struct CountingEval<'a> {
+    inner: GraspEvaluator<'a>,
+    progress: &'a Progress,
+}
+
+impl Evaluator for CountingEval<'_> {
+    fn n_candidates(&self) -> usize {
+        self.inner.n_candidates()
+    }
+    fn vertices(&self) -> &TaskVertices {
+        self.inner.vertices()
+    }
+    fn pose_data(
+        &self,
+        candidate: usize,
+        pose: usize,
+    ) -> crate::Result<std::borrow::Cow<'_, crate::sub1::PoseData>> {
+        self.progress.pose_loads.fetch_add(1, Ordering::Relaxed);
+        self.inner.pose_data(candidate, pose)
+    }
+}

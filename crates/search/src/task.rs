@@ -1,0 +1,853 @@
+//! Task files (TOML): what to grasp, with which hand, for which motion and
+//! forces, and how to search. The format is documented key by key in
+//! `docs/tasks.md`; [`TaskFile`] mirrors it and [`Task::from_file`]
+//! validates it and resolves paths relative to the task file.
+
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// Error in a task file; names the file and the key.
+#[derive(Debug, thiserror::Error)]
+pub enum TaskError {
+    /// The file cannot be read.
+    #[error("{path}: cannot read: {source}")]
+    Io {
+        /// Task file.
+        path: PathBuf,
+        /// Underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// TOML syntax error, unknown key or wrong type (the message names the key and line).
+    #[error("{path}: {message}")]
+    Parse {
+        /// Task file.
+        path: PathBuf,
+        /// Parser message.
+        message: String,
+    },
+    /// A value out of range or inconsistent.
+    #[error("{path}: key `{key}`: {what}")]
+    Key {
+        /// Task file.
+        path: PathBuf,
+        /// Dotted key, e.g. `contacts.mu`.
+        key: String,
+        /// What is wrong.
+        what: String,
+    },
+}
+
+impl TaskError {
+    fn key(key: &str, what: String) -> Self {
+        TaskError::Key {
+            path: PathBuf::new(),
+            key: key.to_string(),
+            what,
+        }
+    }
+
+    fn in_file(self, p: &Path) -> Self {
+        match self {
+            TaskError::Key { key, what, .. } => TaskError::Key {
+                path: p.to_path_buf(),
+                key,
+                what,
+            },
+            e => e,
+        }
+    }
+}
+
+/// Planar or spatial.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TaskMode {
+    /// x, y, theta_z; d = 2 force components per contact.
+    Planar,
+    /// 6 DoF; d = 3.
+    Spatial,
+}
+
+/// `[hand]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HandSpec {
+    /// Hand URDF (relative to the task file).
+    pub urdf: PathBuf,
+    /// Hand description TOML (default: `<urdf stem>.toml` next to the URDF).
+    #[serde(default)]
+    pub description: Option<PathBuf>,
+    /// Extra directories searched for `package://` URIs.
+    #[serde(default)]
+    pub package_path: Vec<PathBuf>,
+}
+
+/// `[object]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectSpec {
+    /// Planar outline: polygon vertices in the object frame (m), counter-clockwise.
+    #[serde(default)]
+    pub outline: Option<Vec<[f64; 2]>>,
+    /// Mesh file (STL/OBJ) for spatial tasks.
+    #[serde(default)]
+    pub mesh: Option<PathBuf>,
+    /// One-link object URDF (mesh + mass), e.g. the YCB files.
+    #[serde(default)]
+    pub urdf: Option<PathBuf>,
+    /// Uniform scale applied to a mesh (dimensionless), default 1.
+    #[serde(default)]
+    pub scale: Option<f64>,
+    /// Mass (kg). Give `mass` or `weight`.
+    #[serde(default)]
+    pub mass: Option<f64>,
+    /// Weight (N): mass = weight / |gravity|.
+    #[serde(default)]
+    pub weight: Option<f64>,
+    /// Centre of mass in the object frame (m); default from the geometry at uniform density.
+    #[serde(default)]
+    pub com: Option<Vec<f64>>,
+    /// Planar: moment of inertia about the centre of mass (kg m^2); default uniform density.
+    #[serde(default)]
+    pub inertia_zz: Option<f64>,
+    /// Spatial: inertia tensor about the centre of mass, object frame (kg m^2, 3x3 rows).
+    #[serde(default)]
+    pub inertia: Option<[[f64; 3]; 3]>,
+    /// The reference pose B_r in W: planar `[x, y, theta]`, spatial `[x, y, z, roll, pitch, yaw]` (m, rad).
+    #[serde(default)]
+    pub reference: Option<Vec<f64>>,
+}
+
+/// An inclusive range `{ from, to, step }`.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RangeSpec {
+    /// First value.
+    pub from: f64,
+    /// Last value (included when on the grid).
+    pub to: f64,
+    /// Step (> 0).
+    pub step: f64,
+}
+
+impl RangeSpec {
+    /// The values `from, from + step, ..., <= to` (to within 1e-9 step).
+    pub fn values(&self, key: &str) -> Result<Vec<f64>, TaskError> {
+        if !(self.step.is_finite() && self.step > 0.0) {
+            return Err(TaskError::key(
+                key,
+                format!("step must be > 0 (got {})", self.step),
+            ));
+        }
+        if !(self.from.is_finite() && self.to.is_finite()) || self.to < self.from {
+            return Err(TaskError::key(
+                key,
+                format!("need finite from <= to (got {} .. {})", self.from, self.to),
+            ));
+        }
+        let n = ((self.to - self.from) / self.step + 1e-9).floor() as usize + 1;
+        if n > 1_000_000 {
+            return Err(TaskError::key(key, format!("{n} values is too many")));
+        }
+        Ok((0..n).map(|i| self.from + i as f64 * self.step).collect())
+    }
+}
+
+/// `[contacts]`: contact candidates on the object and friction.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactSpec {
+    /// `"perimeter"` (planar, SPEC §5) or `"surface"` (spatial sampling).
+    pub rule: String,
+    /// Number of candidate points.
+    pub count: usize,
+    /// Perimeter rule: arc length from the first outline vertex to the first point (m).
+    #[serde(default)]
+    pub start_offset: f64,
+    /// Perimeter rule: spacing (m); default perimeter / count.
+    #[serde(default)]
+    pub spacing: Option<f64>,
+    /// Surface rule: seed of the deterministic sampler.
+    #[serde(default)]
+    pub seed: u64,
+    /// Coulomb friction coefficient at every contact (>= 0).
+    pub mu: f64,
+    /// Two fingertips may not share a candidate point (default true).
+    #[serde(default = "yes")]
+    pub tips_distinct: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// `[link_contacts]`: how non-tip links touching the object are treated.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkContactSpec {
+    /// `"r1_vertex"`: SPEC §5 (link 1 may hold an object vertex within
+    /// `delta`; other links touch only at the tip). `"geometric"`: parry
+    /// contact detection within `tolerance` (spatial).
+    pub rule: String,
+    /// R1: vertex distance and penetration allowance (m).
+    #[serde(default)]
+    pub delta: Option<f64>,
+    /// Largest penetration still counted as touching (m); default 1e-6.
+    #[serde(default)]
+    pub tolerance: Option<f64>,
+}
+
+/// `[base]`: candidate hand base (palm) poses.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum BaseSpec {
+    /// Planar grid of palm positions with a fixed palm angle.
+    Grid {
+        /// x values (m).
+        x: RangeSpec,
+        /// y values (m).
+        y: RangeSpec,
+        /// Palm angle (rad), default 0.
+        #[serde(default)]
+        theta: f64,
+    },
+    /// Explicit poses: planar `[x, y, theta]`, spatial `[x, y, z, roll, pitch, yaw]`.
+    List {
+        /// The poses.
+        poses: Vec<Vec<f64>>,
+    },
+}
+
+/// `[poses]`: the object pose set S_B, relative to B_r.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum PoseSetSpec {
+    /// Only B_r.
+    Reference,
+    /// Rotations of the object about a point fixed in W (planar: about z).
+    Rotations {
+        /// Centre of rotation in W (m).
+        center: Vec<f64>,
+        /// Angles (rad); include 0 for B_r itself.
+        angles: Vec<f64>,
+        /// Spatial: rotation axis in W (default z).
+        #[serde(default)]
+        axis: Option<[f64; 3]>,
+    },
+    /// Translations of the object: every combination of the listed offsets (m, in W).
+    Translations {
+        /// Offsets along x.
+        #[serde(default)]
+        x: Vec<f64>,
+        /// Offsets along y.
+        #[serde(default)]
+        y: Vec<f64>,
+        /// Offsets along z (spatial).
+        #[serde(default)]
+        z: Vec<f64>,
+    },
+    /// Explicit poses (planar `[dx, dy, dtheta]` about the COM; spatial
+    /// `[dx, dy, dz, roll, pitch, yaw]`), each composed with B_r.
+    List {
+        /// The poses.
+        poses: Vec<Vec<f64>>,
+    },
+}
+
+/// `[ras]`: the required acceleration set A_R.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum RasSpec {
+    /// Explicit vertices r_dd (D values each: planar `[ax, ay, alpha_z]`,
+    /// spatial `[ax, ay, az, alpha_x, alpha_y, alpha_z]`; m/s^2, rad/s^2), in W.
+    Vertices {
+        /// The vertices.
+        vertices: Vec<Vec<f64>>,
+    },
+    /// Angular accelerations +-`alpha` about an axis through `point` (fixed
+    /// in W), re-expressed at every pose: r_dd = (alpha x (o - point), alpha)
+    /// for the centre of mass o at that pose.
+    AngularAboutPoint {
+        /// Point in W (m).
+        point: Vec<f64>,
+        /// Magnitude (rad/s^2); the vertices are +alpha and -alpha.
+        alpha: f64,
+        /// Spatial: axis in W (default z).
+        #[serde(default)]
+        axis: Option<[f64; 3]>,
+    },
+    /// The vertices of a box of linear accelerations `+-half` (m/s^2) with no
+    /// angular acceleration.
+    LinearBox {
+        /// Half widths per axis (planar 2, spatial 3 values).
+        half: Vec<f64>,
+    },
+}
+
+/// One part of the REFS.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum WrenchSetSpec {
+    /// Explicit vertices (D values each, N and N m, in W).
+    Vertices {
+        /// The vertices.
+        vertices: Vec<Vec<f64>>,
+    },
+    /// Planar forces `radius (cos a, sin a)` for `count` angles evenly from
+    /// `from` to `to` (rad), no moment (the paper's half circle).
+    Arc {
+        /// Radius (N).
+        radius: f64,
+        /// First angle (rad).
+        from: f64,
+        /// Last angle (rad).
+        to: f64,
+        /// Number of vertices (>= 2).
+        count: usize,
+    },
+}
+
+/// `[refs]`: the required equilibrium-force set W_R = W_g + W_o (SPEC §2).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RefsSpec {
+    /// W_g: each vertex w_g also sets the gravity on the fingers, g = -w_g / m.
+    #[serde(default)]
+    pub gravitational: Option<WrenchSetSpec>,
+    /// W_o: other required forces.
+    #[serde(default)]
+    pub other: Option<WrenchSetSpec>,
+}
+
+/// Branch and bound or exhaustive.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// The paper's branch and bound with early exit.
+    BranchAndBound,
+    /// Every candidate's Subproblem 1 (with early exit against the K-th best).
+    Exhaustive,
+}
+
+/// `[search]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SearchSpec {
+    /// Method, default branch_and_bound.
+    #[serde(default = "default_method")]
+    pub method: Method,
+    /// Size of the grasp table (>= 1), default 1.
+    #[serde(default = "one")]
+    pub top_k: usize,
+    /// Worker threads (0 = all cores), default 0.
+    #[serde(default)]
+    pub threads: usize,
+}
+
+fn default_method() -> Method {
+    Method::BranchAndBound
+}
+fn one() -> usize {
+    1
+}
+
+impl Default for SearchSpec {
+    fn default() -> Self {
+        Self {
+            method: Method::BranchAndBound,
+            top_k: 1,
+            threads: 0,
+        }
+    }
+}
+
+/// A task file as written (see `docs/tasks.md`).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaskFile {
+    /// Task name (default: file stem).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// `"planar"` or `"spatial"`.
+    pub mode: TaskMode,
+    /// Gravity in W when there is no gravitational REFS part (m/s^2),
+    /// default `[0, 0, -9.81]` (planar: the first two are used).
+    #[serde(default)]
+    pub gravity: Option<[f64; 3]>,
+    /// The hand.
+    pub hand: HandSpec,
+    /// The object.
+    pub object: ObjectSpec,
+    /// Contact candidates and friction.
+    pub contacts: ContactSpec,
+    /// Link contacts.
+    pub link_contacts: LinkContactSpec,
+    /// Base poses.
+    pub base: BaseSpec,
+    /// Object pose set.
+    pub poses: PoseSetSpec,
+    /// Required accelerations.
+    pub ras: RasSpec,
+    /// Required equilibrium forces.
+    pub refs: RefsSpec,
+    /// Search settings.
+    #[serde(default)]
+    pub search: SearchSpec,
+}
+
+/// A REFS vertex: the required wrench and the gravity the fingers feel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RefsVertex {
+    /// w_d (D values, N / N m, in W).
+    pub w_d: Vec<f64>,
+    /// Gravity vector acting on the fingers (m/s^2, in W).
+    pub gravity: [f64; 3],
+}
+
+/// A validated task with paths resolved.
+#[derive(Debug, Clone)]
+pub struct Task {
+    /// Task name.
+    pub name: String,
+    /// The file it was read from.
+    pub path: PathBuf,
+    /// The parsed file (paths made absolute / relative to the cwd).
+    pub file: TaskFile,
+    /// Object mass (kg).
+    pub object_mass: f64,
+    /// REFS vertices (all sums w_g,i + w_o,j).
+    pub refs: Vec<RefsVertex>,
+}
+
+fn check_len(key: &str, v: &[f64], n: usize) -> Result<(), TaskError> {
+    if v.len() != n {
+        return Err(TaskError::key(
+            key,
+            format!("expected {n} numbers, got {}", v.len()),
+        ));
+    }
+    if v.iter().any(|x| !x.is_finite()) {
+        return Err(TaskError::key(key, "values must be finite".to_string()));
+    }
+    Ok(())
+}
+
+impl Task {
+    /// Read and validate a task file.
+    pub fn from_file(path: &Path) -> Result<Task, TaskError> {
+        let text = std::fs::read_to_string(path).map_err(|source| TaskError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_toml_str(&text, path)
+    }
+
+    /// Parse and validate task text; `path` locates relative files and names errors.
+    pub fn from_toml_str(text: &str, path: &Path) -> Result<Task, TaskError> {
+        let mut file: TaskFile = toml::from_str(text).map_err(|e| TaskError::Parse {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        let wrap = |e: TaskError| e.in_file(path);
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let rel = |p: &Path| {
+            if p.is_absolute() {
+                p.to_path_buf()
+            } else {
+                dir.join(p)
+            }
+        };
+        file.hand.urdf = rel(&file.hand.urdf);
+        file.hand.description = file.hand.description.as_deref().map(rel);
+        file.hand.package_path = file.hand.package_path.iter().map(|p| rel(p)).collect();
+        file.object.mesh = file.object.mesh.as_deref().map(rel);
+        file.object.urdf = file.object.urdf.as_deref().map(rel);
+        let d = match file.mode {
+            TaskMode::Planar => 3,
+            TaskMode::Spatial => 6,
+        };
+        let name = file.name.clone().unwrap_or_else(|| {
+            path.file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default()
+        });
+        // Gravity and mass.
+        let gravity = file.gravity.unwrap_or([0.0, 0.0, -9.81]);
+        check_len("gravity", &gravity, 3).map_err(wrap)?;
+        let o = &file.object;
+        let n_geo = [o.outline.is_some(), o.mesh.is_some(), o.urdf.is_some()]
+            .iter()
+            .filter(|b| **b)
+            .count();
+        if n_geo != 1 {
+            return Err(wrap(TaskError::key(
+                "object",
+                "give exactly one of outline, mesh, urdf".into(),
+            )));
+        }
+        if file.mode == TaskMode::Planar && o.outline.is_none() {
+            return Err(wrap(TaskError::key(
+                "object.outline",
+                "a planar task needs an outline".into(),
+            )));
+        }
+        if let Some(ol) = &o.outline {
+            if ol.len() < 3 || ol.iter().flatten().any(|v| !v.is_finite()) {
+                return Err(wrap(TaskError::key(
+                    "object.outline",
+                    "need >= 3 finite vertices".into(),
+                )));
+            }
+        }
+        // Mass: from mass, weight, or (urdf) the file.
+        let g_norm = match &file.refs.gravitational {
+            Some(_) => None,
+            None => Some((gravity[0].powi(2) + gravity[1].powi(2) + gravity[2].powi(2)).sqrt()),
+        };
+        let object_mass = match (o.mass, o.weight) {
+            (Some(_), Some(_)) => {
+                return Err(wrap(TaskError::key(
+                    "object.weight",
+                    "give mass or weight, not both".into(),
+                )))
+            }
+            (Some(m), None) => m,
+            (None, Some(w)) => {
+                // The weight is measured in the gravity the task states;
+                // with a gravitational REFS part, use the standard 9.81.
+                w / g_norm.unwrap_or(9.81)
+            }
+            (None, None) if o.urdf.is_some() => f64::NAN, // filled from the URDF by the loader
+            (None, None) => {
+                return Err(wrap(TaskError::key(
+                    "object.mass",
+                    "give the object's mass (kg) or weight (N)".into(),
+                )))
+            }
+        };
+        if !(object_mass.is_nan() || (object_mass.is_finite() && object_mass > 0.0)) {
+            return Err(wrap(TaskError::key(
+                "object.mass",
+                format!("must be > 0 (got {object_mass})"),
+            )));
+        }
+        if let Some(c) = &o.com {
+            check_len("object.com", c, if d == 3 { 2 } else { 3 }).map_err(wrap)?;
+        }
+        if let Some(i) = o.inertia_zz {
+            if !(i.is_finite() && i > 0.0) {
+                return Err(wrap(TaskError::key(
+                    "object.inertia_zz",
+                    format!("must be > 0 (got {i})"),
+                )));
+            }
+        }
+        if let Some(r) = &o.reference {
+            check_len("object.reference", r, d).map_err(wrap)?;
+        }
+        if let Some(s) = o.scale {
+            if !(s.is_finite() && s > 0.0) {
+                return Err(wrap(TaskError::key(
+                    "object.scale",
+                    format!("must be > 0 (got {s})"),
+                )));
+            }
+        }
+        // Contacts.
+        let c = &file.contacts;
+        match (c.rule.as_str(), file.mode) {
+            ("perimeter", TaskMode::Planar) | ("surface", TaskMode::Spatial) => {}
+            (r, m) => {
+                return Err(wrap(TaskError::key(
+                    "contacts.rule",
+                    format!("'{r}' is not a contact rule for a {m:?} task (planar: perimeter; spatial: surface)"),
+                )))
+            }
+        }
+        if c.count == 0 {
+            return Err(wrap(TaskError::key(
+                "contacts.count",
+                "must be >= 1".into(),
+            )));
+        }
+        if !(c.mu.is_finite() && c.mu >= 0.0) {
+            return Err(wrap(TaskError::key(
+                "contacts.mu",
+                format!("must be >= 0 (got {})", c.mu),
+            )));
+        }
+        if !(c.start_offset.is_finite() && c.start_offset >= 0.0) {
+            return Err(wrap(TaskError::key(
+                "contacts.start_offset",
+                "must be >= 0".into(),
+            )));
+        }
+        if let Some(s) = c.spacing {
+            if !(s.is_finite() && s > 0.0) {
+                return Err(wrap(TaskError::key(
+                    "contacts.spacing",
+                    format!("must be > 0 (got {s})"),
+                )));
+            }
+        }
+        let lc = &file.link_contacts;
+        match lc.rule.as_str() {
+            "r1_vertex" => {
+                if file.mode != TaskMode::Planar {
+                    return Err(wrap(TaskError::key(
+                        "link_contacts.rule",
+                        "r1_vertex is a planar rule".into(),
+                    )));
+                }
+                match lc.delta {
+                    Some(dl) if dl.is_finite() && dl >= 0.0 => {}
+                    _ => {
+                        return Err(wrap(TaskError::key(
+                            "link_contacts.delta",
+                            "r1_vertex needs delta >= 0 (m)".into(),
+                        )))
+                    }
+                }
+            }
+            "geometric" => {}
+            r => {
+                return Err(wrap(TaskError::key(
+                    "link_contacts.rule",
+                    format!("unknown rule '{r}' (r1_vertex, geometric)"),
+                )))
+            }
+        }
+        if let Some(t) = lc.tolerance {
+            if !(t.is_finite() && t >= 0.0) {
+                return Err(wrap(TaskError::key(
+                    "link_contacts.tolerance",
+                    "must be >= 0".into(),
+                )));
+            }
+        }
+        // Base.
+        match &file.base {
+            BaseSpec::Grid { x, y, theta } => {
+                x.values("base.x").map_err(wrap)?;
+                y.values("base.y").map_err(wrap)?;
+                if !theta.is_finite() {
+                    return Err(wrap(TaskError::key("base.theta", "must be finite".into())));
+                }
+                if file.mode != TaskMode::Planar {
+                    return Err(wrap(TaskError::key(
+                        "base.kind",
+                        "grid is planar; use list for spatial".into(),
+                    )));
+                }
+            }
+            BaseSpec::List { poses } => {
+                if poses.is_empty() {
+                    return Err(wrap(TaskError::key("base.poses", "empty".into())));
+                }
+                for (i, p) in poses.iter().enumerate() {
+                    check_len(&format!("base.poses[{i}]"), p, d).map_err(wrap)?;
+                }
+            }
+        }
+        // Poses.
+        let pdim = if d == 3 { 2 } else { 3 };
+        match &file.poses {
+            PoseSetSpec::Reference => {}
+            PoseSetSpec::Rotations {
+                center,
+                angles,
+                axis,
+            } => {
+                check_len("poses.center", center, pdim).map_err(wrap)?;
+                if angles.is_empty() || angles.iter().any(|a| !a.is_finite()) {
+                    return Err(wrap(TaskError::key(
+                        "poses.angles",
+                        "need >= 1 finite angle".into(),
+                    )));
+                }
+                if let Some(a) = axis {
+                    check_len("poses.axis", a, 3).map_err(wrap)?;
+                }
+            }
+            PoseSetSpec::Translations { x, y, z } => {
+                if x.iter().chain(y).chain(z).any(|v| !v.is_finite()) {
+                    return Err(wrap(TaskError::key(
+                        "poses",
+                        "offsets must be finite".into(),
+                    )));
+                }
+                if d == 3 && !z.is_empty() {
+                    return Err(wrap(TaskError::key(
+                        "poses.z",
+                        "a planar task has no z".into(),
+                    )));
+                }
+            }
+            PoseSetSpec::List { poses } => {
+                if poses.is_empty() {
+                    return Err(wrap(TaskError::key("poses.poses", "empty".into())));
+                }
+                for (i, p) in poses.iter().enumerate() {
+                    check_len(&format!("poses.poses[{i}]"), p, d).map_err(wrap)?;
+                }
+            }
+        }
+        // RAS.
+        match &file.ras {
+            RasSpec::Vertices { vertices } => {
+                if vertices.is_empty() {
+                    return Err(wrap(TaskError::key(
+                        "ras.vertices",
+                        "empty (use [[0,0,0]] for a static task)".into(),
+                    )));
+                }
+                for (i, v) in vertices.iter().enumerate() {
+                    check_len(&format!("ras.vertices[{i}]"), v, d).map_err(wrap)?;
+                }
+            }
+            RasSpec::AngularAboutPoint { point, alpha, axis } => {
+                check_len("ras.point", point, pdim).map_err(wrap)?;
+                if !(alpha.is_finite() && *alpha >= 0.0) {
+                    return Err(wrap(TaskError::key("ras.alpha", "must be >= 0".into())));
+                }
+                if let Some(a) = axis {
+                    check_len("ras.axis", a, 3).map_err(wrap)?;
+                }
+            }
+            RasSpec::LinearBox { half } => {
+                check_len("ras.half", half, if d == 3 { 2 } else { 3 }).map_err(wrap)?;
+                if half.iter().any(|h| *h < 0.0) {
+                    return Err(wrap(TaskError::key("ras.half", "must be >= 0".into())));
+                }
+            }
+        }
+        // REFS.
+        let wg = match &file.refs.gravitational {
+            Some(s) => Some(wrench_vertices(s, d, "refs.gravitational").map_err(wrap)?),
+            None => None,
+        };
+        let wo = match &file.refs.other {
+            Some(s) => wrench_vertices(s, d, "refs.other").map_err(wrap)?,
+            None => vec![vec![0.0; d]],
+        };
+        let mut refs = Vec::new();
+        match wg {
+            Some(wg) => {
+                if object_mass.is_nan() {
+                    // Resolved later by the object loader; keep w_g in gravity
+                    // and fill it once the mass is known (see `set_mass`).
+                }
+                for g in &wg {
+                    for o in &wo {
+                        let w: Vec<f64> = g.iter().zip(o).map(|(a, b)| a + b).collect();
+                        refs.push(RefsVertex {
+                            w_d: w,
+                            gravity: gravity_of(g, object_mass, d),
+                        });
+                    }
+                }
+            }
+            None => {
+                for o in &wo {
+                    refs.push(RefsVertex {
+                        w_d: o.clone(),
+                        gravity,
+                    });
+                }
+            }
+        }
+        let s = &file.search;
+        if s.top_k == 0 {
+            return Err(wrap(TaskError::key("search.top_k", "must be >= 1".into())));
+        }
+        Ok(Task {
+            name,
+            path: path.to_path_buf(),
+            file,
+            object_mass,
+            refs,
+        })
+    }
+
+    /// Set the object mass when it comes from the object file (URDF), and
+    /// recompute the gravity of the gravitational REFS vertices.
+    pub fn set_mass(&mut self, mass: f64) {
+        self.object_mass = mass;
+        let d = match self.file.mode {
+            TaskMode::Planar => 3,
+            TaskMode::Spatial => 6,
+        };
+        if let Some(s) = &self.file.refs.gravitational {
+            let wg = wrench_vertices(s, d, "refs.gravitational").expect("validated");
+            let no = self.refs.len() / wg.len().max(1);
+            for (i, g) in wg.iter().enumerate() {
+                for j in 0..no {
+                    self.refs[i * no + j].gravity = gravity_of(g, mass, d);
+                }
+            }
+        }
+    }
+
+    /// D: 3 planar, 6 spatial.
+    pub fn dof(&self) -> usize {
+        match self.file.mode {
+            TaskMode::Planar => 3,
+            TaskMode::Spatial => 6,
+        }
+    }
+}
+
+/// g = -w_g,force / m, in W.
+fn gravity_of(w_g: &[f64], m: f64, d: usize) -> [f64; 3] {
+    if d == 3 {
+        [-w_g[0] / m, -w_g[1] / m, 0.0]
+    } else {
+        [-w_g[0] / m, -w_g[1] / m, -w_g[2] / m]
+    }
+}
+
+fn wrench_vertices(s: &WrenchSetSpec, d: usize, key: &str) -> Result<Vec<Vec<f64>>, TaskError> {
+    match s {
+        WrenchSetSpec::Vertices { vertices } => {
+            if vertices.is_empty() {
+                return Err(TaskError::key(&format!("{key}.vertices"), "empty".into()));
+            }
+            for (i, v) in vertices.iter().enumerate() {
+                check_len(&format!("{key}.vertices[{i}]"), v, d)?;
+            }
+            Ok(vertices.clone())
+        }
+        WrenchSetSpec::Arc {
+            radius,
+            from,
+            to,
+            count,
+        } => {
+            if d != 3 {
+                return Err(TaskError::key(
+                    &format!("{key}.kind"),
+                    "arc is planar".into(),
+                ));
+            }
+            if *count < 2 {
+                return Err(TaskError::key(
+                    &format!("{key}.count"),
+                    "must be >= 2".into(),
+                ));
+            }
+            if !(radius.is_finite() && *radius >= 0.0 && from.is_finite() && to.is_finite()) {
+                return Err(TaskError::key(
+                    key,
+                    "radius >= 0 and finite angles needed".into(),
+                ));
+            }
+            Ok((0..*count)
+                .map(|i| {
+                    let a = from + (to - from) * i as f64 / (*count - 1) as f64;
+                    vec![radius * a.cos(), radius * a.sin(), 0.0]
+                })
+                .collect())
+        }
+    }
+}
