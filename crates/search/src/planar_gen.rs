@@ -100,19 +100,23 @@ fn hand_geo(hand: &Hand) -> Result<HandGeo, PlanarHandError> {
 }
 
 /// One finger's option (tip point x branch) over the poses.
+#[derive(Debug, Clone)]
 struct FingerOption {
     tip: usize,
     branch: u8,
-    /// First failure: (pose, order within pose, reason, detail).
-    fail: Option<(usize, u8, PruneReason, String)>,
+    /// First failure: (pose, order within pose, reason, detail, offending links).
+    fail: Option<Failure>,
     /// Finger coordinates per pose (until the failing pose, exclusive).
     q: Vec<[f64; 2]>,
     /// Vertex contacts per pose: (link, vertex, normal in W).
     vertex: Vec<Vec<(usize, usize, V2)>>,
-    /// Link segments in W per pose (up to and including the failing pose when
-    /// the failure is not IK).
-    segs: Vec<Vec<(V2, V2)>>,
+    /// Link segments in W per pose with their link (up to and including the
+    /// failing pose when the failure is not IK).
+    segs: Vec<Vec<(V2, V2, usize)>>,
 }
+
+/// A failing check: (pose, order within the pose, reason, detail, links).
+type Failure = (usize, u8, PruneReason, String, Vec<usize>);
 
 fn v2(v: &Vec3) -> V2 {
     V2::new(v.x, v.y)
@@ -160,22 +164,16 @@ pub fn generate(
     Ok(out)
 }
 
-#[allow(clippy::too_many_arguments)]
-fn generate_base(
-    hand: &Hand,
-    geo: &HandGeo,
-    p: &PlanarProblem,
-    bi: usize,
-    base: &Pose2,
-    data: &mut HandData,
-    record: bool,
-) -> Generated {
-    let x_wp = iso_of(base);
-    let x_pw = x_wp.inverse();
-    let np = p.poses.len();
+/// Object geometry in W at every pose.
+struct PoseGeo {
+    x_wo: Vec<Iso3>,
+    verts: Vec<Vec<V2>>,
+    centre: Vec<V2>,
+}
+
+fn pose_geo(p: &PlanarProblem) -> PoseGeo {
     let x_wo: Vec<Iso3> = p.poses.iter().map(iso_of).collect();
-    // Object geometry in W per pose.
-    let verts: Vec<Vec<V2>> = x_wo
+    let verts = x_wo
         .iter()
         .map(|x| {
             p.outline
@@ -189,7 +187,7 @@ fn generate_base(
                 .collect()
         })
         .collect();
-    let centre: Vec<V2> = x_wo
+    let centre = x_wo
         .iter()
         .map(|x| {
             v2(&x
@@ -197,134 +195,235 @@ fn generate_base(
                 .coords)
         })
         .collect();
-    // Palm vs object.
-    let mut palm_fail: Option<(usize, String)> = None;
-    'poses: for (i, vi) in verts.iter().enumerate() {
+    PoseGeo {
+        x_wo,
+        verts,
+        centre,
+    }
+}
+
+/// First pose where a palm-group box intersects the object: (pose, link).
+fn palm_failure(
+    hand: &Hand,
+    geo: &HandGeo,
+    p: &PlanarProblem,
+    x_wp: &Iso3,
+    pg: &PoseGeo,
+) -> Option<(usize, usize)> {
+    for (i, vi) in pg.verts.iter().enumerate() {
         for (link, c, ang, half) in &geo.rects {
-            // Palm-group links do not move with q; use the zero-configuration FK.
+            // Palm-group links do not move with q.
             let x = x_wp * data_link_pose_static(hand, *link);
             let cw = x.transform_point(&(*c).into()).coords;
             let (_, _, yaw) = x.rotation.euler_angles();
             if polygon_intersects_rect(vi, v2(&cw), yaw + ang, *half, p.rules.touch_tol) {
-                palm_fail = Some((i, hand.links[*link].name.clone()));
-                break 'poses;
+                return Some((i, *link));
             }
         }
     }
-    // Finger options.
+    None
+}
+
+/// The option of finger `f` with tip point `ci` and branch `br` over every
+/// pose; `None` when branch 1 coincides with branch 0 (stretched finger).
+#[allow(clippy::too_many_arguments)]
+fn finger_option(
+    hand: &Hand,
+    geo: &HandGeo,
+    p: &PlanarProblem,
+    x_wp: &Iso3,
+    pg: &PoseGeo,
+    f: usize,
+    ci: usize,
+    br: u8,
+    data: &mut HandData,
+    q: &mut [f64],
+) -> Option<FingerOption> {
+    let finger = &hand.fingers[f];
+    let np = p.poses.len();
+    let x_pw = x_wp.inverse();
+    let cand = &p.points[ci];
+    let mut o = FingerOption {
+        tip: ci,
+        branch: br,
+        fail: None,
+        q: Vec::with_capacity(np),
+        vertex: Vec::with_capacity(np),
+        segs: Vec::with_capacity(np),
+    };
+    for i in 0..np {
+        let pw = pg.x_wo[i]
+            .transform_point(&nalgebra::Point3::new(cand.p_O.x, cand.p_O.y, 0.0))
+            .coords;
+        let nw = pg.x_wo[i].rotation * Vec3::new(cand.n_O.x, cand.n_O.y, 0.0);
+        let target = x_pw
+            .transform_point(&(pw - finger.tip_radius * nw).into())
+            .coords;
+        let sol = match geo.ik[f].solve(&target, br as usize) {
+            IkOutcome::Solved(s) => s,
+            IkOutcome::Unreachable => {
+                o.fail = Some((i, 1, PruneReason::Unreachable, finger.name.clone(), vec![]));
+                break;
+            }
+            IkOutcome::JointLimit(_) => {
+                o.fail = Some((i, 2, PruneReason::JointLimit, finger.name.clone(), vec![]));
+                break;
+            }
+        };
+        if i == 0 && br == 1 {
+            if let IkOutcome::Solved(s0) = geo.ik[f].solve(&target, 0) {
+                if (s0[0] - sol[0]).abs() < 1e-12 && (s0[1] - sol[1]).abs() < 1e-12 {
+                    return None;
+                }
+            }
+        }
+        let q0 = geo.ik[f].q0;
+        q[q0] = sol[0];
+        q[q0 + 1] = sol[1];
+        forward_kinematics(hand, data, q);
+        o.q.push(sol);
+        let mut segs = Vec::new();
+        let mut vc: Vec<(usize, usize, V2)> = Vec::new();
+        let mut fail: Option<(String, usize)> = None;
+        for &l in &finger.links {
+            let x = x_wp * data.X_PL[l];
+            for (a, b) in &geo.segs[l] {
+                let aw = v2(&x.transform_point(&(*a).into()).coords);
+                let bw = v2(&x.transform_point(&(*b).into()).coords);
+                segs.push((aw, bw, l));
+                let role = if l == finger.tip_link {
+                    LinkRole::Tip
+                } else {
+                    LinkRole::Proximal
+                };
+                match classify_link(aw, bw, &pg.verts[i], pg.centre[i], role, &p.rules) {
+                    LinkClass::Free => {}
+                    LinkClass::VertexContact { vertex, normal, .. } => {
+                        if !vc.iter().any(|(ll, _, _)| *ll == l) {
+                            vc.push((l, vertex, normal));
+                        }
+                    }
+                    LinkClass::Interference { depth } => {
+                        if fail.is_none() {
+                            fail = Some((
+                                format!("{} (depth {:.2e} m)", hand.links[l].name, depth),
+                                l,
+                            ));
+                        }
+                    }
+                }
+            }
+        }
+        o.segs.push(segs);
+        if let Some((d, l)) = fail {
+            o.fail = Some((i, 3, PruneReason::FingerObject, d, vec![l]));
+            break;
+        }
+        if i > 0 {
+            let same = vc.len() == o.vertex[0].len()
+                && vc
+                    .iter()
+                    .zip(&o.vertex[0])
+                    .all(|(a, b)| a.0 == b.0 && a.1 == b.1);
+            if !same {
+                o.fail = Some((
+                    i,
+                    4,
+                    PruneReason::ContactSetChanged,
+                    finger.name.clone(),
+                    finger.links.clone(),
+                ));
+                break;
+            }
+        }
+        o.vertex.push(vc);
+    }
+    Some(o)
+}
+
+/// The first failure of a combination of finger options.
+fn combo_failure(
+    hand: &Hand,
+    np: usize,
+    palm: &Option<(usize, usize)>,
+    combo: &[&FingerOption],
+) -> Option<Failure> {
+    let nf = combo.len();
+    let mut first: Option<Failure> = palm.as_ref().map(|(i, l)| {
+        (
+            *i,
+            0,
+            PruneReason::PalmObject,
+            hand.links[*l].name.clone(),
+            vec![*l],
+        )
+    });
+    for o in combo {
+        if let Some(f) = &o.fail {
+            if first.as_ref().is_none_or(|b| (f.0, f.1) < (b.0, b.1)) {
+                first = Some(f.clone());
+            }
+        }
+    }
+    // Finger/finger up to the first failing pose (inclusive when the segments exist there).
+    let limit = first.as_ref().map(|f| f.0 + 1).unwrap_or(np);
+    for i in 0..limit {
+        for a in 0..nf {
+            for b in a + 1..nf {
+                let (Some(sa), Some(sb)) = (combo[a].segs.get(i), combo[b].segs.get(i)) else {
+                    continue;
+                };
+                for s in sa {
+                    for t in sb {
+                        if segments_cross(s.0, s.1, t.0, t.1) {
+                            let cand = (
+                                i,
+                                5u8,
+                                PruneReason::FingerFinger,
+                                format!("{} x {}", hand.links[s.2].name, hand.links[t.2].name),
+                                vec![s.2, t.2],
+                            );
+                            if first.as_ref().is_none_or(|b| (cand.0, cand.1) < (b.0, b.1)) {
+                                first = Some(cand);
+                            }
+                            return first;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    first
+}
+
+#[allow(clippy::too_many_arguments)]
+fn generate_base(
+    hand: &Hand,
+    geo: &HandGeo,
+    p: &PlanarProblem,
+    bi: usize,
+    base: &Pose2,
+    data: &mut HandData,
+    record: bool,
+) -> Generated {
+    let x_wp = iso_of(base);
+    let np = p.poses.len();
+    let pg = pose_geo(p);
+    let palm = palm_failure(hand, geo, p, &x_wp, &pg);
     let nf = hand.fingers.len();
     let mut q = hand.q_mid();
     let mut options: Vec<Vec<FingerOption>> = Vec::with_capacity(nf);
-    for (f, finger) in hand.fingers.iter().enumerate() {
+    for f in 0..nf {
         let mut opts = Vec::with_capacity(p.points.len() * 2);
-        for (ci, cand) in p.points.iter().enumerate() {
-            let mut prev_sol: Option<[f64; 2]> = None;
+        for ci in 0..p.points.len() {
             for br in 0..2u8 {
-                let mut o = FingerOption {
-                    tip: ci,
-                    branch: br,
-                    fail: None,
-                    q: Vec::with_capacity(np),
-                    vertex: Vec::with_capacity(np),
-                    segs: Vec::with_capacity(np),
-                };
-                let mut duplicate = false;
-                for i in 0..np {
-                    let pw = x_wo[i]
-                        .transform_point(&nalgebra::Point3::new(cand.p_O.x, cand.p_O.y, 0.0))
-                        .coords;
-                    let nw = x_wo[i].rotation * Vec3::new(cand.n_O.x, cand.n_O.y, 0.0);
-                    let target = x_pw
-                        .transform_point(&(pw - finger.tip_radius * nw).into())
-                        .coords;
-                    let sol = match geo.ik[f].solve(&target, br as usize) {
-                        IkOutcome::Solved(s) => s,
-                        IkOutcome::Unreachable => {
-                            o.fail = Some((i, 1, PruneReason::Unreachable, finger.name.clone()));
-                            break;
-                        }
-                        IkOutcome::JointLimit(_) => {
-                            o.fail = Some((i, 2, PruneReason::JointLimit, finger.name.clone()));
-                            break;
-                        }
-                    };
-                    if i == 0 && br == 1 {
-                        if let Some(s0) = prev_sol {
-                            if (s0[0] - sol[0]).abs() < 1e-12 && (s0[1] - sol[1]).abs() < 1e-12 {
-                                duplicate = true; // both branches coincide (stretched finger)
-                                break;
-                            }
-                        }
-                    }
-                    if i == 0 && br == 0 {
-                        prev_sol = Some(sol);
-                    }
-                    let q0 = geo.ik[f].q0;
-                    q[q0] = sol[0];
-                    q[q0 + 1] = sol[1];
-                    forward_kinematics(hand, data, &q);
-                    o.q.push(sol);
-                    let mut segs = Vec::new();
-                    let mut vc = Vec::new();
-                    let mut fail = None;
-                    for &l in &finger.links {
-                        let x = x_wp * data.X_PL[l];
-                        for (a, b) in &geo.segs[l] {
-                            let (aw, bw) = (
-                                v2(&x.transform_point(&(*a).into()).coords),
-                                v2(&x.transform_point(&(*b).into()).coords),
-                            );
-                            segs.push((aw, bw));
-                            let role = if l == finger.tip_link {
-                                LinkRole::Tip
-                            } else {
-                                LinkRole::Proximal
-                            };
-                            match classify_link(aw, bw, &verts[i], centre[i], role, &p.rules) {
-                                LinkClass::Free => {}
-                                LinkClass::VertexContact { vertex, normal, .. } => {
-                                    if !vc.iter().any(|(ll, _, _)| *ll == l) {
-                                        vc.push((l, vertex, normal));
-                                    }
-                                }
-                                LinkClass::Interference { depth } => {
-                                    if fail.is_none() {
-                                        fail = Some(format!(
-                                            "{} (depth {:.2e} m)",
-                                            hand.links[l].name, depth
-                                        ));
-                                    }
-                                }
-                            }
-                        }
-                    }
-                    o.segs.push(segs);
-                    if let Some(d) = fail {
-                        o.fail = Some((i, 3, PruneReason::FingerObject, d));
-                        break;
-                    }
-                    if i > 0 {
-                        let same = vc.len() == o.vertex[0].len()
-                            && vc
-                                .iter()
-                                .zip(&o.vertex[0])
-                                .all(|(a, b)| a.0 == b.0 && a.1 == b.1);
-                        if !same {
-                            o.fail =
-                                Some((i, 4, PruneReason::ContactSetChanged, finger.name.clone()));
-                            break;
-                        }
-                    }
-                    o.vertex.push(vc);
-                }
-                if !duplicate {
+                if let Some(o) = finger_option(hand, geo, p, &x_wp, &pg, f, ci, br, data, &mut q) {
                     opts.push(o);
                 }
             }
         }
         options.push(opts);
     }
-    // Combinations (odometer over fingers).
     let mut out = Generated::default();
     out.stats.bases = 1;
     out.stats.pruned = vec![[0; 8]; np];
@@ -341,52 +440,8 @@ fn generate_base(
         };
         if distinct {
             out.stats.considered += 1;
-            // First failure.
-            let mut first: Option<(usize, u8, PruneReason, String)> = palm_fail
-                .as_ref()
-                .map(|(i, n)| (*i, 0, PruneReason::PalmObject, n.clone()));
-            for o in &combo {
-                if let Some(f) = &o.fail {
-                    if first.as_ref().is_none_or(|b| (f.0, f.1) < (b.0, b.1)) {
-                        first = Some(f.clone());
-                    }
-                }
-            }
-            // Finger/finger up to the first failing pose (inclusive when the
-            // segments exist there).
-            let limit = first.as_ref().map(|f| f.0 + 1).unwrap_or(np);
-            'ff: for i in 0..limit {
-                for a in 0..nf {
-                    for b in a + 1..nf {
-                        let (Some(sa), Some(sb)) = (combo[a].segs.get(i), combo[b].segs.get(i))
-                        else {
-                            continue;
-                        };
-                        for s in sa {
-                            for t in sb {
-                                if segments_cross(s.0, s.1, t.0, t.1) {
-                                    let cand = (
-                                        i,
-                                        5u8,
-                                        PruneReason::FingerFinger,
-                                        format!(
-                                            "{} x {}",
-                                            hand.fingers[a].name, hand.fingers[b].name
-                                        ),
-                                    );
-                                    if first.as_ref().is_none_or(|b| (cand.0, cand.1) < (b.0, b.1))
-                                    {
-                                        first = Some(cand);
-                                    }
-                                    break 'ff;
-                                }
-                            }
-                        }
-                    }
-                }
-            }
-            match first {
-                Some((i, _, r, detail)) => {
+            match combo_failure(hand, np, &palm, &combo) {
+                Some((i, _, r, detail, _)) => {
                     out.stats.add(i, r, 1);
                     if record {
                         out.pruned.push(PruneRecord {
@@ -402,7 +457,7 @@ fn generate_base(
                 None => {
                     out.stats.kept += 1;
                     out.candidates
-                        .push(build_candidate(hand, p, bi, &x_wp, &x_wo, &combo, data));
+                        .push(build_candidate(hand, p, bi, &x_wp, &pg.x_wo, &combo, data));
                 }
             }
         }
@@ -420,6 +475,84 @@ fn generate_base(
             idx[f] = 0;
         }
     }
+}
+
+/// One candidate re-derived for inspection (e.g. drawing a pruned one).
+#[derive(Debug, Clone)]
+pub struct Explained {
+    /// First failing check: (pose, reason, detail), `None` if it passes every geometric check.
+    pub failure: Option<(usize, PruneReason, String)>,
+    /// Offending link indices (the link or link pair at fault).
+    pub offending: Vec<usize>,
+    /// Full q at each pose where every finger's IK succeeded (None after that).
+    pub q: Vec<Option<Vec<f64>>>,
+    /// Vertex contacts per pose (link, vertex), where known.
+    pub vertex_contacts: Vec<Vec<(usize, usize)>>,
+}
+
+/// Re-derive candidate (base `bi`, `tips`, `branches`) exactly as
+/// [`generate`] checks it.
+pub fn explain(
+    hand: &Hand,
+    p: &PlanarProblem,
+    bi: usize,
+    tips: &[usize],
+    branches: &[u8],
+) -> Result<Explained, PlanarHandError> {
+    let geo = hand_geo(hand)?;
+    let nf = hand.fingers.len();
+    if tips.len() != nf
+        || branches.len() != nf
+        || bi >= p.bases.len()
+        || tips.iter().any(|&t| t >= p.points.len())
+        || branches.iter().any(|&b| b > 1)
+    {
+        return Err(PlanarHandError(format!(
+            "no such candidate: base {bi} (of {}), tips {tips:?} (of {} points), branches {branches:?} (0 or 1), for {nf} fingers",
+            p.bases.len(),
+            p.points.len()
+        )));
+    }
+    let x_wp = iso_of(&p.bases[bi]);
+    let pg = pose_geo(p);
+    let palm = palm_failure(hand, &geo, p, &x_wp, &pg);
+    let mut data = HandData::new(hand);
+    let mut q = hand.q_mid();
+    let mut opts = Vec::new();
+    for f in 0..nf {
+        let o = finger_option(hand, &geo, p, &x_wp, &pg, f, tips[f], branches[f], &mut data, &mut q)
+            .ok_or_else(|| PlanarHandError(format!("branch 1 of finger {f} coincides with branch 0 (stretched finger): not a separate candidate")))?;
+        opts.push(o);
+    }
+    let combo: Vec<&FingerOption> = opts.iter().collect();
+    let fail = combo_failure(hand, p.poses.len(), &palm, &combo);
+    let np = p.poses.len();
+    let mut qs = Vec::with_capacity(np);
+    let mut vcs = Vec::with_capacity(np);
+    for i in 0..np {
+        if opts.iter().all(|o| o.q.len() > i) {
+            let mut qq = hand.q_mid();
+            for (f, o) in opts.iter().enumerate() {
+                let q0 = hand.fingers[f].q_range.start;
+                qq[q0] = o.q[i][0];
+                qq[q0 + 1] = o.q[i][1];
+            }
+            qs.push(Some(qq));
+        } else {
+            qs.push(None);
+        }
+        vcs.push(
+            opts.iter()
+                .flat_map(|o| o.vertex.get(i).into_iter().flatten().map(|v| (v.0, v.1)))
+                .collect(),
+        );
+    }
+    Ok(Explained {
+        offending: fail.as_ref().map(|f| f.4.clone()).unwrap_or_default(),
+        failure: fail.map(|f| (f.0, f.2, f.3)),
+        q: qs,
+        vertex_contacts: vcs,
+    })
 }
 
 /// Pose of a palm-group link in P (independent of q for links off the fingers).
