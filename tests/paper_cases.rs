@@ -24,14 +24,22 @@ fn variant(task: &str, edits: &[(&str, &str)], name: &str) -> PathBuf {
         assert!(text.contains(a), "{a} not in {task}");
         text = text.replace(a, b);
     }
-    let p = root().join("tasks").join(format!(".test_{}_{name}.toml", std::process::id()));
+    let p = root()
+        .join("tasks")
+        .join(format!(".test_{}_{name}.toml", std::process::id()));
     std::fs::write(&p, text).unwrap();
     p
 }
 
 const COARSE: [(&str, &str); 2] = [
-    ("x = { from = -0.05, to = 0.05, step = 0.005 }", "x = { from = -0.03, to = 0.03, step = 0.01 }"),
-    ("y = { from = -0.155, to = -0.055, step = 0.005 }", "y = { from = -0.09, to = -0.06, step = 0.01 }"),
+    (
+        "x = { from = -0.05, to = 0.05, step = 0.005 }",
+        "x = { from = -0.03, to = 0.03, step = 0.01 }",
+    ),
+    (
+        "y = { from = -0.155, to = -0.055, step = 0.005 }",
+        "y = { from = -0.09, to = -0.06, step = 0.01 }",
+    ),
 ];
 
 fn solve(task: &Path, exhaustive: bool, threads: usize, top: usize, out: &Path) -> TableFile {
@@ -43,6 +51,7 @@ fn solve(task: &Path, exhaustive: bool, threads: usize, top: usize, out: &Path) 
         no_early_exit: false,
         out: Some(out.to_path_buf()),
         progress: false,
+        ..Default::default()
     })
     .unwrap_or_else(|e| panic!("{e:#}"))
     .0
@@ -52,7 +61,10 @@ fn same_grasps(a: &TableFile, b: &TableFile) {
     assert_eq!(a.grasps.len(), b.grasps.len());
     for (x, y) in a.grasps.iter().zip(&b.grasps) {
         assert_eq!(x.rho, y.rho, "rank {}", x.rank);
-        assert_eq!((x.base_index, &x.tips, &x.branches), (y.base_index, &y.tips, &y.branches));
+        assert_eq!(
+            (x.base_index, &x.tips, &x.branches),
+            (y.base_index, &y.tips, &y.branches)
+        );
         assert_eq!(x.binding, y.binding);
     }
 }
@@ -65,11 +77,19 @@ fn branch_and_bound_equals_exhaustive_on_coarse_paper_cases() {
         let bnb = solve(&t, false, 2, 5, &out);
         let exh = solve(&t, true, 2, 5, &out);
         std::fs::remove_file(&t).ok();
-        assert!(!bnb.grasps.is_empty(), "{case}: no feasible grasp on the coarse grid");
+        assert!(
+            !bnb.grasps.is_empty(),
+            "{case}: no feasible grasp on the coarse grid"
+        );
         same_grasps(&bnb, &exh);
         assert_eq!(exh.method, "exhaustive");
         // Branch and bound solves fewer Subproblem 2 than the exhaustive pass.
-        assert!(bnb.search["sub2_total"] < exh.search["sub2_total"], "{case}: {:?} vs {:?}", bnb.search, exh.search);
+        assert!(
+            bnb.search["sub2_total"] < exh.search["sub2_total"],
+            "{case}: {:?} vs {:?}",
+            bnb.search,
+            exh.search
+        );
         // The table files exist and the CSV has one row per grasp.
         let csv = std::fs::read_to_string(out.join("table.csv")).unwrap();
         assert_eq!(csv.lines().count(), exh.grasps.len() + 1);
@@ -109,10 +129,23 @@ fn paper_case_1_enveloping_grasp_wins() {
     assert!(best.enveloping, "{best:?}");
     // The enveloping finger's first joint sits on X = (-0.005, -0.065): with the
     // mounts at +-0.005 from the base centre, the palm is at (0, -0.07).
-    assert!((best.base[0] - 0.0).abs() < 1e-12 && (best.base[1] + 0.07).abs() < 1e-12, "{:?}", best.base);
-    let single = t.grasps.iter().find(|g| !g.enveloping).expect("a single-contact grasp in the top 10");
+    assert!(
+        (best.base[0] - 0.0).abs() < 1e-12 && (best.base[1] + 0.07).abs() < 1e-12,
+        "{:?}",
+        best.base
+    );
+    let single = t
+        .grasps
+        .iter()
+        .find(|g| !g.enveloping)
+        .expect("a single-contact grasp in the top 10");
     assert!(single.rho > best.rho);
-    assert!(best.rho > 0.1 && best.rho < 0.6 && single.rho < 0.8, "{} {}", best.rho, single.rho);
+    assert!(
+        best.rho > 0.1 && best.rho < 0.6 && single.rho < 0.8,
+        "{} {}",
+        best.rho,
+        single.rho
+    );
 }
 
 #[test]
@@ -138,7 +171,11 @@ fn check_counts_add_up_and_pruned_csv_lists_every_pruned_candidate() {
     let rows = std::fs::read_to_string(&csv).unwrap().lines().count() as u64 - 1;
     assert_eq!(considered, passed + rows, "{report}");
     let total_line = report.lines().find(|l| l.starts_with("total")).unwrap();
-    let sum: u64 = total_line.split_whitespace().skip(1).map(|v| v.parse::<u64>().unwrap()).sum();
+    let sum: u64 = total_line
+        .split_whitespace()
+        .skip(1)
+        .map(|v| v.parse::<u64>().unwrap())
+        .sum();
     assert_eq!(sum, rows);
     assert!(report.contains("joint_limit") && report.contains("finger_object"));
 }
@@ -148,7 +185,11 @@ fn render_draws_the_grasp() {
     let t = variant("paper_case1.toml", &COARSE, "render");
     let out = tmpdir("render");
     let table = solve(&t, false, 2, 2, &out);
-    let svg = graspsynth::render::render_svg(&graspsynth::render::read_table(&out.join("table.json")).unwrap(), 1).unwrap();
+    let svg = graspsynth::render::render_svg(
+        &graspsynth::render::read_table(&out.join("table.json")).unwrap(),
+        1,
+    )
+    .unwrap();
     std::fs::remove_file(&t).ok();
     assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
     // Object at B_r plus 4 ghosts, palm, two fingers at 5 poses, the X mark.
@@ -178,6 +219,9 @@ fn task_errors_name_the_key() {
     assert!(e.contains("contacts.count"), "{e}");
     let e = task_error(&[("kind = \"rotations\"", "kind = \"spin\"")]);
     assert!(e.contains("spin"), "{e}");
-    let e = task_error(&[("urdf = \"../robots/planar_two_finger.urdf\"", "urdf = \"../robots/nothere.urdf\"")]);
+    let e = task_error(&[(
+        "urdf = \"../robots/planar_two_finger.urdf\"",
+        "urdf = \"../robots/nothere.urdf\"",
+    )]);
     assert!(e.contains("nothere.urdf"), "{e}");
 }

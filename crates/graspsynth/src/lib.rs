@@ -1,6 +1,7 @@
 //! The `graspsynth` command line: subcommands as library functions so the
 //! end-to-end tests can call them.
 
+pub mod bench;
 pub mod inspect;
 pub mod render;
 pub mod run;
@@ -30,8 +31,44 @@ pub enum Command {
     Solve(SolveArgs),
     /// Generate and prune the candidates of a task without solving; counts per reason, pruned.csv.
     Check(CheckArgs),
-    /// Draw a grasp of a table (planar: SVG).
+    /// Draw a grasp of a table (planar: SVG; spatial: an OBJ+MTL scene).
     Render(RenderArgs),
+    /// Benchmark the paper cases: branch and bound vs exhaustive, 1 thread vs all (BENCHMARKS.md).
+    Bench(BenchArgs),
+}
+
+/// Arguments of `bench`.
+#[derive(Debug, clap::Args)]
+pub struct BenchArgs {
+    /// Task files (default: tasks/paper_case1.toml tasks/paper_case2.toml).
+    pub tasks: Vec<PathBuf>,
+    /// Runs per measurement (the median is reported).
+    #[arg(long, default_value_t = 3)]
+    pub repeat: usize,
+    /// Do not run the full exhaustive evaluation (its solve count is still given, analytically).
+    #[arg(long)]
+    pub skip_full: bool,
+    /// Also run the full exhaustive evaluation on one thread (slow).
+    #[arg(long)]
+    pub full_single_thread: bool,
+    /// Runs of the full exhaustive evaluation.
+    #[arg(long, default_value_t = 1)]
+    pub full_repeat: usize,
+    /// The "all threads" count (0 = every core).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Size of the grasp table (default: each task's search.top_k).
+    #[arg(long)]
+    pub top: Option<usize>,
+    /// Repeats of the single-solver measurement.
+    #[arg(long, default_value_t = 5)]
+    pub solver_repeat: usize,
+    /// Also write the figures as JSON (format graspsynth.bench/1).
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Subproblem 2 solvers to benchmark, comma-separated (reduced, clarabel).
+    #[arg(long, value_delimiter = ',', default_value = "clarabel,reduced")]
+    pub solvers: Vec<search::sub2::SolverKind>,
 }
 
 /// Arguments of `solve`.
@@ -57,6 +94,14 @@ pub struct SolveArgs {
     /// No progress line.
     #[arg(long)]
     pub quiet: bool,
+    /// Subproblem 2 solver: reduced or clarabel (default: the task's
+    /// search.solver, itself reduced by default).
+    #[arg(long)]
+    pub solver: Option<search::sub2::SolverKind>,
+    /// Run both Subproblem 2 solvers on every solve (clarabel drives the
+    /// search) and report the largest disagreement.
+    #[arg(long)]
+    pub check_solver: bool,
 }
 
 /// Arguments of `check`.
@@ -74,6 +119,7 @@ pub struct CheckArgs {
 
 /// Arguments of `render`.
 #[derive(Debug, clap::Args)]
+#[command(group(clap::ArgGroup::new("output").required(true).args(["svg", "scene"])))]
 pub struct RenderArgs {
     /// A table.json written by `solve`.
     pub table: PathBuf,
@@ -82,7 +128,15 @@ pub struct RenderArgs {
     pub rank: usize,
     /// Write an SVG picture (planar tables).
     #[arg(long)]
-    pub svg: PathBuf,
+    pub svg: Option<PathBuf>,
+    /// Write a 3D scene (spatial tables): an OBJ file and its MTL next to it
+    /// (same name, .mtl): hand collision shapes at the grasp, the object,
+    /// contact markers and contact force arrows.
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
+    /// Object pose of the scene (index into S_B; 0 = B_r).
+    #[arg(long, default_value_t = 0)]
+    pub pose: usize,
 }
 
 /// Arguments of `inspect`.
@@ -160,6 +214,8 @@ pub fn run(cli: Cli) -> Result<()> {
                 no_early_exit: a.no_early_exit,
                 out: a.out,
                 progress: !a.quiet,
+                solver: a.solver,
+                check_solver: a.check_solver,
             };
             let (t, dir) = run::run_solve(&args)?;
             print!("{}", run::summary(&t));
@@ -179,9 +235,49 @@ pub fn run(cli: Cli) -> Result<()> {
         }
         Command::Render(a) => {
             let t = render::read_table(&a.table)?;
-            let svg = render::render_svg(&t, a.rank)?;
-            table::write_atomic(&a.svg, svg.as_bytes())?;
-            println!("wrote {}", a.svg.display());
+            if let Some(path) = &a.svg {
+                let svg = render::render_svg(&t, a.rank)?;
+                table::write_atomic(path, svg.as_bytes())?;
+                println!("wrote {}", path.display());
+            }
+            if let Some(path) = &a.scene {
+                let mtl = path.with_extension("mtl");
+                let mtl_name = mtl
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| "scene.mtl".into());
+                let (obj, mtl_text) = render::render_scene(&t, a.rank, a.pose, &mtl_name)?;
+                table::write_atomic(path, obj.as_bytes())?;
+                table::write_atomic(&mtl, mtl_text.as_bytes())?;
+                println!("wrote {} and {}", path.display(), mtl.display());
+            }
+        }
+        Command::Bench(a) => {
+            let tasks = if a.tasks.is_empty() {
+                vec![
+                    PathBuf::from("tasks/paper_case1.toml"),
+                    PathBuf::from("tasks/paper_case2.toml"),
+                ]
+            } else {
+                a.tasks
+            };
+            let o = bench::BenchOptions {
+                tasks,
+                repeat: a.repeat,
+                skip_full: a.skip_full,
+                full_single_thread: a.full_single_thread,
+                full_repeat: a.full_repeat,
+                threads: a.threads,
+                top: a.top,
+                solver_repeat: a.solver_repeat,
+                solvers: a.solvers,
+            };
+            let (report, js) = bench::run_bench(&o)?;
+            print!("{report}");
+            if let Some(p) = a.json {
+                table::write_atomic(&p, (serde_json::to_string_pretty(&js)? + "\n").as_bytes())?;
+                println!("wrote {}", p.display());
+            }
         }
     }
     Ok(())

@@ -251,3 +251,251 @@ pub fn render_svg(table: &TableFile, rank: usize) -> Result<String> {
     let _ = writeln!(o, "</svg>");
     Ok(o)
 }
+
+/// An OBJ writer accumulating named, coloured groups (1-based indices).
+struct ObjWriter {
+    obj: String,
+    nv: usize,
+}
+
+impl ObjWriter {
+    fn group(&mut self, name: &str, material: &str) {
+        let _ = writeln!(self.obj, "o {name}\nusemtl {material}");
+    }
+    fn mesh(&mut self, vertices: &[Vec3], triangles: &[[u32; 3]]) {
+        for v in vertices {
+            let _ = writeln!(self.obj, "v {:.6} {:.6} {:.6}", v.x, v.y, v.z);
+        }
+        for t in triangles {
+            let _ = writeln!(
+                self.obj,
+                "f {} {} {}",
+                self.nv + t[0] as usize + 1,
+                self.nv + t[1] as usize + 1,
+                self.nv + t[2] as usize + 1
+            );
+        }
+        self.nv += vertices.len();
+    }
+}
+
+/// Vertices and triangles of a mesh.
+type TriList = (Vec<nalgebra::Point3<f64>>, Vec<[u32; 3]>);
+
+/// Triangles of a parry shape in its own frame (None for shapes without one).
+fn shape_trimesh(shape: &parry3d_f64::shape::SharedShape) -> Option<TriList> {
+    use parry3d_f64::shape::TypedShape;
+    match shape.as_typed_shape() {
+        TypedShape::Cuboid(c) => Some(c.to_trimesh()),
+        TypedShape::Ball(b) => Some(b.to_trimesh(10, 16)),
+        TypedShape::Cylinder(c) => Some(c.to_trimesh(16)),
+        TypedShape::Capsule(c) => Some(c.to_trimesh(10, 16)),
+        TypedShape::ConvexPolyhedron(c) => Some(c.to_trimesh()),
+        TypedShape::Segment(s) => {
+            // A thin box along the segment, 1 mm wide.
+            let a = s.a.coords;
+            let b = s.b.coords;
+            let d = b - a;
+            let len = d.norm().max(1e-9);
+            let u = d / len;
+            let t = if u.x.abs() < 0.9 {
+                Vec3::x()
+            } else {
+                Vec3::y()
+            };
+            let e1 = (t - u * t.dot(&u)).normalize() * 5e-4;
+            let e2 = u.cross(&e1);
+            let mut v = Vec::new();
+            for p in [a, b] {
+                for (s1, s2) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+                    v.push(nalgebra::Point3::from(p + e1 * s1 + e2 * s2));
+                }
+            }
+            Some((v, box_tris()))
+        }
+        _ => None,
+    }
+}
+
+fn box_tris() -> Vec<[u32; 3]> {
+    vec![
+        [0, 2, 1],
+        [0, 3, 2],
+        [4, 5, 6],
+        [4, 6, 7],
+        [0, 1, 5],
+        [0, 5, 4],
+        [1, 2, 6],
+        [1, 6, 5],
+        [2, 3, 7],
+        [2, 7, 6],
+        [3, 0, 4],
+        [3, 4, 7],
+    ]
+}
+
+/// An arrow from `p` along `d` (m): a thin square shaft and a pyramid head.
+fn arrow(p: &Vec3, d: &Vec3, width: f64) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let len = d.norm().max(1e-9);
+    let u = d / len;
+    let t = if u.x.abs() < 0.9 {
+        Vec3::x()
+    } else {
+        Vec3::y()
+    };
+    let e1 = (t - u * t.dot(&u)).normalize() * width;
+    let e2 = u.cross(&e1);
+    let shaft_end = p + u * (0.75 * len);
+    let mut v = Vec::new();
+    for q in [*p, shaft_end] {
+        for (s1, s2) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+            v.push(q + e1 * s1 + e2 * s2);
+        }
+    }
+    let mut tris = box_tris();
+    let base = v.len() as u32;
+    for (s1, s2) in [(-3.0, -3.0), (3.0, -3.0), (3.0, 3.0), (-3.0, 3.0)] {
+        v.push(shaft_end + e1 * s1 + e2 * s2);
+    }
+    v.push(p + u * len);
+    let apex = base + 4;
+    for k in 0..4u32 {
+        tris.push([base + k, base + (k + 1) % 4, apex]);
+    }
+    tris.push([base, base + 2, base + 1]);
+    tris.push([base, base + 3, base + 2]);
+    (v, tris)
+}
+
+/// Render grasp `rank` of a spatial `table` at object pose `pose` as an OBJ
+/// scene (returns the OBJ text, which refers to `mtl_name`, and the MTL
+/// text). Groups: `palm`/`<finger>_<link>` (collision shapes at the grasp),
+/// `object`, `contact_<i>` (a small cube at each contact) and `force_<i>`
+/// (an arrow along the contact force at the binding vertex, 0.02 m per N,
+/// from re-solving Subproblem 2 there; along the contact normal when that
+/// pose is not the binding one).
+pub fn render_scene(
+    table: &TableFile,
+    rank: usize,
+    pose: usize,
+    mtl_name: &str,
+) -> Result<(String, String)> {
+    anyhow::ensure!(
+        table.mode == "spatial",
+        "--scene draws spatial grasps; this table is {} (use --svg)",
+        table.mode
+    );
+    let g: &GraspOut = table
+        .grasps
+        .iter()
+        .find(|g| g.rank == rank)
+        .with_context(|| {
+            format!(
+                "the table has no grasp of rank {rank} (it has {})",
+                table.grasps.len()
+            )
+        })?;
+    let p = g
+        .poses
+        .get(pose)
+        .with_context(|| format!("the grasp has no pose {pose} (it has {})", g.poses.len()))?;
+    let s = crate::run::load_spatial_setup(Path::new(&table.task))
+        .with_context(|| format!("re-loading the task {}", table.task))?;
+    let hand = &s.hand;
+    let cand = crate::table::candidate_from_grasp(&s, g)?;
+    let x_wp = cand.X_WP;
+    let x_wo = cand.poses[pose].X_WO;
+    let mut data = HandData::new(hand);
+    forward_kinematics(hand, &mut data, &p.q);
+    let mut w = ObjWriter {
+        obj: format!(
+            "# graspsynth scene: task '{}', rank {}, rho = {:.6} N m, pose {}\nmtllib {}\n",
+            table.task_name, g.rank, g.rho, pose, mtl_name
+        ),
+        nv: 0,
+    };
+    for (k, ls) in s.shapes.shapes.iter().enumerate() {
+        let Some((v, t)) = shape_trimesh(&ls.shape) else {
+            continue;
+        };
+        let x = x_wp * data.X_PL[ls.link] * ls.X_LS;
+        let link = &hand.links[ls.link];
+        let (name, mat) = match s.shapes.finger[ls.link] {
+            Some(f) => (
+                format!("{}_{}_{k}", hand.fingers[f].name, link.name),
+                format!("finger{}", f % 5),
+            ),
+            None => (format!("palm_{}_{k}", link.name), "palm".to_string()),
+        };
+        w.group(&name, &mat);
+        let vw: Vec<Vec3> = v.iter().map(|q| (x * q).coords).collect();
+        w.mesh(&vw, &t);
+    }
+    w.group("object", "object");
+    let surf = &s.object.surface.mesh;
+    let vw: Vec<Vec3> = surf.vertices.iter().map(|q| (x_wo * q).coords).collect();
+    w.mesh(&vw, &surf.triangles);
+    // Forces at the binding vertex (if this is the binding pose).
+    let forces: Option<Vec<Vec3>> = if pose == g.binding.pose {
+        let eval = search::solve::spatial_evaluator(&s, std::slice::from_ref(&cand));
+        use search::sub1::Evaluator;
+        let pd = eval.pose_data(0, pose)?;
+        let tv = eval.vertices();
+        match search::sub2::solve_fresh(
+            &pd.inst,
+            &tv.acc[pose][g.binding.acc],
+            &tv.force[pose][g.binding.force],
+            pd.g_r_for(g.binding.force)?,
+        )? {
+            search::sub2::Sub2Result::Optimal { f, .. } => Some(
+                (0..p.contacts.len())
+                    .map(|c| Vec3::new(f[3 * c], f[3 * c + 1], f[3 * c + 2]))
+                    .collect(),
+            ),
+            search::sub2::Sub2Result::Infeasible => None,
+        }
+    } else {
+        None
+    };
+    for (i, c) in p.contacts.iter().enumerate() {
+        let pw = Vec3::from(c.p_w);
+        let h = 0.002;
+        let mut v = Vec::new();
+        for z in [-h, h] {
+            for (x, y) in [(-h, -h), (h, -h), (h, h), (-h, h)] {
+                v.push(pw + Vec3::new(x, y, z));
+            }
+        }
+        w.group(&format!("contact_{i}_{}_{}", c.finger, c.kind), "contact");
+        w.mesh(&v, &box_tris());
+        let d = match &forces {
+            Some(f) => f[i] * 0.02,
+            None => Vec3::from(c.n_w) * 0.02,
+        };
+        if d.norm() > 1e-6 {
+            let (v, t) = arrow(&pw, &d, 4e-4);
+            w.group(&format!("force_{i}"), "force");
+            w.mesh(&v, &t);
+        }
+    }
+    let mut mtl = String::from("# graspsynth scene materials\n");
+    let mats = [
+        ("palm", [0.55, 0.55, 0.55], 1.0),
+        ("finger0", [0.75, 0.22, 0.17], 1.0),
+        ("finger1", [0.15, 0.68, 0.38], 1.0),
+        ("finger2", [0.56, 0.27, 0.68], 1.0),
+        ("finger3", [0.83, 0.33, 0.0], 1.0),
+        ("finger4", [0.16, 0.5, 0.73], 1.0),
+        ("object", [0.45, 0.62, 0.85], 0.6),
+        ("contact", [0.05, 0.05, 0.05], 1.0),
+        ("force", [0.9, 0.49, 0.13], 1.0),
+    ];
+    for (name, kd, alpha) in mats {
+        let _ = writeln!(
+            mtl,
+            "newmtl {name}\nKd {} {} {}\nKa 0.1 0.1 0.1\nd {alpha}\nillum 1\n",
+            kd[0], kd[1], kd[2]
+        );
+    }
+    Ok((w.obj, mtl))
+}

@@ -1,10 +1,11 @@
 //! `solve` and `check`.
 
-use crate::table::{planar_table, table_csv, write_atomic, TableFile};
+use crate::table::{planar_table, spatial_table, table_csv, write_atomic, TableFile};
 use anyhow::{bail, Context, Result};
 use search::candidate::PruneReason;
 use search::setup::{planar_setup, PlanarSetup};
-use search::solve::{run_planar, Progress, RunOptions, RunOutput};
+use search::solve::{run_planar, run_spatial, Progress, RunOptions, RunOutput};
+use search::spatial_setup::{spatial_setup, SpatialSetup};
 use search::task::{Method, Task, TaskMode};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
@@ -27,6 +28,11 @@ pub struct RunArgs {
     pub out: Option<PathBuf>,
     /// Show a progress line on stderr.
     pub progress: bool,
+    /// Override of `search.solver` (Subproblem 2 solver).
+    pub solver: Option<search::sub2::SolverKind>,
+    /// Run clarabel and the reduced solver on every Subproblem 2 (clarabel's
+    /// answers drive the search) and print the largest disagreement.
+    pub check_solver: bool,
 }
 
 /// Load the planar setup of a task.
@@ -34,11 +40,27 @@ pub fn load_setup(task: &Path) -> Result<PlanarSetup> {
     let t = Task::from_file(task)?;
     if t.file.mode != TaskMode::Planar {
         bail!(
-            "{}: spatial tasks are not supported by this version yet (mode = \"spatial\")",
+            "{}: a spatial task (mode = \"spatial\") where a planar one is needed",
             task.display()
         );
     }
     Ok(planar_setup(&t)?)
+}
+
+/// Load the spatial setup of a task.
+pub fn load_spatial_setup(task: &Path) -> Result<SpatialSetup> {
+    let t = Task::from_file(task)?;
+    if t.file.mode != TaskMode::Spatial {
+        bail!(
+            "{}: a planar task (mode = \"planar\") where a spatial one is needed",
+            task.display()
+        );
+    }
+    Ok(spatial_setup(&t)?)
+}
+
+fn task_mode(task: &Path) -> Result<TaskMode> {
+    Ok(Task::from_file(task)?.file.mode)
 }
 
 fn with_progress<T>(show: bool, progress: &Progress, f: impl FnOnce() -> T) -> T {
@@ -78,8 +100,59 @@ fn with_progress<T>(show: bool, progress: &Progress, f: impl FnOnce() -> T) -> T
 
 /// Run `solve`: returns the table and where it was written.
 pub fn run_solve(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
+    if task_mode(&a.task)? == TaskMode::Spatial {
+        return run_solve_spatial(a);
+    }
     let t0 = Instant::now();
     let s = load_setup(&a.task)?;
+    let sp = &s.task.file.search;
+    let method = if a.exhaustive {
+        Method::Exhaustive
+    } else {
+        sp.method
+    };
+    let check = a
+        .check_solver
+        .then(|| std::sync::Arc::new(search::reduced::SolverCheck::default()));
+    let solver = match &check {
+        Some(c) => search::sub2::Sub2Backend::Check(c.clone()),
+        None => a.solver.unwrap_or(sp.solver).into(),
+    };
+    let opts = RunOptions {
+        method,
+        top_k: a.top.unwrap_or(sp.top_k),
+        threads: a.threads.unwrap_or(sp.threads),
+        record_pruned: false,
+        early_exit: !a.no_early_exit,
+        solver,
+    };
+    anyhow::ensure!(opts.top_k >= 1, "--top must be >= 1");
+    let progress = Progress::default();
+    let out: RunOutput = with_progress(a.progress, &progress, || run_planar(&s, &opts, &progress))?;
+    let mname = match method {
+        Method::BranchAndBound => "branch_and_bound",
+        Method::Exhaustive => "exhaustive",
+    };
+    if let Some(c) = &check {
+        println!("{}", c.report());
+    }
+    let table = planar_table(&s, &out, mname, opts.top_k, t0.elapsed().as_secs_f64());
+    let dir = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(&s.task.name));
+    write_atomic(
+        &dir.join("table.json"),
+        (serde_json::to_string_pretty(&table)? + "\n").as_bytes(),
+    )?;
+    write_atomic(&dir.join("table.csv"), table_csv(&table).as_bytes())?;
+    Ok((table, dir))
+}
+
+/// `solve` of a spatial task.
+fn run_solve_spatial(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
+    let t0 = Instant::now();
+    let s = load_spatial_setup(&a.task)?;
     let sp = &s.task.file.search;
     let method = if a.exhaustive {
         Method::Exhaustive
@@ -92,15 +165,16 @@ pub fn run_solve(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
         threads: a.threads.unwrap_or(sp.threads),
         record_pruned: false,
         early_exit: !a.no_early_exit,
+        solver: a.solver.unwrap_or(sp.solver).into(),
     };
     anyhow::ensure!(opts.top_k >= 1, "--top must be >= 1");
     let progress = Progress::default();
-    let out: RunOutput = with_progress(a.progress, &progress, || run_planar(&s, &opts, &progress))?;
+    let out = with_progress(a.progress, &progress, || run_spatial(&s, &opts, &progress))?;
     let mname = match method {
         Method::BranchAndBound => "branch_and_bound",
         Method::Exhaustive => "exhaustive",
     };
-    let table = planar_table(&s, &out, mname, opts.top_k, t0.elapsed().as_secs_f64());
+    let table = spatial_table(&s, &out, mname, opts.top_k, t0.elapsed().as_secs_f64());
     let dir = a
         .out
         .clone()
@@ -127,6 +201,9 @@ pub fn summary(t: &TableFile) -> String {
         "candidates: {} considered, {} kept by the geometric checks, {} searched",
         t.counts["considered"], t.counts["kept_geometric"], t.counts["searched"]
     );
+    if let Some(g) = &t.generation {
+        let _ = writeln!(s, "{}", crate::table::generation_summary(g));
+    }
     let pr: Vec<String> = t
         .pruned
         .iter()
@@ -151,13 +228,20 @@ pub fn summary(t: &TableFile) -> String {
         ts["total"], ts["generate"], ts["kinematic"], ts["search"], ts["table"]
     );
     for g in &t.grasps {
+        let base = if t.mode == "spatial" {
+            format!(
+                "base #{} ({:.3}, {:.3}, {:.3})",
+                g.base_index, g.base[0], g.base[1], g.base[2]
+            )
+        } else {
+            format!("base ({:.3}, {:.3})", g.base[0], g.base[1])
+        };
         let _ = writeln!(
             s,
-            "#{:<3} rho = {:.6} N m  base ({:.3}, {:.3})  tips {:?}  contacts/finger {:?}{}  binding pose {} acc {} force {}",
+            "#{:<3} rho = {:.6} N m  {}  tips {:?}  contacts/finger {:?}{}  binding pose {} acc {} force {}",
             g.rank,
             g.rho,
-            g.base[0],
-            g.base[1],
+            base,
             g.tips,
             g.contacts_per_finger,
             if g.enveloping { " (enveloping)" } else { "" },
@@ -172,6 +256,9 @@ pub fn summary(t: &TableFile) -> String {
 /// Run `check`: counts per reason per pose and pruned.csv. Returns the
 /// printed report and the path of pruned.csv.
 pub fn run_check(a: &RunArgs) -> Result<(String, PathBuf)> {
+    if task_mode(&a.task)? == TaskMode::Spatial {
+        return run_check_spatial(a);
+    }
     let s = load_setup(&a.task)?;
     let opts = RunOptions {
         method: Method::BranchAndBound,
@@ -179,6 +266,7 @@ pub fn run_check(a: &RunArgs) -> Result<(String, PathBuf)> {
         threads: a.threads.unwrap_or(s.task.file.search.threads),
         record_pruned: true,
         early_exit: true,
+        solver: s.task.file.search.solver.into(),
     };
     let progress = Progress::default();
     let out = with_progress(a.progress, &progress, || run_planar(&s, &opts, &progress))?;
@@ -242,6 +330,72 @@ pub fn run_check(a: &RunArgs) -> Result<(String, PathBuf)> {
                 .map(|t| t.to_string())
                 .collect::<Vec<_>>()
                 .join(" "),
+            p.reason.name(),
+            p.pose,
+            p.detail.replace('"', "'")
+        );
+    }
+    let dir = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(&s.task.name));
+    let path = dir.join("pruned.csv");
+    write_atomic(&path, csv.as_bytes()).context("pruned.csv")?;
+    Ok((r, path))
+}
+
+/// `check` of a spatial task: the generator's stage counts, the kinematic
+/// test, and pruned.csv (combinations pruned by finger/finger, the final
+/// check or the kinematic test).
+fn run_check_spatial(a: &RunArgs) -> Result<(String, PathBuf)> {
+    let s = load_spatial_setup(&a.task)?;
+    let opts = RunOptions {
+        method: Method::BranchAndBound,
+        top_k: 0,
+        threads: a.threads.unwrap_or(s.task.file.search.threads),
+        record_pruned: true,
+        early_exit: true,
+        solver: s.task.file.search.solver.into(),
+    };
+    let progress = Progress::default();
+    let out = with_progress(a.progress, &progress, || run_spatial(&s, &opts, &progress))?;
+    use std::fmt::Write;
+    let mut r = String::new();
+    let g = serde_json::to_value(&out.report)?;
+    let _ = writeln!(
+        r,
+        "task '{}': {} palm poses, {} contact candidates, {} object poses",
+        s.task.name,
+        s.bases.len(),
+        s.points.len(),
+        s.poses.len()
+    );
+    let _ = writeln!(r, "{}", crate::table::generation_summary(&g));
+    let _ = writeln!(
+        r,
+        "kinematic test: {} of {} candidates pass (G^T a in the range of J at every pose)",
+        out.run.searched.len(),
+        out.run.candidates.len()
+    );
+    let mut csv = String::from("base_index,tips,branches,reason,pose,detail\n");
+    let mut recs = out.run.pruned.clone();
+    recs.sort_by(|a, b| {
+        (a.base_index, &a.tips, &a.branches).cmp(&(b.base_index, &b.tips, &b.branches))
+    });
+    let join = |v: &[usize]| {
+        v.iter()
+            .map(|t| t.to_string())
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    for p in &recs {
+        let br: Vec<usize> = p.branches.iter().map(|&b| b as usize).collect();
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},\"{}\"",
+            p.base_index,
+            join(&p.tips),
+            join(&br),
             p.reason.name(),
             p.pose,
             p.detail.replace('"', "'")

@@ -87,6 +87,9 @@ pub struct GraspOut {
     pub worst_torque: Vec<f64>,
     /// The grasp at every pose.
     pub poses: Vec<PoseOut>,
+    /// Spatial approach poses: how the palm pose was made.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub approach: Option<search::spatial_setup::BaseInfo>,
 }
 
 /// table.json.
@@ -118,6 +121,10 @@ pub struct TableFile {
     pub timings_s: BTreeMap<String, f64>,
     /// The grasps, best first.
     pub grasps: Vec<GraspOut>,
+    /// Spatial: what each candidate-generation stage kept
+    /// (`search::spatial_gen::SpatialGenReport`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub generation: Option<serde_json::Value>,
 }
 
 fn a3(v: &model::math::Vec3) -> [f64; 3] {
@@ -197,6 +204,7 @@ pub fn planar_table(
                         .collect(),
                 },
                 worst_torque: row.worst_torque.clone(),
+                approach: None,
                 poses: c
                     .poses
                     .iter()
@@ -248,12 +256,193 @@ pub fn planar_table(
         search,
         timings_s: timings,
         grasps,
+        generation: None,
+    }
+}
+
+fn contact_out(hand: &model::Hand, k: &search::candidate::GraspContact) -> ContactOut {
+    let (kind, index) = match k.kind {
+        ContactKind::Tip { point } => ("tip", Some(point)),
+        ContactKind::Vertex { vertex } => ("vertex", Some(vertex)),
+        ContactKind::Surface => ("surface", None),
+    };
+    ContactOut {
+        finger: hand.fingers[k.finger].name.clone(),
+        link: hand.links[k.link].name.clone(),
+        kind: kind.into(),
+        index,
+        p_w: a3(&k.p_W),
+        n_w: a3(&k.n_W),
+        p_o: a3(&k.p_O),
+        p_l: a3(&k.p_L),
+    }
+}
+
+/// A spatial pose as 6 values `[x, y, z, roll, pitch, yaw]` (m, rad; URDF rpy).
+pub fn pose6(x: &model::math::Iso3) -> Vec<f64> {
+    let (r, p, y) = x.rotation.euler_angles();
+    let t = x.translation.vector;
+    vec![t.x, t.y, t.z, r, p, y]
+}
+
+/// One line per stage of a spatial generation report (the JSON of
+/// `search::spatial_gen::SpatialGenReport`).
+pub fn generation_summary(g: &serde_json::Value) -> String {
+    let n = |v: &serde_json::Value, k: &str| v[k].as_u64().unwrap_or(0);
+    let mut s = format!(
+        "generation: {} palm poses ({} dropped by palm/object), {} contact points",
+        n(g, "bases"),
+        n(g, "bases_palm_object"),
+        n(g, "points")
+    );
+    if let Some(fs) = g["fingers"].as_array() {
+        for (i, f) in fs.iter().enumerate() {
+            s += &format!(
+                "\n  finger {i}: {} targets, {} out of reach, {} no IK, {} IK solutions, {} bad approach, {} finger/object at B_r, later poses: {} unreachable {} finger/object {} contact set; {} thinned, {} kept ({} with link contacts)",
+                n(f, "targets"),
+                n(f, "out_of_reach"),
+                n(f, "no_ik"),
+                n(f, "solutions"),
+                n(f, "approach"),
+                n(f, "finger_object"),
+                n(f, "later_unreachable"),
+                n(f, "later_finger_object"),
+                n(f, "later_contact_set"),
+                n(f, "thinned"),
+                n(f, "kept"),
+                n(f, "with_link_contacts")
+            );
+        }
+    }
+    s += &format!(
+        "\n  combinations: {} formed, {} finger/finger, {} survive, {} thinned, {} rejected by the whole-hand check, {} candidates",
+        n(g, "combinations"),
+        n(g, "finger_finger"),
+        n(g, "survivors"),
+        n(g, "thinned"),
+        n(g, "full_check_rejected"),
+        n(g, "kept")
+    );
+    s
+}
+
+/// Build the table of a spatial run (mode `spatial`: base and object poses
+/// as `[x, y, z, roll, pitch, yaw]`).
+pub fn spatial_table(
+    s: &search::spatial_setup::SpatialSetup,
+    out: &search::solve::SpatialRunOutput,
+    method: &str,
+    top_k: usize,
+    total: f64,
+) -> TableFile {
+    let hand = &s.hand;
+    let run = &out.run;
+    let mut counts = BTreeMap::new();
+    counts.insert("bases".into(), run.gen.bases as u64);
+    counts.insert("considered".into(), run.gen.considered);
+    counts.insert("kept_geometric".into(), run.candidates.len() as u64);
+    counts.insert("searched".into(), run.searched.len() as u64);
+    let mut pruned = BTreeMap::new();
+    for r in PruneReason::ALL {
+        pruned.insert(r.name().to_string(), run.gen.total(r));
+    }
+    let mut search = BTreeMap::new();
+    if let Some(st) = &run.search {
+        for (k, v) in [
+            ("sub2_first", st.sub2_first),
+            ("sub2_probe", st.sub2_probe),
+            ("sub2_sub1", st.sub2_sub1),
+            ("sub2_total", st.sub2_total()),
+            ("probe_sweeps", st.probe_sweeps),
+            ("probes_skipped", st.probes_skipped),
+            ("evaluated", st.evaluated),
+            ("pruned_probe_infeasible", st.pruned_probe_infeasible),
+            ("pruned_probe_bound", st.pruned_probe_bound),
+            ("pruned_sub1_infeasible", st.pruned_sub1_infeasible),
+            ("pruned_early_exit", st.pruned_early_exit),
+        ] {
+            search.insert(k.to_string(), v as u64);
+        }
+    }
+    let t = &run.timings;
+    let mut timings = BTreeMap::new();
+    timings.insert("generate".into(), t.generate.as_secs_f64());
+    timings.insert("kinematic".into(), t.kinematic.as_secs_f64());
+    timings.insert("search".into(), t.search.as_secs_f64());
+    timings.insert("table".into(), t.table.as_secs_f64());
+    timings.insert("total".into(), total);
+    let grasps = run
+        .table
+        .iter()
+        .map(|row| {
+            let c = &run.candidates[row.candidate];
+            let cpf = c.contacts_per_finger(hand.fingers.len());
+            GraspOut {
+                rank: row.rank,
+                rho: row.rho,
+                base_index: c.base_index,
+                base: pose6(&c.X_WP),
+                tips: c.tips.clone(),
+                branches: c.branches.clone(),
+                enveloping: cpf.iter().any(|&n| n > 1),
+                contacts_per_finger: cpf,
+                binding: BindingOut {
+                    pose: row.binding.pose,
+                    acc: row.binding.acc,
+                    force: row.binding.force,
+                    r_dd: run.vertices.acc[row.binding.pose][row.binding.acc]
+                        .iter()
+                        .copied()
+                        .collect(),
+                    w_d: run.vertices.force[row.binding.pose][row.binding.force]
+                        .iter()
+                        .copied()
+                        .collect(),
+                },
+                worst_torque: row.worst_torque.clone(),
+                approach: s.base_info.get(c.base_index).copied(),
+                poses: c
+                    .poses
+                    .iter()
+                    .enumerate()
+                    .map(|(i, p)| PoseOut {
+                        pose: i,
+                        object: pose6(&p.X_WO),
+                        q: p.q.clone(),
+                        contacts: p.contacts.iter().map(|k| contact_out(hand, k)).collect(),
+                    })
+                    .collect(),
+            }
+        })
+        .collect();
+    TableFile {
+        format: TABLE_FORMAT.into(),
+        task: s.task.path.display().to_string(),
+        task_name: s.task.name.clone(),
+        mode: "spatial".into(),
+        method: method.into(),
+        top_k,
+        joints: hand.q_names.clone(),
+        fingers: hand.fingers.iter().map(|f| f.name.clone()).collect(),
+        counts,
+        pruned,
+        search,
+        timings_s: timings,
+        grasps,
+        generation: serde_json::to_value(&out.report).ok(),
     }
 }
 
 /// The flat CSV of a table (one row per grasp; joint angles at B_r).
 pub fn table_csv(t: &TableFile) -> String {
-    let mut s = String::from("rank,rho_Nm,base_index,base_x,base_y,base_theta,enveloping");
+    let spatial = t.mode == "spatial";
+    let mut s = if spatial {
+        String::from(
+            "rank,rho_Nm,base_index,base_x,base_y,base_z,base_roll,base_pitch,base_yaw,enveloping",
+        )
+    } else {
+        String::from("rank,rho_Nm,base_index,base_x,base_y,base_theta,enveloping")
+    };
     for f in &t.fingers {
         s += &format!(",tip_{f},branch_{f},contacts_{f}");
     }
@@ -266,10 +455,18 @@ pub fn table_csv(t: &TableFile) -> String {
     }
     s += "\n";
     for g in &t.grasps {
-        s += &format!(
-            "{},{:.9},{},{},{},{},{}",
-            g.rank, g.rho, g.base_index, g.base[0], g.base[1], g.base[2], g.enveloping
-        );
+        if spatial {
+            s += &format!("{},{:.9},{}", g.rank, g.rho, g.base_index);
+            for v in &g.base {
+                s += &format!(",{v}");
+            }
+            s += &format!(",{}", g.enveloping);
+        } else {
+            s += &format!(
+                "{},{:.9},{},{},{},{},{}",
+                g.rank, g.rho, g.base_index, g.base[0], g.base[1], g.base[2], g.enveloping
+            );
+        }
         for f in 0..t.fingers.len() {
             s += &format!(
                 ",{},{},{}",
@@ -312,4 +509,69 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     std::fs::rename(&tmp, path)
         .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))?;
     Ok(())
+}
+
+/// Rebuild a spatial candidate from a grasp of a table alone (joint angles,
+/// contacts, palm and object poses), resolving finger and link names in
+/// `s.hand`: what an independent re-check or a renderer needs.
+pub fn candidate_from_grasp(
+    s: &search::spatial_setup::SpatialSetup,
+    g: &GraspOut,
+) -> Result<search::candidate::Candidate> {
+    use search::candidate::{Candidate, GraspContact, PoseGrasp};
+    let hand = &s.hand;
+    let iso = |v: &[f64], what: &str| -> Result<model::math::Iso3> {
+        anyhow::ensure!(v.len() == 6, "{what}: expected 6 values, got {}", v.len());
+        Ok(model::math::iso_from_xyz_rpy(
+            [v[0], v[1], v[2]],
+            [v[3], v[4], v[5]],
+        ))
+    };
+    let v3 = |a: &[f64; 3]| model::math::Vec3::new(a[0], a[1], a[2]);
+    let mut poses = Vec::with_capacity(g.poses.len());
+    for p in &g.poses {
+        anyhow::ensure!(
+            p.q.len() == hand.nq(),
+            "pose {}: {} joint values for a hand with {}",
+            p.pose,
+            p.q.len(),
+            hand.nq()
+        );
+        let mut contacts = Vec::with_capacity(p.contacts.len());
+        for c in &p.contacts {
+            let finger = hand
+                .finger_index(&c.finger)
+                .with_context(|| format!("pose {}: no finger '{}'", p.pose, c.finger))?;
+            let link = hand
+                .link_index(&c.link)
+                .with_context(|| format!("pose {}: no link '{}'", p.pose, c.link))?;
+            let kind = match (c.kind.as_str(), c.index) {
+                ("tip", Some(point)) => ContactKind::Tip { point },
+                ("vertex", Some(vertex)) => ContactKind::Vertex { vertex },
+                ("surface", _) => ContactKind::Surface,
+                (k, _) => anyhow::bail!("pose {}: contact kind '{k}' without index", p.pose),
+            };
+            contacts.push(GraspContact {
+                finger,
+                link,
+                kind,
+                p_L: v3(&c.p_l),
+                p_W: v3(&c.p_w),
+                n_W: v3(&c.n_w),
+                p_O: v3(&c.p_o),
+            });
+        }
+        poses.push(PoseGrasp {
+            q: p.q.clone(),
+            contacts,
+            X_WO: iso(&p.object, &format!("pose {} object", p.pose))?,
+        });
+    }
+    Ok(Candidate {
+        base_index: g.base_index,
+        X_WP: iso(&g.base, "base")?,
+        tips: g.tips.clone(),
+        branches: g.branches.clone(),
+        poses,
+    })
 }

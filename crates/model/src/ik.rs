@@ -2,6 +2,9 @@
 //!
 //! - [`Planar2R`]: closed form for planar fingers with two revolute joints
 //!   (axes parallel to the palm z axis), both elbow branches.
+//! - [`dls_tip_ik`]: damped least squares for any finger (spatial), with
+//!   joint limits enforced by projection; [`dls_seeds`] gives deterministic
+//!   starting points and [`dls_solutions`] keeps the distinct solutions.
 
 use crate::hand::{Hand, JointKind};
 use crate::kinematics::{forward_kinematics, tip_position, HandData};
@@ -182,10 +185,283 @@ fn wrap_into(a: f64, lo: f64, hi: f64) -> Option<f64> {
     }
 }
 
+/// Options of the damped-least-squares fingertip IK.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DlsOptions {
+    /// Iteration limit per solve.
+    pub max_iter: usize,
+    /// Damping lambda (m): the step solves `(J J^T + lambda^2 I) y = e`.
+    pub damping: f64,
+    /// Convergence: tip position error below this (m).
+    pub tol: f64,
+    /// Largest change of one coordinate per iteration (rad or m).
+    pub max_step: f64,
+}
+
+impl Default for DlsOptions {
+    /// 200 iterations, damping 5e-3 m, tolerance 1e-7 m, step 0.3 rad.
+    fn default() -> Self {
+        Self {
+            max_iter: 200,
+            damping: 5e-3,
+            tol: 1e-7,
+            max_step: 0.3,
+        }
+    }
+}
+
+/// Outcome of [`dls_tip_ik`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum DlsOutcome {
+    /// Converged inside the joint limits after `iters` iterations; residual `error` (m).
+    Converged {
+        /// Iterations used.
+        iters: usize,
+        /// Final tip position error (m).
+        error: f64,
+    },
+    /// Did not converge (target out of reach within the limits, or a
+    /// singular start); `error` is the final residual (m).
+    Failed {
+        /// Final tip position error (m).
+        error: f64,
+    },
+}
+
+/// Damped-least-squares IK of finger `finger`'s tip point to `target` (palm
+/// frame, m). Only the finger's own coordinates `q[finger.q_range]` change
+/// (rad or m); each step is clamped to `max_step` and projected into the
+/// joint limits, so a converged solution is always within them. `data` is
+/// left at the FK of the final `q`. No allocation beyond a 3 x M Jacobian
+/// kept in `jac` (resized once).
+pub fn dls_tip_ik(
+    hand: &Hand,
+    data: &mut HandData,
+    finger: usize,
+    target: &Vec3,
+    q: &mut [f64],
+    opts: &DlsOptions,
+    jac: &mut crate::math::DMat,
+) -> DlsOutcome {
+    let f = &hand.fingers[finger];
+    let range = f.q_range.clone();
+    let lam2 = opts.damping * opts.damping;
+    for (i, v) in q.iter_mut().enumerate().take(range.end).skip(range.start) {
+        *v = v.clamp(hand.q_lower[i], hand.q_upper[i]);
+    }
+    let mut err = f64::INFINITY;
+    for it in 0..=opts.max_iter {
+        forward_kinematics(hand, data, q);
+        let e = target - tip_position(hand, data, finger);
+        err = e.norm();
+        if err < opts.tol {
+            return DlsOutcome::Converged {
+                iters: it,
+                error: err,
+            };
+        }
+        if it == opts.max_iter {
+            break;
+        }
+        crate::kinematics::point_jacobian(hand, data, f.tip_link, &f.p_LT, jac);
+        // A = J J^T + lambda^2 I over the finger's free columns; a
+        // coordinate at a limit whose step pushes outward is frozen and the
+        // step solved again without it (one active-set pass per frozen set).
+        let mut frozen: u64 = 0;
+        let mut dqs = [0.0f64; 64];
+        let n = range.len().min(64);
+        for _pass in 0..=n {
+            let mut a = crate::math::Mat3::identity() * lam2;
+            for (k, c) in range.clone().enumerate().take(n) {
+                if frozen & (1 << k) != 0 {
+                    continue;
+                }
+                let col = Vec3::new(jac[(0, c)], jac[(1, c)], jac[(2, c)]);
+                a += col * col.transpose();
+            }
+            let Some(y) = a.lu().solve(&e) else {
+                return DlsOutcome::Failed { error: err };
+            };
+            let mut newly = false;
+            for (k, c) in range.clone().enumerate().take(n) {
+                if frozen & (1 << k) != 0 {
+                    dqs[k] = 0.0;
+                    continue;
+                }
+                let dq = jac[(0, c)] * y.x + jac[(1, c)] * y.y + jac[(2, c)] * y.z;
+                dqs[k] = dq;
+                let at_lo = q[c] <= hand.q_lower[c] && dq < 0.0;
+                let at_hi = q[c] >= hand.q_upper[c] && dq > 0.0;
+                if at_lo || at_hi {
+                    frozen |= 1 << k;
+                    newly = true;
+                }
+            }
+            if !newly {
+                break;
+            }
+        }
+        let mut scale: f64 = 1.0;
+        for &dq in dqs.iter().take(n) {
+            if dq.abs() * scale > opts.max_step {
+                scale = opts.max_step / dq.abs();
+            }
+        }
+        let mut moved = 0.0f64;
+        for (k, c) in range.clone().enumerate().take(n) {
+            let nv = (q[c] + scale * dqs[k]).clamp(hand.q_lower[c], hand.q_upper[c]);
+            moved = moved.max((nv - q[c]).abs());
+            q[c] = nv;
+        }
+        if moved < 1e-12 {
+            // Stuck against the limits (or at a singularity).
+            break;
+        }
+    }
+    DlsOutcome::Failed { error: err }
+}
+
+/// `n` deterministic seeds for finger `finger` (its coordinates only, rad or
+/// m): the middle of the limits first, then a Halton sequence (bases 2, 3,
+/// 5, ...) over the limit box shrunk by 10% at each end. Infinite limits are
+/// treated as `[-pi, pi]`.
+pub fn dls_seeds(hand: &Hand, finger: usize, n: usize) -> Vec<Vec<f64>> {
+    const PRIMES: [u32; 8] = [2, 3, 5, 7, 11, 13, 17, 19];
+    let r = hand.fingers[finger].q_range.clone();
+    let bounds: Vec<(f64, f64)> = r
+        .clone()
+        .map(|i| {
+            let lo = if hand.q_lower[i].is_finite() {
+                hand.q_lower[i]
+            } else {
+                -PI
+            };
+            let hi = if hand.q_upper[i].is_finite() {
+                hand.q_upper[i]
+            } else {
+                PI
+            };
+            (lo, hi)
+        })
+        .collect();
+    (0..n)
+        .map(|k| {
+            bounds
+                .iter()
+                .enumerate()
+                .map(|(d, &(lo, hi))| {
+                    let u = if k == 0 {
+                        0.5
+                    } else {
+                        0.1 + 0.8 * halton(k as u32, PRIMES[d % PRIMES.len()])
+                    };
+                    lo + u * (hi - lo)
+                })
+                .collect()
+        })
+        .collect()
+}
+
+fn halton(mut i: u32, b: u32) -> f64 {
+    let (mut f, mut r) = (1.0, 0.0);
+    while i > 0 {
+        f /= b as f64;
+        r += f * (i % b) as f64;
+        i /= b;
+    }
+    r
+}
+
+/// The distinct converged DLS solutions of finger `finger` for `target`
+/// (palm frame, m) from `seeds` (finger coordinates): two solutions are the
+/// same when every coordinate differs by less than `distinct` (rad or m).
+/// Returned in seed order (first seed reaching a solution wins), each as
+/// the finger's coordinates. `q` is the full configuration used for the
+/// other fingers (left unchanged on return).
+#[allow(clippy::too_many_arguments)]
+pub fn dls_solutions(
+    hand: &Hand,
+    data: &mut HandData,
+    finger: usize,
+    target: &Vec3,
+    q: &mut [f64],
+    seeds: &[Vec<f64>],
+    distinct: f64,
+    opts: &DlsOptions,
+    jac: &mut crate::math::DMat,
+) -> Vec<Vec<f64>> {
+    let r = hand.fingers[finger].q_range.clone();
+    let saved: Vec<f64> = q[r.clone()].to_vec();
+    let mut out: Vec<Vec<f64>> = Vec::new();
+    for s in seeds {
+        q[r.clone()].copy_from_slice(s);
+        if let DlsOutcome::Converged { .. } = dls_tip_ik(hand, data, finger, target, q, opts, jac) {
+            let sol = q[r.clone()].to_vec();
+            let dup = out
+                .iter()
+                .any(|o| o.iter().zip(&sol).all(|(a, b)| (a - b).abs() < distinct));
+            if !dup {
+                out.push(sol);
+            }
+        }
+    }
+    q[r].copy_from_slice(&saved);
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::testutil::r1_hand;
+
+    #[test]
+    fn dls_ik_round_trips_against_fk() {
+        // The 3D test hand (finger a: revolute z, revolute y, mimic; finger b:
+        // prismatic, continuous, revolute) and the R1 hand.
+        for hand in [crate::testutil::test_hand(), r1_hand()] {
+            let mut d = HandData::new(&hand);
+            let mut jac = crate::math::DMat::zeros(3, hand.nq());
+            let opts = DlsOptions::default();
+            for f in 0..hand.fingers.len() {
+                let seeds = dls_seeds(&hand, f, 8);
+                let mut hits = 0;
+                for k in 1..41 {
+                    let mut q = hand.q_mid();
+                    for (n, i) in hand.fingers[f].q_range.clone().enumerate() {
+                        let (lo, hi) = (hand.q_lower[i].max(-3.0), hand.q_upper[i].min(3.0));
+                        let s = ((k * 7 + n * 13) as f64 * 0.618034).fract();
+                        q[i] = lo + (0.05 + 0.9 * s) * (hi - lo);
+                    }
+                    forward_kinematics(&hand, &mut d, &q);
+                    let target = tip_position(&hand, &d, f);
+                    let mut q2 = hand.q_mid();
+                    let sols = dls_solutions(
+                        &hand, &mut d, f, &target, &mut q2, &seeds, 1e-3, &opts, &mut jac,
+                    );
+                    assert_eq!(q2, hand.q_mid(), "other coordinates untouched");
+                    for s in &sols {
+                        let mut q3 = hand.q_mid();
+                        q3[hand.fingers[f].q_range.clone()].copy_from_slice(s);
+                        assert!(hand.within_limits(&q3, 1e-12));
+                        forward_kinematics(&hand, &mut d, &q3);
+                        assert!((tip_position(&hand, &d, f) - target).norm() < 1e-6);
+                    }
+                    if !sols.is_empty() {
+                        hits += 1;
+                    }
+                }
+                assert!(hits >= 36, "{}: finger {f} solved {hits}/40", hand.name);
+            }
+            // Out of reach: fails, no solution.
+            let mut q = hand.q_mid();
+            let far = Vec3::new(5.0, 5.0, 5.0);
+            let seeds = dls_seeds(&hand, 0, 3);
+            assert!(
+                dls_solutions(&hand, &mut d, 0, &far, &mut q, &seeds, 1e-3, &opts, &mut jac)
+                    .is_empty()
+            );
+        }
+    }
 
     #[test]
     fn planar_2r_ik_round_trips_both_branches() {

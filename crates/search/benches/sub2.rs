@@ -4,10 +4,11 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use search::math::DVec;
 use search::sub2::{
-    program_size, solve_fresh, ConeKind, PyramidPlacement, Sub2Instance, Sub2Solver,
+    program_size, solve_fresh, ConeKind, PyramidPlacement, Sub2Backend, Sub2Instance, Sub2Solver,
 };
 use search::synth::{random_planar_grasp, random_spatial_instance, SplitMix64};
 use std::hint::black_box;
+use std::time::Instant;
 
 type Case = (Sub2Instance, DVec, DVec, DVec);
 
@@ -85,6 +86,27 @@ fn bench_cases(c: &mut Criterion, name: &str, cases: &[Case]) {
             black_box(ws.set_grasp(&cs.0).is_ok())
         })
     });
+    // Reduced-space solver on the same instances.
+    let mut red = Sub2Solver::with_backend(Sub2Backend::Reduced);
+    if red.set_grasp(&cases[0].0).is_ok() {
+        let mut i = 0;
+        group.bench_function("reduced, solve only", |b| {
+            b.iter(|| {
+                let cs = &cases[i % cases.len()];
+                i += 1;
+                black_box(red.solve_value(&cs.1, &cs.2, &cs.3).ok())
+            })
+        });
+        let mut i = 0;
+        group.bench_function("reduced, set_grasp + solve", |b| {
+            b.iter(|| {
+                let cs = &cases[i % cases.len()];
+                i += 1;
+                let _ = red.set_grasp(&cs.0);
+                black_box(red.solve_value(&cs.1, &cs.2, &cs.3).ok())
+            })
+        });
+    }
     let mut i = 0;
     group.bench_function("fresh solver", |b| {
         b.iter(|| {
@@ -96,7 +118,74 @@ fn bench_cases(c: &mut Criterion, name: &str, cases: &[Case]) {
     group.finish();
 }
 
+/// Solves per second of `f` over about `secs` seconds.
+fn rate(secs: f64, mut f: impl FnMut(usize)) -> f64 {
+    let t = Instant::now();
+    let mut n = 0;
+    while t.elapsed().as_secs_f64() < secs {
+        for _ in 0..64 {
+            f(n);
+            n += 1;
+        }
+    }
+    n as f64 / t.elapsed().as_secs_f64()
+}
+
+/// One-core throughput summary, reduced vs kept clarabel, same instances:
+/// "same grasp" = vertices change only (the per-pose sweep of Subproblem 1),
+/// "new grasp" = set_grasp before every solve (the probe sweeps).
+fn summary(name: &str, cases: &[Case]) {
+    let mut clar = Sub2Solver::new();
+    let mut red = Sub2Solver::with_backend(Sub2Backend::Reduced);
+    let _ = clar.set_grasp(&cases[0].0);
+    let _ = red.set_grasp(&cases[0].0);
+    let n = cases.len();
+    let c_same = rate(0.5, |i| {
+        let cs = &cases[i % n];
+        black_box(clar.solve_value(&cs.1, &cs.2, &cs.3).ok());
+    });
+    let r_same = rate(0.5, |i| {
+        let cs = &cases[i % n];
+        black_box(red.solve_value(&cs.1, &cs.2, &cs.3).ok());
+    });
+    let c_new = rate(0.5, |i| {
+        let cs = &cases[i % n];
+        let _ = clar.set_grasp(&cs.0);
+        black_box(clar.solve_value(&cs.1, &cs.2, &cs.3).ok());
+    });
+    let r_new = rate(0.5, |i| {
+        let cs = &cases[i % n];
+        let _ = red.set_grasp(&cs.0);
+        black_box(red.solve_value(&cs.1, &cs.2, &cs.3).ok());
+    });
+    let c = red.counters();
+    println!(
+        "SUMMARY {name}: same grasp: clarabel {c_same:.0}/s, reduced {r_same:.0}/s, ratio {:.1}x; new grasp each solve: clarabel {c_new:.0}/s, reduced {r_new:.0}/s, ratio {:.1}x (reduced grasps {}, declined {}, vertex fallbacks {})",
+        r_same / c_same,
+        r_new / c_new,
+        c.reduced_grasps,
+        c.reduced_declined,
+        c.reduced_fallbacks
+    );
+}
+
 fn sub2(c: &mut Criterion) {
+    if std::env::var_os("SUB2_SUMMARY_ONLY").is_some() {
+        summary("planar 1 contact/finger", &planar_cases(16, 1));
+        summary("planar 2 contacts/finger", &planar_cases(16, 2));
+        summary("spatial 3x3 SOC", &spatial_cases(16, ConeKind::Exact));
+        summary(
+            "spatial 3x3 pyramid-8",
+            &spatial_cases(
+                16,
+                ConeKind::Pyramid {
+                    edges: 8,
+                    placement: PyramidPlacement::Inscribed,
+                },
+            ),
+        );
+        return;
+    }
     bench_cases(c, "planar 1 contact/finger", &planar_cases(16, 1));
     bench_cases(c, "planar 2 contacts/finger", &planar_cases(16, 2));
     bench_cases(c, "spatial 3x3 SOC", &spatial_cases(16, ConeKind::Exact));

@@ -68,7 +68,7 @@
 
 use crate::error::{Error, Result};
 use crate::sub1::{sub1, sub2_at, Evaluator, Sub1Options, Sub1Result, VertexIdx};
-use crate::sub2::{Sub2Solver, Sub2Value};
+use crate::sub2::{Sub2Backend, Sub2Solver, Sub2Value};
 use rayon::prelude::*;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
@@ -84,6 +84,9 @@ pub struct SearchOptions {
     pub tol_abs: f64,
     /// Early exit of Subproblem 1 against the bound.
     pub early_exit: bool,
+    /// Subproblem 2 solver (default: the reduced-space solver, clarabel
+    /// where it declines).
+    pub solver: Sub2Backend,
 }
 
 impl Default for SearchOptions {
@@ -93,6 +96,7 @@ impl Default for SearchOptions {
             tol_rel: 1e-9,
             tol_abs: 1e-12,
             early_exit: true,
+            solver: Sub2Backend::default(),
         }
     }
 }
@@ -265,6 +269,7 @@ impl Table {
 #[derive(Default)]
 struct SolverPool {
     free: Mutex<Vec<Sub2Solver>>,
+    backend: Sub2Backend,
 }
 
 /// A solver taken from the pool, returned on drop.
@@ -280,7 +285,7 @@ impl SolverPool {
             .lock()
             .unwrap_or_else(|e| e.into_inner())
             .pop()
-            .unwrap_or_default();
+            .unwrap_or_else(|| Sub2Solver::with_backend(self.backend.clone()));
         Pooled {
             pool: self,
             ws: Some(ws),
@@ -290,7 +295,9 @@ impl SolverPool {
 
 impl Pooled<'_> {
     fn get(&mut self) -> &mut Sub2Solver {
-        self.ws.get_or_insert_with(Sub2Solver::new)
+        let backend = &self.pool.backend;
+        self.ws
+            .get_or_insert_with(|| Sub2Solver::with_backend(backend.clone()))
     }
 }
 
@@ -326,8 +333,11 @@ pub fn branch_and_bound<E: Evaluator + ?Sized>(
     let mut known: Vec<Vec<(VertexIdx, f64)>> = vec![Vec::new(); n];
     let mut swept: Vec<VertexIdx> = Vec::new();
     let mut table = Table::new(opts.top_k);
-    let pool = SolverPool::default();
-    let mut ws = Sub2Solver::new();
+    let pool = SolverPool {
+        backend: opts.solver.clone(),
+        ..SolverPool::default()
+    };
+    let mut ws = Sub2Solver::with_backend(opts.solver.clone());
 
     // Steps 2-3.
     let t = Instant::now();
@@ -493,7 +503,7 @@ pub fn exhaustive<E: Evaluator + ?Sized>(eval: &E, opts: &SearchOptions) -> Resu
     };
     let t = Instant::now();
     if opts.early_exit {
-        let mut ws = Sub2Solver::new();
+        let mut ws = Sub2Solver::with_backend(opts.solver.clone());
         for k in 0..n {
             let sopts = Sub1Options {
                 bound: table.bound().map(|b| opts.threshold(b)),
@@ -504,7 +514,10 @@ pub fn exhaustive<E: Evaluator + ?Sized>(eval: &E, opts: &SearchOptions) -> Resu
             record(k, out.result, &mut st, &mut table);
         }
     } else {
-        let pool = SolverPool::default();
+        let pool = SolverPool {
+            backend: opts.solver.clone(),
+            ..SolverPool::default()
+        };
         let outs: Vec<_> = (0..n)
             .into_par_iter()
             .map_init(
@@ -693,6 +706,7 @@ mod tests {
                 tol_rel: tol,
                 tol_abs: 0.0,
                 early_exit: true,
+                ..SearchOptions::default()
             };
             let r1 = branch_and_bound(&set, &o(1)).unwrap();
             assert_eq!(r1.table[0].candidate, 3.min(orig));

@@ -129,6 +129,10 @@ pub fn planar_setup(task: &Task) -> Result<PlanarSetup, SetupError> {
             b
         }
         BaseSpec::List { poses } => poses.iter().map(|p| [p[0], p[1], p[2]]).collect(),
+        // Rejected for planar tasks by the task validation.
+        BaseSpec::Approach { .. } => {
+            return Err(unsupported("base.kind = approach is spatial".into()))
+        }
     };
     // The object frame's pose; rotations move the COM about the centre.
     let com_w = |p: &Pose2| {
@@ -170,6 +174,10 @@ pub fn planar_setup(task: &Task) -> Result<PlanarSetup, SetupError> {
                 ]
             })
             .collect(),
+        // Rejected for planar tasks by the task validation.
+        PoseSetSpec::Perturbations { .. } => {
+            return Err(unsupported("poses.kind = perturbations is spatial".into()))
+        }
     };
     // B_r first: reorder so the reference pose (if present) is pose 0.
     let mut poses = poses;

@@ -43,6 +43,9 @@ pub struct RunOptions {
     pub record_pruned: bool,
     /// Early exit of Subproblem 1 (exhaustive mode: against the K-th best so far).
     pub early_exit: bool,
+    /// Subproblem 2 solver of the search (the table's per-joint worst
+    /// torques always use clarabel, see [`worst_torques`]).
+    pub solver: crate::sub2::Sub2Backend,
 }
 
 /// Progress counters, readable from another thread while a run goes on.
@@ -253,6 +256,7 @@ fn run_planar_in_pool(
     let so = SearchOptions {
         top_k: opts.top_k.max(1),
         early_exit: opts.early_exit,
+        solver: opts.solver.clone(),
         ..SearchOptions::default()
     };
     let res: SearchResult = match opts.method {
@@ -292,6 +296,11 @@ fn run_planar_in_pool(
 }
 
 /// Largest |tau_k| per joint over every triple of candidate `k`.
+///
+/// Always solved with clarabel: when a Subproblem 2 optimum is degenerate
+/// the individual `tau_k` are not unique (clarabel returns an interior
+/// point of the optimal face, the reduced simplex a vertex), and this keeps
+/// the table identical whichever solver ran the search.
 pub fn worst_torques<E: Evaluator + ?Sized>(eval: &E, k: usize) -> crate::Result<Vec<f64>> {
     let tv = eval.vertices();
     let mut ws = Sub2Solver::new();
@@ -336,4 +345,206 @@ impl Evaluator for CountingEval<'_> {
         self.progress.pose_loads.fetch_add(1, Ordering::Relaxed);
         self.inner.pose_data(candidate, pose)
     }
+}
+
+/// Everything a spatial run produced: the common output and the stage
+/// counts of the spatial generator.
+#[derive(Debug, Clone)]
+pub struct SpatialRunOutput {
+    /// Candidates, search, table (as for planar runs).
+    pub run: RunOutput,
+    /// What each generation stage kept.
+    pub report: crate::spatial_gen::SpatialGenReport,
+}
+
+/// Build the evaluator of a spatial setup over `candidates` (Mode::Spatial,
+/// exact second-order friction cones).
+pub fn spatial_evaluator<'a>(
+    s: &'a crate::spatial_setup::SpatialSetup,
+    candidates: &'a [Candidate],
+) -> GraspEvaluator<'a> {
+    let np = s.poses.len();
+    let vertices = TaskVertices {
+        acc: (0..np)
+            .map(|i| {
+                s.ras[i]
+                    .iter()
+                    .map(|a| DVec::from_column_slice(a))
+                    .collect()
+            })
+            .collect(),
+        force: (0..np)
+            .map(|_| {
+                s.refs
+                    .iter()
+                    .map(|r| DVec::from_column_slice(&r.w_d))
+                    .collect()
+            })
+            .collect(),
+    };
+    GraspEvaluator {
+        hand: &s.hand,
+        candidates,
+        vertices,
+        gravity: s.refs.iter().map(|r| Vec3::from(r.gravity)).collect(),
+        object: s.inertia,
+        mu: s.mu,
+        mode: Mode::Spatial,
+        cone: ConeKind::Exact,
+    }
+}
+
+/// Run a spatial task: spatial candidate generation, kinematic test,
+/// branch and bound (or exhaustive), table. Deterministic for any thread count.
+pub fn run_spatial(
+    s: &crate::spatial_setup::SpatialSetup,
+    opts: &RunOptions,
+    progress: &Progress,
+) -> Result<SpatialRunOutput, SolveError> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads)
+        .build()
+        .map_err(|e| SolveError::Pool(e.to_string()))?;
+    pool.install(|| {
+        let mut timings = Timings::default();
+        let t = Instant::now();
+        progress.phase.store(0, Ordering::Relaxed);
+        let g = crate::spatial_gen::generate_spatial(s, opts.record_pruned);
+        timings.generate = t.elapsed();
+        let template = spatial_evaluator(s, &[]);
+        let run = search_generated(
+            g.candidates,
+            g.stats,
+            g.pruned,
+            &template,
+            opts,
+            progress,
+            timings,
+        )?;
+        Ok(SpatialRunOutput {
+            run,
+            report: g.report,
+        })
+    })
+}
+
+/// A copy of `t` over other candidates.
+fn with_candidates<'a>(t: &GraspEvaluator<'a>, candidates: &'a [Candidate]) -> GraspEvaluator<'a> {
+    GraspEvaluator {
+        hand: t.hand,
+        candidates,
+        vertices: t.vertices.clone(),
+        gravity: t.gravity.clone(),
+        object: t.object,
+        mu: t.mu,
+        mode: t.mode,
+        cone: t.cone,
+    }
+}
+
+/// Kinematic test, search and table over generated candidates (the part of
+/// a run after generation, common to every generator).
+fn search_generated(
+    candidates: Vec<Candidate>,
+    mut gen: GenStats,
+    mut pruned: Vec<PruneRecord>,
+    template: &GraspEvaluator<'_>,
+    opts: &RunOptions,
+    progress: &Progress,
+    mut timings: Timings,
+) -> Result<RunOutput, SolveError> {
+    let make_eval = |c| with_candidates(template, c);
+    progress.phase.store(1, Ordering::Relaxed);
+    let t = Instant::now();
+    let kin: Vec<Option<(usize, usize)>> = {
+        let eval = make_eval(&candidates);
+        (0..candidates.len())
+            .into_par_iter()
+            .map(|k| kinematic_failure(&eval, k))
+            .collect::<crate::Result<_>>()?
+    };
+    let mut searched = Vec::new();
+    for (k, f) in kin.iter().enumerate() {
+        match f {
+            None => searched.push(k),
+            Some((pose, _)) => {
+                gen.add(*pose, PruneReason::KinematicallyInfeasible, 1);
+                gen.kept -= 1;
+                if opts.record_pruned {
+                    let c = &candidates[k];
+                    pruned.push(PruneRecord {
+                        base_index: c.base_index,
+                        tips: c.tips.clone(),
+                        branches: c.branches.clone(),
+                        reason: PruneReason::KinematicallyInfeasible,
+                        pose: *pose,
+                        detail: "G^T a not in the range of J".into(),
+                    });
+                }
+            }
+        }
+    }
+    timings.kinematic = t.elapsed();
+    let kept: Vec<Candidate> = searched.iter().map(|&k| candidates[k].clone()).collect();
+    let eval = CountingEval {
+        inner: make_eval(&kept),
+        progress,
+    };
+    let vertices = eval.inner.vertices.clone();
+    if opts.top_k == 0 || kept.is_empty() {
+        drop(eval);
+        return Ok(RunOutput {
+            candidates,
+            searched,
+            gen,
+            pruned,
+            search: None,
+            table: vec![],
+            vertices,
+            timings,
+        });
+    }
+    progress.phase.store(2, Ordering::Relaxed);
+    let t = Instant::now();
+    let so = SearchOptions {
+        top_k: opts.top_k.max(1),
+        early_exit: opts.early_exit,
+        solver: opts.solver.clone(),
+        ..SearchOptions::default()
+    };
+    let res: SearchResult = match opts.method {
+        Method::BranchAndBound => branch_and_bound(&eval, &so)?,
+        Method::Exhaustive => exhaustive(&eval, &so)?,
+    };
+    timings.search = t.elapsed();
+    progress.phase.store(3, Ordering::Relaxed);
+    let t = Instant::now();
+    let table = res
+        .table
+        .par_iter()
+        .enumerate()
+        .map(|(r, e)| {
+            let worst = worst_torques(&eval, e.candidate)?;
+            Ok(TableRow {
+                rank: r + 1,
+                candidate: searched[e.candidate],
+                rho: e.rho,
+                binding: e.argmax,
+                worst_torque: worst,
+            })
+        })
+        .collect::<crate::Result<Vec<_>>>()?;
+    timings.table = t.elapsed();
+    progress.phase.store(4, Ordering::Relaxed);
+    drop(eval);
+    Ok(RunOutput {
+        candidates,
+        searched,
+        gen,
+        pruned,
+        search: Some(res.stats),
+        table,
+        vertices,
+        timings,
+    })
 }

@@ -78,8 +78,10 @@
 
 use crate::error::{Error, Result};
 use crate::math::{DMat, DVec};
+use crate::reduced::{Reduced, ReducedValue, SolverCheck};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use std::sync::Arc;
 
 /// Where the facets of a polyhedral friction pyramid sit relative to the
 /// exact (circular) cone.
@@ -403,6 +405,87 @@ pub struct Sub2Counters {
     pub fallbacks: u64,
     /// Solves returned with reduced accuracy.
     pub reduced_accuracy: u64,
+    /// Grasps reduced by the reduced-space solver ([`Sub2Backend::Reduced`]).
+    pub reduced_grasps: u64,
+    /// Grasps the reduced-space solver declined (ill-conditioned `J`/`G`,
+    /// second-order cone): solved by clarabel.
+    pub reduced_declined: u64,
+    /// Solves answered by the reduced-space solver.
+    pub reduced_solves: u64,
+    /// Solves the reduced-space solver handed to clarabel (ambiguous
+    /// residual or infeasibility, singular basis, iteration limit).
+    pub reduced_fallbacks: u64,
+}
+
+/// Subproblem 2 solver choice (task `[search] solver`, `--solver`).
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, Default, serde::Deserialize, serde::Serialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum SolverKind {
+    /// Reduced-space dual simplex ([`crate::reduced`]) where it applies
+    /// (linear cones, well-conditioned `J` and `G`), clarabel otherwise
+    /// (default: the fastest).
+    #[default]
+    Reduced,
+    /// Clarabel on the full program always.
+    Clarabel,
+}
+
+impl SolverKind {
+    /// The name used in task files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            SolverKind::Reduced => "reduced",
+            SolverKind::Clarabel => "clarabel",
+        }
+    }
+}
+
+impl std::str::FromStr for SolverKind {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "reduced" => Ok(SolverKind::Reduced),
+            "clarabel" => Ok(SolverKind::Clarabel),
+            _ => Err(format!(
+                "unknown solver '{s}' (expected reduced or clarabel)"
+            )),
+        }
+    }
+}
+
+/// What a [`Sub2Solver`] runs.
+#[derive(Clone, Debug, Default)]
+pub enum Sub2Backend {
+    /// Clarabel on the full program.
+    Clarabel,
+    /// The reduced-space solver, clarabel where it declines (default).
+    #[default]
+    Reduced,
+    /// Both on every solve: clarabel's answer is returned, the reduced one is
+    /// compared with it and recorded in the shared [`SolverCheck`].
+    Check(Arc<SolverCheck>),
+}
+
+impl PartialEq for Sub2Backend {
+    fn eq(&self, other: &Self) -> bool {
+        match (self, other) {
+            (Sub2Backend::Clarabel, Sub2Backend::Clarabel) => true,
+            (Sub2Backend::Reduced, Sub2Backend::Reduced) => true,
+            (Sub2Backend::Check(a), Sub2Backend::Check(b)) => Arc::ptr_eq(a, b),
+            _ => false,
+        }
+    }
+}
+
+impl From<SolverKind> for Sub2Backend {
+    fn from(k: SolverKind) -> Self {
+        match k {
+            SolverKind::Reduced => Sub2Backend::Reduced,
+            SolverKind::Clarabel => Sub2Backend::Clarabel,
+        }
+    }
 }
 
 /// The tuned clarabel settings of this crate (see the module docs).
@@ -669,7 +752,7 @@ impl Layout {
 
 /// Writes the friction row coefficients of `inst` into `coef`
 /// (`[contact][row][component]`, row `s = coef . f_c` must lie in the cone).
-fn friction_coefs(inst: &Sub2Instance, fr: usize, coef: &mut [f64]) {
+pub(crate) fn friction_coefs(inst: &Sub2Instance, fr: usize, coef: &mut [f64]) {
     let d = inst.contact_dim();
     for (c, (n, &mu)) in inst.normals.iter().zip(&inst.mu).enumerate() {
         let nn = n.norm();
@@ -981,6 +1064,8 @@ impl GraspData {
 
 /// Which solver produced an answer.
 enum Origin {
+    /// The reduced-space solver (solution in `Sub2Solver::red`).
+    Reduced,
     /// The kept solver (scaled solution in `solver.solution.x`).
     Kept,
     /// The fallback solver: unscaled primal solution.
@@ -1001,6 +1086,11 @@ pub struct Sub2Solver {
     /// successful `set_grasp` and after a failed one.
     current: Option<usize>,
     counters: Sub2Counters,
+    backend: Sub2Backend,
+    /// Reduction of the loaded grasp (reduced and check backends).
+    red: Option<Reduced>,
+    /// The loaded grasp, for a lazy clarabel load on a reduced fallback.
+    red_inst: Option<Sub2Instance>,
 }
 
 impl Default for Sub2Solver {
@@ -1018,6 +1108,7 @@ impl std::fmt::Debug for Sub2Solver {
             )
             .field("current", &self.current)
             .field("counters", &self.counters)
+            .field("backend", &self.backend)
             .finish()
     }
 }
@@ -1025,13 +1116,28 @@ impl std::fmt::Debug for Sub2Solver {
 impl Sub2Solver {
     /// An empty workspace with the tuned settings (no clarabel solver until
     /// the first [`Sub2Solver::set_grasp`]).
+    ///
+    /// This is the clarabel backend; see [`Sub2Solver::with_backend`].
     pub fn new() -> Self {
+        Sub2Solver::with_backend(Sub2Backend::Clarabel)
+    }
+
+    /// An empty workspace running `backend`.
+    pub fn with_backend(backend: Sub2Backend) -> Self {
         Sub2Solver {
             settings: tuned_settings(),
             kept: Vec::new(),
             current: None,
             counters: Sub2Counters::default(),
+            backend,
+            red: None,
+            red_inst: None,
         }
+    }
+
+    /// The backend.
+    pub fn backend(&self) -> &Sub2Backend {
+        &self.backend
     }
 
     /// Counters since creation.
@@ -1042,9 +1148,49 @@ impl Sub2Solver {
     /// Loads a grasp: validates it, then refills the solver kept for its
     /// sparsity pattern in place (`update_A`/`update_q`, no allocation), or
     /// builds one for a new pattern (also when clarabel refuses the update).
+    ///
+    /// With [`Sub2Backend::Reduced`] the grasp is reduced instead (no
+    /// clarabel work unless a solve falls back); with
+    /// [`Sub2Backend::Check`] both are loaded.
     pub fn set_grasp(&mut self, inst: &Sub2Instance) -> Result<()> {
         self.current = None;
+        self.red = None;
         inst.validate()?;
+        match self.backend {
+            Sub2Backend::Clarabel => self.load_clarabel(inst),
+            Sub2Backend::Reduced => match Reduced::new(inst) {
+                Ok(r) => {
+                    self.red = Some(r);
+                    match &mut self.red_inst {
+                        Some(k) => k.clone_from(inst),
+                        None => self.red_inst = Some(inst.clone()),
+                    }
+                    self.counters.reduced_grasps += 1;
+                    Ok(())
+                }
+                Err(_) => {
+                    self.counters.reduced_declined += 1;
+                    self.load_clarabel(inst)
+                }
+            },
+            Sub2Backend::Check(_) => {
+                self.load_clarabel(inst)?;
+                match Reduced::new(inst) {
+                    Ok(r) => {
+                        self.red = Some(r);
+                        self.red_inst = Some(inst.clone());
+                        self.counters.reduced_grasps += 1;
+                    }
+                    Err(_) => self.counters.reduced_declined += 1,
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// Loads a validated grasp into the kept clarabel solver of its pattern.
+    fn load_clarabel(&mut self, inst: &Sub2Instance) -> Result<()> {
+        self.current = None;
         if let Some(i) = self.kept.iter().position(|w| w.data.key.matches(inst)) {
             let ws = &mut self.kept[i];
             ws.data.load(inst);
@@ -1097,8 +1243,19 @@ impl Sub2Solver {
         else {
             return Ok(Sub2Result::Infeasible);
         };
+        if let (Origin::Reduced, Some(red)) = (&origin, &self.red) {
+            let s = red.solution(r_dd, w_d, g_r);
+            return Ok(Sub2Result::Optimal {
+                rho,
+                tau: s.tau,
+                f: s.f,
+                q_dd: s.q_dd,
+                reduced_accuracy: false,
+            });
+        }
         let ws = self.loaded()?;
         let x: Vec<f64> = match origin {
+            Origin::Reduced => return Err(no_grasp()),
             Origin::Kept => ws
                 .solver
                 .solution
@@ -1113,6 +1270,54 @@ impl Sub2Solver {
     }
 
     fn run(
+        &mut self,
+        r_dd: &DVec,
+        w_d: &DVec,
+        g_r: &DVec,
+        keep_fallback_x: bool,
+    ) -> Result<(Sub2Value, Origin)> {
+        if self.backend == Sub2Backend::Reduced {
+            if let Some(red) = self.red.as_mut() {
+                check_vertex_dims(red.n_joints(), red.wrench_dim(), r_dd, w_d, g_r)?;
+                self.counters.solves += 1;
+                match red.solve(r_dd.as_slice(), w_d.as_slice(), g_r.as_slice()) {
+                    ReducedValue::Optimal(rho) => {
+                        self.counters.reduced_solves += 1;
+                        let v = Sub2Value::Optimal {
+                            rho,
+                            reduced_accuracy: false,
+                        };
+                        return Ok((v, Origin::Reduced));
+                    }
+                    ReducedValue::Infeasible => {
+                        self.counters.reduced_solves += 1;
+                        return Ok((Sub2Value::Infeasible, Origin::Reduced));
+                    }
+                    ReducedValue::Fallback(_) => {
+                        self.counters.reduced_fallbacks += 1;
+                        self.counters.solves -= 1;
+                        if self.current.is_none() {
+                            let inst = self.red_inst.take().ok_or_else(no_grasp)?;
+                            let r = self.load_clarabel(&inst);
+                            self.red_inst = Some(inst);
+                            r?;
+                        }
+                    }
+                }
+            }
+        }
+        let out = self.run_clarabel(r_dd, w_d, g_r, keep_fallback_x)?;
+        if let (Sub2Backend::Check(chk), Some(red)) = (&self.backend, self.red.as_mut()) {
+            let rv = red.solve(r_dd.as_slice(), w_d.as_slice(), g_r.as_slice());
+            let inst = self.red_inst.as_ref();
+            chk.record(rv, out.0.rho(), || {
+                inst.and_then(|i| solve_tight_value(i, r_dd, w_d, g_r).ok())
+            });
+        }
+        Ok(out)
+    }
+
+    fn run_clarabel(
         &mut self,
         r_dd: &DVec,
         w_d: &DVec,
@@ -1183,6 +1388,26 @@ impl Sub2Solver {
     }
 }
 
+fn check_vertex_dims(m: usize, dd: usize, r_dd: &DVec, w_d: &DVec, g_r: &DVec) -> Result<()> {
+    if r_dd.len() != dd || w_d.len() != dd || g_r.len() != m {
+        return Err(Error::Dimension(format!(
+            "vertex sizes r_dd {}, w_d {}, g_r {}; expected D = {dd}, D = {dd}, M = {m}",
+            r_dd.len(),
+            w_d.len(),
+            g_r.len(),
+        )));
+    }
+    if r_dd
+        .iter()
+        .chain(w_d.iter())
+        .chain(g_r.iter())
+        .any(|x| !x.is_finite())
+    {
+        return Err(Error::InvalidInstance("non-finite vertex data".into()));
+    }
+    Ok(())
+}
+
 fn no_grasp() -> Error {
     Error::InvalidOptions("Sub2Solver::solve called without a successfully loaded grasp".into())
 }
@@ -1218,6 +1443,49 @@ pub fn solve_reference(
         SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
             Ok(Sub2Result::Infeasible)
         }
+        s => Err(Error::Solver {
+            status: format!("{s:?}"),
+        }),
+    }
+}
+
+/// Optimal value with clarabel's default settings and 1e-12 tolerances
+/// (gap and feasibility) on the unscaled full program, `None` if
+/// (almost) infeasible: a high-accuracy reference for differential tests of
+/// the reduced solver.
+pub fn solve_tight_value(
+    inst: &Sub2Instance,
+    r_dd: &DVec,
+    w_d: &DVec,
+    g_r: &DVec,
+) -> Result<Option<f64>> {
+    inst.validate()?;
+    let mut data = GraspData::new(inst);
+    data.check_vertex(r_dd, w_d, g_r)?;
+    data.fill_b(r_dd, w_d, g_r);
+    let a = CscMatrix::new(
+        data.lay.rows,
+        data.lay.n,
+        data.lay.colptr.clone(),
+        data.lay.rowval.clone(),
+        data.raw.clone(),
+    );
+    let mut q = vec![0.0; data.lay.n];
+    q[data.lay.n - 1] = 1.0;
+    let st = DefaultSettings {
+        tol_gap_abs: 1e-12,
+        tol_gap_rel: 1e-12,
+        tol_feas: 1e-12,
+        max_iter: 500,
+        ..reference_settings()
+    };
+    let mut sol = new_solver(&a, &q, &data.b_raw, &data.lay.cones, &st)?;
+    sol.solve();
+    match sol.solution.status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => {
+            Ok(Some(sol.solution.x[data.lay.n - 1]))
+        }
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => Ok(None),
         s => Err(Error::Solver {
             status: format!("{s:?}"),
         }),

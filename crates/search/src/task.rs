@@ -217,6 +217,38 @@ pub enum BaseSpec {
         /// The poses.
         poses: Vec<Vec<f64>>,
     },
+    /// Spatial approach poses around the object's centre of mass at B_r:
+    /// for every approach direction u (the direction the hand moves toward
+    /// the object), stand-off s and roll r, the palm axis `axis` is turned
+    /// onto u, then rolled by r about u, and the palm point `center` is put
+    /// at `com - s u`.
+    Approach {
+        /// Number of directions spread evenly on the sphere (Fibonacci
+        /// lattice), or an explicit list of directions in W (normalised).
+        directions: Directions,
+        /// Stand-off distances from the centre of mass to the palm point (m, > 0).
+        standoff: Vec<f64>,
+        /// Roll angles about the approach direction (rad); default `[0]`.
+        #[serde(default)]
+        rolls: Option<Vec<f64>>,
+        /// Approach axis in the palm frame (the palm's facing direction),
+        /// default `[0, 0, 1]`.
+        #[serde(default)]
+        axis: Option<[f64; 3]>,
+        /// Palm point placed at the stand-off (palm frame, m), default the origin.
+        #[serde(default)]
+        center: Option<[f64; 3]>,
+    },
+}
+
+/// `base.directions` of an approach: a count or a list.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(untagged)]
+pub enum Directions {
+    /// Directions spread evenly on the unit sphere.
+    Count(usize),
+    /// Explicit directions in W (normalised when used).
+    List(Vec<[f64; 3]>),
 }
 
 /// `[poses]`: the object pose set S_B, relative to B_r.
@@ -252,6 +284,17 @@ pub enum PoseSetSpec {
     List {
         /// The poses.
         poses: Vec<Vec<f64>>,
+    },
+    /// Spatial: B_r, B_r translated by `+-translation` along each W axis,
+    /// and B_r rotated by `+-rotation` about each W axis through the centre
+    /// of mass (up to 13 poses; a zero amplitude adds none).
+    Perturbations {
+        /// Translation amplitude (m, >= 0).
+        #[serde(default)]
+        translation: f64,
+        /// Rotation amplitude (rad, >= 0).
+        #[serde(default)]
+        rotation: f64,
     },
 }
 
@@ -306,6 +349,23 @@ pub enum WrenchSetSpec {
         /// Number of vertices (>= 2).
         count: usize,
     },
+    /// Spatial forces of magnitude `magnitude` within `half_angle` of
+    /// `axis`: the axis force itself plus `count` forces evenly around the
+    /// cone's rim, no moment. As W_g: gravity from any direction within the
+    /// cone (`axis` = the direction of the supporting force, `[0, 0, 1]` for
+    /// gravity straight down). The polytope is the hull of these vertices
+    /// (inscribed in the spherical cap).
+    Cone {
+        /// Force magnitude (N, >= 0), e.g. the object's weight.
+        magnitude: f64,
+        /// Cone axis in W (normalised), default `[0, 0, 1]`.
+        #[serde(default)]
+        axis: Option<[f64; 3]>,
+        /// Half angle (rad, in [0, pi/2]).
+        half_angle: f64,
+        /// Number of rim vertices (>= 3; ignored when `half_angle` is 0).
+        count: usize,
+    },
 }
 
 /// `[refs]`: the required equilibrium-force set W_R = W_g + W_o (SPEC §2).
@@ -343,6 +403,9 @@ pub struct SearchSpec {
     /// Worker threads (0 = all cores), default 0.
     #[serde(default)]
     pub threads: usize,
+    /// Subproblem 2 solver, `"reduced"` (default) or `"clarabel"`.
+    #[serde(default)]
+    pub solver: crate::sub2::SolverKind,
 }
 
 fn default_method() -> Method {
@@ -358,6 +421,70 @@ impl Default for SearchSpec {
             method: Method::BranchAndBound,
             top_k: 1,
             threads: 0,
+            solver: crate::sub2::SolverKind::default(),
+        }
+    }
+}
+
+/// `[generation]`: knobs of the spatial candidate generator (all optional).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GenerationSpec {
+    /// DLS IK seeds per finger and contact point (>= 1), default 6.
+    #[serde(default = "default_seeds")]
+    pub ik_seeds: usize,
+    /// Two IK solutions are one when every coordinate differs by less than
+    /// this (rad or m), default 0.05.
+    #[serde(default = "default_distinct")]
+    pub ik_distinct: f64,
+    /// IK convergence tolerance on the tip position (m), default 1e-7.
+    #[serde(default = "default_ik_tol")]
+    pub ik_tolerance: f64,
+    /// Largest angle between the finger's distal direction (last moving
+    /// joint to tip point) and the inward surface normal (rad), default 1.5
+    /// (the tip must not point away from the surface).
+    #[serde(default = "default_approach")]
+    pub approach_angle: f64,
+    /// Largest drift of a link contact's object point between B_r and any
+    /// pose (m), default 0.005; beyond it the contact set has changed.
+    #[serde(default = "default_drift")]
+    pub link_contact_drift: f64,
+    /// Finger options kept per finger and base (0 = all); when more pass,
+    /// evenly spaced ones are kept in their deterministic order.
+    #[serde(default)]
+    pub max_options_per_finger: usize,
+    /// Candidates kept in total (0 = all); when more pass, evenly spaced
+    /// ones are kept in their deterministic order.
+    #[serde(default)]
+    pub max_candidates: usize,
+}
+
+fn default_seeds() -> usize {
+    6
+}
+fn default_distinct() -> f64 {
+    0.05
+}
+fn default_ik_tol() -> f64 {
+    1e-7
+}
+fn default_approach() -> f64 {
+    1.5
+}
+fn default_drift() -> f64 {
+    0.005
+}
+
+impl Default for GenerationSpec {
+    fn default() -> Self {
+        Self {
+            ik_seeds: default_seeds(),
+            ik_distinct: default_distinct(),
+            ik_tolerance: default_ik_tol(),
+            approach_angle: default_approach(),
+            link_contact_drift: default_drift(),
+            max_options_per_finger: 0,
+            max_candidates: 0,
         }
     }
 }
@@ -394,6 +521,9 @@ pub struct TaskFile {
     /// Search settings.
     #[serde(default)]
     pub search: SearchSpec,
+    /// Spatial candidate generation knobs.
+    #[serde(default)]
+    pub generation: GenerationSpec,
 }
 
 /// A REFS vertex: the required wrench and the gravity the fingers feel.
@@ -649,6 +779,14 @@ impl Task {
                     check_len(&format!("base.poses[{i}]"), p, d).map_err(wrap)?;
                 }
             }
+            BaseSpec::Approach {
+                directions,
+                standoff,
+                rolls,
+                axis,
+                center,
+            } => validate_approach(file.mode, directions, standoff, rolls, axis, center)
+                .map_err(wrap)?,
         }
         // Poses.
         let pdim = if d == 3 { 2 } else { 3 };
@@ -692,7 +830,27 @@ impl Task {
                     check_len(&format!("poses.poses[{i}]"), p, d).map_err(wrap)?;
                 }
             }
+            PoseSetSpec::Perturbations {
+                translation,
+                rotation,
+            } => {
+                if file.mode != TaskMode::Spatial {
+                    return Err(wrap(TaskError::key(
+                        "poses.kind",
+                        "perturbations is spatial".into(),
+                    )));
+                }
+                for (k, v) in [
+                    ("poses.translation", translation),
+                    ("poses.rotation", rotation),
+                ] {
+                    if !(v.is_finite() && *v >= 0.0) {
+                        return Err(wrap(TaskError::key(k, format!("must be >= 0 (got {v})"))));
+                    }
+                }
+            }
         }
+        validate_generation(&file.generation).map_err(wrap)?;
         // RAS.
         match &file.ras {
             RasSpec::Vertices { vertices } => {
@@ -798,6 +956,108 @@ impl Task {
     }
 }
 
+fn validate_approach(
+    mode: TaskMode,
+    directions: &Directions,
+    standoff: &[f64],
+    rolls: &Option<Vec<f64>>,
+    axis: &Option<[f64; 3]>,
+    center: &Option<[f64; 3]>,
+) -> Result<(), TaskError> {
+    if mode != TaskMode::Spatial {
+        return Err(TaskError::key(
+            "base.kind",
+            "approach is spatial; use grid or list for planar".into(),
+        ));
+    }
+    match directions {
+        Directions::Count(0) => {
+            return Err(TaskError::key("base.directions", "must be >= 1".into()))
+        }
+        Directions::Count(n) if *n > 100_000 => {
+            return Err(TaskError::key(
+                "base.directions",
+                format!("{n} directions is too many"),
+            ))
+        }
+        Directions::Count(_) => {}
+        Directions::List(l) => {
+            if l.is_empty() {
+                return Err(TaskError::key("base.directions", "empty list".into()));
+            }
+            for (i, v) in l.iter().enumerate() {
+                let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+                if !(n.is_finite() && n > 1e-12) {
+                    return Err(TaskError::key(
+                        &format!("base.directions[{i}]"),
+                        "must be a finite non-zero vector".into(),
+                    ));
+                }
+            }
+        }
+    }
+    if standoff.is_empty() {
+        return Err(TaskError::key(
+            "base.standoff",
+            "need >= 1 distance (m)".into(),
+        ));
+    }
+    for (i, s) in standoff.iter().enumerate() {
+        if !(s.is_finite() && *s > 0.0) {
+            return Err(TaskError::key(
+                &format!("base.standoff[{i}]"),
+                format!("must be > 0 (got {s})"),
+            ));
+        }
+    }
+    if let Some(r) = rolls {
+        if r.is_empty() || r.iter().any(|v| !v.is_finite()) {
+            return Err(TaskError::key(
+                "base.rolls",
+                "need >= 1 finite angle (rad)".into(),
+            ));
+        }
+    }
+    if let Some(a) = axis {
+        let n = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+        if !(n.is_finite() && n > 1e-12) {
+            return Err(TaskError::key(
+                "base.axis",
+                "must be a finite non-zero vector".into(),
+            ));
+        }
+    }
+    if let Some(c) = center {
+        check_len("base.center", c, 3)?;
+    }
+    Ok(())
+}
+
+fn validate_generation(g: &GenerationSpec) -> Result<(), TaskError> {
+    if g.ik_seeds == 0 || g.ik_seeds > 10_000 {
+        return Err(TaskError::key(
+            "generation.ik_seeds",
+            format!("must be in 1..=10000 (got {})", g.ik_seeds),
+        ));
+    }
+    for (k, v) in [
+        ("generation.ik_distinct", g.ik_distinct),
+        ("generation.ik_tolerance", g.ik_tolerance),
+        ("generation.link_contact_drift", g.link_contact_drift),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(TaskError::key(k, format!("must be > 0 (got {v})")));
+        }
+    }
+    if !(g.approach_angle.is_finite() && (0.0..=std::f64::consts::PI).contains(&g.approach_angle)) {
+        return Err(TaskError::key(
+            "generation.approach_angle",
+            format!("must be in [0, pi] rad (got {})", g.approach_angle),
+        ));
+    }
+    Ok(())
+}
+
 /// g = -w_g,force / m, in W.
 fn gravity_of(w_g: &[f64], m: f64, d: usize) -> [f64; 3] {
     if d == 3 {
@@ -848,6 +1108,76 @@ fn wrench_vertices(s: &WrenchSetSpec, d: usize, key: &str) -> Result<Vec<Vec<f64
                     vec![radius * a.cos(), radius * a.sin(), 0.0]
                 })
                 .collect())
+        }
+        WrenchSetSpec::Cone {
+            magnitude,
+            axis,
+            half_angle,
+            count,
+        } => {
+            if d != 6 {
+                return Err(TaskError::key(
+                    &format!("{key}.kind"),
+                    "cone is spatial".into(),
+                ));
+            }
+            if !(magnitude.is_finite() && *magnitude >= 0.0) {
+                return Err(TaskError::key(
+                    &format!("{key}.magnitude"),
+                    format!("must be >= 0 N (got {magnitude})"),
+                ));
+            }
+            if !(half_angle.is_finite() && (0.0..=std::f64::consts::FRAC_PI_2).contains(half_angle))
+            {
+                return Err(TaskError::key(
+                    &format!("{key}.half_angle"),
+                    format!("must be in [0, pi/2] rad (got {half_angle})"),
+                ));
+            }
+            if *half_angle > 0.0 && *count < 3 {
+                return Err(TaskError::key(
+                    &format!("{key}.count"),
+                    "must be >= 3".into(),
+                ));
+            }
+            let a = axis.unwrap_or([0.0, 0.0, 1.0]);
+            let n = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+            if !(n.is_finite() && n > 1e-12) {
+                return Err(TaskError::key(
+                    &format!("{key}.axis"),
+                    "must be a finite non-zero vector".into(),
+                ));
+            }
+            let u = [a[0] / n, a[1] / n, a[2] / n];
+            // Two unit vectors perpendicular to u.
+            let t = if u[0].abs() < 0.9 {
+                [1.0, 0.0, 0.0]
+            } else {
+                [0.0, 1.0, 0.0]
+            };
+            let dot = t[0] * u[0] + t[1] * u[1] + t[2] * u[2];
+            let e1 = [t[0] - dot * u[0], t[1] - dot * u[1], t[2] - dot * u[2]];
+            let n1 = (e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]).sqrt();
+            let e1 = [e1[0] / n1, e1[1] / n1, e1[2] / n1];
+            let e2 = [
+                u[1] * e1[2] - u[2] * e1[1],
+                u[2] * e1[0] - u[0] * e1[2],
+                u[0] * e1[1] - u[1] * e1[0],
+            ];
+            let m = *magnitude;
+            let mut out = vec![vec![m * u[0], m * u[1], m * u[2], 0.0, 0.0, 0.0]];
+            if *half_angle > 0.0 {
+                let (sh, ch) = half_angle.sin_cos();
+                for i in 0..*count {
+                    let b = 2.0 * std::f64::consts::PI * i as f64 / *count as f64;
+                    let (sb, cb) = b.sin_cos();
+                    let v: Vec<f64> = (0..3)
+                        .map(|k| m * (ch * u[k] + sh * (cb * e1[k] + sb * e2[k])))
+                        .collect();
+                    out.push(vec![v[0], v[1], v[2], 0.0, 0.0, 0.0]);
+                }
+            }
+            Ok(out)
         }
     }
 }

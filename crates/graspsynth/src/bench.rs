@@ -1,0 +1,698 @@
+//! `bench`: how fast the planar pipeline is, against what, and how it scales
+//! (issue #6). Runs each task with branch and bound, exhaustively with early
+//! exit and (unless skipped) fully exhaustively, on one thread and on all
+//! threads, and reports the median wall time per phase, the Subproblem 2
+//! solves, solves per second, the ratios of solves and the thread speed-up;
+//! then the rate of one refilled `Sub2Solver` on the first task's instances.
+//!
+//! Every figure is measured here except the analytic full-exhaustive solve
+//! count (searched candidates x poses x acceleration vertices x force
+//! vertices), which is labelled as a count.
+
+use crate::run::load_setup;
+use anyhow::{ensure, Result};
+use search::setup::PlanarSetup;
+use search::solve::{planar_evaluator, run_planar, Progress, RunOptions, RunOutput};
+use search::sub1::PoseData;
+use search::sub2::{program_size, SolverKind, Sub2Backend, Sub2Solver, Sub2Value};
+use search::task::Method;
+use serde_json::{json, Value};
+use std::fmt::Write;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Options of `bench`.
+#[derive(Debug, Clone)]
+pub struct BenchOptions {
+    /// Task files.
+    pub tasks: Vec<PathBuf>,
+    /// Runs per (method, threads) measurement; the median is reported.
+    pub repeat: usize,
+    /// Do not run the full exhaustive evaluation (its count is still given,
+    /// analytically).
+    pub skip_full: bool,
+    /// Also run the full exhaustive evaluation on one thread (slow).
+    pub full_single_thread: bool,
+    /// Runs of the full exhaustive evaluation (median).
+    pub full_repeat: usize,
+    /// "All threads" (0 = every core).
+    pub threads: usize,
+    /// Size of the table (default: each task's `search.top_k`).
+    pub top: Option<usize>,
+    /// Repetitions of the single-solver measurement.
+    pub solver_repeat: usize,
+    /// Subproblem 2 solvers to run the search with (each gets its own table).
+    pub solvers: Vec<SolverKind>,
+}
+
+/// One measured configuration (medians over the repeats).
+#[derive(Debug, Clone)]
+struct Measured {
+    method: &'static str,
+    threads: usize,
+    runs: usize,
+    load: f64,
+    generate: f64,
+    kinematic: f64,
+    search: f64,
+    /// Of the search: parallel probe sweeps (branch and bound only).
+    probe: f64,
+    table: f64,
+    total: f64,
+    total_min: f64,
+    solves: usize,
+    candidates: usize,
+    searched: usize,
+    best: Option<(usize, f64)>,
+    table_key: Vec<(usize, u64)>,
+}
+
+impl Measured {
+    fn rate(&self) -> f64 {
+        self.solves as f64 / self.search.max(1e-12)
+    }
+
+    fn to_json(&self) -> Value {
+        json!({
+            "method": self.method,
+            "threads": self.threads,
+            "runs": self.runs,
+            "seconds": {
+                "load": self.load,
+                "generate": self.generate,
+                "kinematic": self.kinematic,
+                "search": self.search,
+                "search_probe_sweeps": self.probe,
+                "table": self.table,
+                "total": self.total,
+                "total_min": self.total_min,
+            },
+            "sub2_solves": self.solves,
+            "sub2_solves_per_s": self.rate(),
+            "candidates_kept_geometric": self.candidates,
+            "candidates_searched": self.searched,
+            "best": self.best.map(|(c, r)| json!({"candidate": c, "rho": r})),
+        })
+    }
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n == 0 {
+        f64::NAN
+    } else if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// The machine's load averages (1, 5, 15 min), from /proc/loadavg.
+pub fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .ok()
+        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_else(|| "unknown".into())
+}
+
+/// CPU model and clock from /proc/cpuinfo, and the core count.
+pub fn machine() -> (String, String, usize) {
+    let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+    let field = |k: &str| {
+        info.lines()
+            .find(|l| l.starts_with(k))
+            .and_then(|l| l.split(':').nth(1))
+            .map(|s| s.trim().to_string())
+            .unwrap_or_else(|| "unknown".into())
+    };
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    (field("model name"), field("cpu MHz"), cores)
+}
+
+fn run_once(path: &std::path::Path, opts: &RunOptions) -> Result<(f64, RunOutput, PlanarSetup)> {
+    let t = Instant::now();
+    let s = load_setup(path)?;
+    let load = t.elapsed().as_secs_f64();
+    let out = run_planar(&s, opts, &Progress::default())?;
+    Ok((load, out, s))
+}
+
+fn measure(
+    path: &std::path::Path,
+    method: &'static str,
+    opts: &RunOptions,
+    runs: usize,
+) -> Result<(Measured, RunOutput, PlanarSetup)> {
+    let mut f: [Vec<f64>; 7] = Default::default();
+    let mut last = None;
+    let mut solves = None;
+    for r in 0..runs.max(1) {
+        let t = Instant::now();
+        let (load, out, s) = run_once(path, opts)?;
+        let total = t.elapsed().as_secs_f64();
+        let st = out.search.clone().unwrap_or_default();
+        // Counters are deterministic: every run must agree.
+        if let Some(n) = solves {
+            ensure!(n == st.sub2_total(), "solve count changed between runs");
+        }
+        solves = Some(st.sub2_total());
+        let tm = &out.timings;
+        for (v, x) in f.iter_mut().zip([
+            load,
+            tm.generate.as_secs_f64(),
+            tm.kinematic.as_secs_f64(),
+            tm.search.as_secs_f64(),
+            tm.table.as_secs_f64(),
+            total,
+            st.time_probe.as_secs_f64(),
+        ]) {
+            v.push(x);
+        }
+        eprintln!(
+            "  {} {method:<22} {} thread(s) run {}/{}: {:.3} s, {} solves",
+            s.task.name,
+            opts.threads,
+            r + 1,
+            runs.max(1),
+            total,
+            st.sub2_total()
+        );
+        last = Some((out, s));
+    }
+    let (out, s) = last.expect("at least one run");
+    let total_min = f[5].iter().copied().fold(f64::INFINITY, f64::min);
+    let [load, generate, kinematic, search, table, total, probe] = f.map(median);
+    let m = Measured {
+        method,
+        threads: opts.threads,
+        runs: runs.max(1),
+        load,
+        generate,
+        kinematic,
+        search,
+        probe,
+        table,
+        total,
+        total_min,
+        solves: solves.unwrap_or(0),
+        candidates: out.candidates.len(),
+        searched: out.searched.len(),
+        best: out.table.first().map(|r| (r.candidate, r.rho)),
+        table_key: out
+            .table
+            .iter()
+            .map(|r| (r.candidate, r.rho.to_bits()))
+            .collect(),
+    };
+    Ok((m, out, s))
+}
+
+/// Per-core rate of one refilled solver on a set of instances of one layout.
+#[derive(Debug, Clone)]
+struct SolverRate {
+    layout: String,
+    size: (usize, usize),
+    grasps: usize,
+    solves: usize,
+    infeasible: usize,
+    builds: u64,
+    /// Median seconds per pose-data assembly (eval.rs `compute`).
+    t_pose_data: f64,
+    /// Median seconds per `set_grasp` (refill).
+    t_set_grasp: f64,
+    /// Median seconds per solve (update_b + solve).
+    t_solve: f64,
+    /// The same, over the feasible solves only.
+    t_feasible: f64,
+    /// The same, over the infeasible solves only.
+    t_infeasible: f64,
+}
+
+impl SolverRate {
+    fn to_json(&self) -> Value {
+        json!({
+            "layout_contacts_per_finger": self.layout,
+            "variables": self.size.0,
+            "rows": self.size.1,
+            "grasp_poses": self.grasps,
+            "solves_per_repeat": self.solves,
+            "infeasible_per_repeat": self.infeasible,
+            "solver_builds": self.builds,
+            "us_per_pose_data": self.t_pose_data * 1e6,
+            "us_per_set_grasp": self.t_set_grasp * 1e6,
+            "us_per_solve": self.t_solve * 1e6,
+            "us_per_feasible_solve": self.t_feasible * 1e6,
+            "us_per_infeasible_solve": self.t_infeasible * 1e6,
+            "solves_per_s_solve_only": 1.0 / self.t_solve,
+            "solves_per_s_sub1_path": self.sub1_rate(),
+            "solves_per_s_probe_path": 1.0 / (self.t_pose_data + self.t_set_grasp + self.t_solve),
+        })
+    }
+
+    /// Subproblem 1's path: one pose-data assembly and one refill per pose,
+    /// then every vertex pair of the pose.
+    fn sub1_rate(&self) -> f64 {
+        let per_pose = self.solves as f64 / self.grasps.max(1) as f64;
+        per_pose / (self.t_pose_data + self.t_set_grasp + per_pose * self.t_solve)
+    }
+}
+
+/// Rate of a single refilled `Sub2Solver` (this thread only) on the searched
+/// candidates of a run, grouped by contact layout, at most `per_layout`
+/// candidates per layout (evenly spaced), every pose and vertex pair.
+fn solver_rates(
+    s: &PlanarSetup,
+    out: &RunOutput,
+    per_layout: usize,
+    repeat: usize,
+    backend: &Sub2Backend,
+) -> Result<Vec<SolverRate>> {
+    let kept: Vec<_> = out
+        .searched
+        .iter()
+        .map(|&k| out.candidates[k].clone())
+        .collect();
+    let eval = planar_evaluator(s, &kept);
+    let nf = s.hand.fingers.len();
+    let mut layouts: Vec<(Vec<usize>, Vec<usize>)> = Vec::new();
+    for (k, c) in kept.iter().enumerate() {
+        let l = c.contacts_per_finger(nf);
+        match layouts.iter_mut().find(|(x, _)| *x == l) {
+            Some((_, v)) => v.push(k),
+            None => layouts.push((l, vec![k])),
+        }
+    }
+    layouts.sort();
+    let tv = eval.vertices.clone();
+    let np = tv.n_poses();
+    let mut res = Vec::new();
+    for (layout, ks) in layouts {
+        let step = ks.len().div_ceil(per_layout.max(1)).max(1);
+        let sample: Vec<usize> = ks.iter().copied().step_by(step).collect();
+        let mut t_pd = Vec::new();
+        let mut t_set = Vec::new();
+        let mut t_solve = Vec::new();
+        let mut t_feas = Vec::new();
+        let mut t_inf = Vec::new();
+        let mut solves = 0;
+        let mut infeasible = 0;
+        let mut builds = 0;
+        let mut size = (0, 0);
+        for _ in 0..repeat.max(1) {
+            // Pose data (timed on its own).
+            let t = Instant::now();
+            let pds: Vec<PoseData> = sample
+                .iter()
+                .flat_map(|&k| (0..np).map(move |p| (k, p)))
+                .map(|(k, p)| eval.compute(k, p))
+                .collect();
+            t_pd.push(t.elapsed().as_secs_f64() / pds.len() as f64);
+            size = program_size(&pds[0].inst);
+            let mut ws = Sub2Solver::with_backend(backend.clone());
+            ws.set_grasp(&pds[0].inst)?;
+            let mut set = 0.0;
+            let mut sol = 0.0;
+            let mut sol_inf = 0.0;
+            solves = 0;
+            infeasible = 0;
+            for (i, pd) in pds.iter().enumerate() {
+                let pose = i % np;
+                let t = Instant::now();
+                ws.set_grasp(&pd.inst)?;
+                set += t.elapsed().as_secs_f64();
+                for a in &tv.acc[pose] {
+                    for (xi, w) in tv.force[pose].iter().enumerate() {
+                        let g_r = pd.g_r_for(xi)?;
+                        let t = Instant::now();
+                        let v = ws.solve_value(a, w, g_r)?;
+                        let dt = t.elapsed().as_secs_f64();
+                        sol += dt;
+                        if let Sub2Value::Infeasible = v {
+                            infeasible += 1;
+                            sol_inf += dt;
+                        }
+                        solves += 1;
+                    }
+                }
+            }
+            builds = ws.counters().builds;
+            t_set.push(set / pds.len() as f64);
+            t_solve.push(sol / solves as f64);
+            t_feas.push((sol - sol_inf) / (solves - infeasible).max(1) as f64);
+            t_inf.push(sol_inf / infeasible.max(1) as f64);
+        }
+        res.push(SolverRate {
+            layout: format!("{layout:?}"),
+            size,
+            grasps: sample.len() * np,
+            solves,
+            infeasible,
+            builds,
+            t_pose_data: median(t_pd),
+            t_set_grasp: median(t_set),
+            t_solve: median(t_solve),
+            t_feasible: median(t_feas),
+            t_infeasible: median(t_inf),
+        });
+    }
+    Ok(res)
+}
+
+/// Run the benchmark; returns the printed report and the figures as JSON.
+pub fn run_bench(o: &BenchOptions) -> Result<(String, Value)> {
+    ensure!(!o.tasks.is_empty(), "no task given");
+    let (cpu, mhz, cores) = machine();
+    let all = if o.threads == 0 { cores } else { o.threads };
+    let mut thread_counts = vec![1];
+    if all != 1 {
+        thread_counts.push(all);
+    }
+    let load_before = load_average();
+    let t_all = Instant::now();
+    let mut rep = String::new();
+    let mut cases_json = Vec::new();
+    let mut first: Option<(PlanarSetup, RunOutput)> = None;
+    let mut tables: Vec<(String, Vec<(usize, u64)>)> = Vec::new();
+    let _ = writeln!(
+        rep,
+        "machine: {cpu}, {mhz} MHz, {cores} logical CPUs; load average before: {load_before}"
+    );
+    let _ = writeln!(
+        rep,
+        "medians of {} runs (full exhaustive: {} run(s)); times in seconds, wall clock",
+        o.repeat.max(1),
+        o.full_repeat.max(1)
+    );
+    for (path, solver) in o
+        .tasks
+        .iter()
+        .flat_map(|p| o.solvers.iter().map(move |k| (p, *k)))
+    {
+        let base = RunOptions {
+            method: Method::BranchAndBound,
+            top_k: 1,
+            threads: 1,
+            record_pruned: false,
+            early_exit: true,
+            solver: Sub2Backend::from(solver),
+        };
+        let top_k = match o.top {
+            Some(k) => k,
+            None => load_setup(path)?.task.file.search.top_k,
+        };
+        ensure!(top_k >= 1, "--top must be >= 1");
+        let base = RunOptions { top_k, ..base };
+        let mut rows: Vec<Measured> = Vec::new();
+        let mut name = String::new();
+        let mut triples = 0;
+        let mut searched = 0;
+        let mut shape = (0, 0, 0);
+        for &th in &thread_counts {
+            let bb = RunOptions {
+                threads: th,
+                ..base.clone()
+            };
+            let (m, out, s) = measure(path, "branch_and_bound", &bb, o.repeat)?;
+            name = s.task.name.clone();
+            triples = out.vertices.n_triples();
+            searched = out.searched.len();
+            shape = (
+                out.vertices.n_poses(),
+                out.vertices.acc.first().map_or(0, |v| v.len()),
+                out.vertices.force.first().map_or(0, |v| v.len()),
+            );
+            rows.push(m);
+            if first.is_none() {
+                first = Some((s, out));
+            }
+            let ee = RunOptions {
+                method: Method::Exhaustive,
+                ..bb.clone()
+            };
+            rows.push(measure(path, "exhaustive_early_exit", &ee, o.repeat)?.0);
+        }
+        if !o.skip_full {
+            for &th in &thread_counts {
+                if th == 1 && all != 1 && !o.full_single_thread {
+                    continue;
+                }
+                let full = RunOptions {
+                    method: Method::Exhaustive,
+                    early_exit: false,
+                    threads: th,
+                    ..base.clone()
+                };
+                rows.push(measure(path, "exhaustive_full", &full, o.full_repeat)?.0);
+            }
+        }
+        let full_count = searched * triples;
+        let key0 = rows[0].table_key.clone();
+        let identical = rows.iter().all(|r| r.table_key == key0);
+        let bb_solves = rows[0].solves;
+        let get = |m: &str, th: usize| rows.iter().find(|r| r.method == m && r.threads == th);
+
+        let _ = writeln!(
+            rep,
+            "\n== {name} ({}), Subproblem 2 solver {}: {} candidates kept by the geometric checks, {searched} searched; {} poses x {} acceleration x {} force vertices = {triples} triples; top {top_k}",
+            path.display(),
+            solver.name(),
+            rows[0].candidates,
+            shape.0,
+            shape.1,
+            shape.2
+        );
+        let _ = writeln!(
+            rep,
+            "{:<22} {:>3} {:>7} {:>8} {:>9} {:>8} {:>7} {:>7} {:>8} {:>8} {:>11} {:>10} {:>10}",
+            "method",
+            "thr",
+            "load",
+            "generate",
+            "kinematic",
+            "search",
+            "(probe)",
+            "table",
+            "total",
+            "min tot",
+            "sub2 solves",
+            "solves/s",
+            "vs B&B"
+        );
+        for r in &rows {
+            let _ = writeln!(
+                rep,
+                "{:<22} {:>3} {:>7.3} {:>8.3} {:>9.3} {:>8.3} {:>7.3} {:>7.3} {:>8.3} {:>8.3} {:>11} {:>10.0} {:>9.1}x",
+                r.method,
+                r.threads,
+                r.load,
+                r.generate,
+                r.kinematic,
+                r.search,
+                r.probe,
+                r.table,
+                r.total,
+                r.total_min,
+                r.solves,
+                r.rate(),
+                r.solves as f64 / bb_solves.max(1) as f64
+            );
+        }
+        let _ = writeln!(
+            rep,
+            "{:<22} {:>3} {:>7} {:>8} {:>9} {:>8} {:>7} {:>7} {:>8} {:>8} {:>11} {:>10} {:>9.1}x   <- COUNT, not a measurement: {searched} searched x {} x {} x {}",
+            "full exhaustive count",
+            "-",
+            "-",
+            "-",
+            "-",
+            "-",
+            "-",
+            "-",
+            "-",
+            "-",
+            full_count,
+            "-",
+            full_count as f64 / bb_solves.max(1) as f64,
+            shape.0,
+            shape.1,
+            shape.2
+        );
+        let _ = writeln!(
+            rep,
+            "(the table phase re-solves every triple of the {top_k} table rows for the per-joint worst torques: {} solves, not counted above; a measured full exhaustive run stops a candidate at its first infeasible triple, hence <= the count)",
+            top_k.min(searched) * triples
+        );
+        let _ = writeln!(
+            rep,
+            "(probe): the part of the search spent in branch and bound's parallel probe sweeps; the rest of the search (first candidate, Subproblem 1 of the picked candidates; all of exhaustive with early exit) is sequential"
+        );
+        let floor = searched.saturating_sub(top_k) + top_k.min(searched) * triples;
+        let _ = writeln!(
+            rep,
+            "floor of any exact search that solves >= 1 Subproblem 2 per candidate and every triple of the {top_k} table rows: {floor} solves (B&B is {:.2}x the floor)",
+            bb_solves as f64 / floor.max(1) as f64
+        );
+        let _ = writeln!(
+            rep,
+            "tables identical across methods and thread counts (candidate, rho bit for bit): {}",
+            if identical { "yes" } else { "NO" }
+        );
+        let mut speedups = Vec::new();
+        if all != 1 {
+            for m in [
+                "branch_and_bound",
+                "exhaustive_early_exit",
+                "exhaustive_full",
+            ] {
+                if let (Some(a), Some(b)) = (get(m, 1), get(m, all)) {
+                    let _ = writeln!(
+                        rep,
+                        "thread speed-up {m}, 1 -> {all} threads: total {:.2}x, search {:.2}x, generate {:.2}x",
+                        a.total / b.total,
+                        a.search / b.search,
+                        a.generate / b.generate
+                    );
+                    speedups.push(json!({
+                        "method": m,
+                        "threads": all,
+                        "total": a.total / b.total,
+                        "search": a.search / b.search,
+                        "generate": a.generate / b.generate,
+                    }));
+                }
+            }
+        }
+        if let Some((_, k0)) = tables.iter().find(|(n, _)| *n == name) {
+            let same_cand = k0.len() == key0.len() && k0.iter().zip(&key0).all(|(a, b)| a.0 == b.0);
+            let drho = k0
+                .iter()
+                .zip(&key0)
+                .map(|(a, b)| (f64::from_bits(a.1) - f64::from_bits(b.1)).abs())
+                .fold(0.0, f64::max);
+            let _ = writeln!(
+                rep,
+                "vs the first solver's table: same candidates in the same order: {}; largest |delta rho| {drho:.2e} N m",
+                if same_cand { "yes" } else { "NO" }
+            );
+        } else {
+            tables.push((name.clone(), key0.clone()));
+        }
+        cases_json.push(json!({
+            "task": name,
+            "solver": solver.name(),
+            "path": path.display().to_string(),
+            "top_k": top_k,
+            "candidates_searched": searched,
+            "poses": shape.0,
+            "acc_vertices": shape.1,
+            "force_vertices": shape.2,
+            "triples": triples,
+            "runs": rows.iter().map(Measured::to_json).collect::<Vec<_>>(),
+            "full_exhaustive_solve_count_analytic": full_count,
+            "ratio_full_count_over_bnb": full_count as f64 / bb_solves.max(1) as f64,
+            "ratio_exhaustive_early_exit_over_bnb": get("exhaustive_early_exit", 1)
+                .map(|r| r.solves as f64 / bb_solves.max(1) as f64),
+            "tables_identical": identical,
+            "floor_solves": floor,
+            "thread_speedup": speedups,
+        }));
+    }
+    // One refilled solver, this thread only, on the first task's instances.
+    let mut solver_json = Vec::new();
+    for (solver, (s, out)) in o
+        .solvers
+        .iter()
+        .filter_map(|k| first.as_ref().map(|f| (k, f)))
+    {
+        eprintln!(
+            "  single refilled Sub2Solver ({}) on {} instances",
+            solver.name(),
+            s.task.name
+        );
+        let rates = solver_rates(s, out, 200, o.solver_repeat, &Sub2Backend::from(*solver))?;
+        let _ = writeln!(
+            rep,
+            "\n== one refilled Sub2Solver ({}), one thread, {} searched candidates (<= 200 per layout, every pose and vertex pair); medians of {} repeats",
+            solver.name(),
+            s.task.name,
+            o.solver_repeat.max(1)
+        );
+        let _ = writeln!(
+            rep,
+            "{:<10} {:>9} {:>11} {:>8} {:>8} {:>10} {:>10} {:>8} {:>8} {:>8} {:>12} {:>12} {:>12}",
+            "layout",
+            "size",
+            "grasp-poses",
+            "solves",
+            "infeas",
+            "pose_data",
+            "set_grasp",
+            "solve",
+            "feas.",
+            "infeas.",
+            "solves/s",
+            "solves/s",
+            "solves/s"
+        );
+        let _ = writeln!(
+            rep,
+            "{:<10} {:>9} {:>11} {:>8} {:>8} {:>10} {:>10} {:>8} {:>12} {:>12} {:>12}",
+            "",
+            "vars x rows",
+            "",
+            "",
+            "",
+            "us",
+            "us",
+            "us",
+            "solve only",
+            "Sub1 path",
+            "probe path"
+        );
+        for r in &rates {
+            let _ = writeln!(
+                rep,
+                "{:<10} {:>9} {:>11} {:>8} {:>8} {:>10.2} {:>10.2} {:>8.2} {:>8.2} {:>8.2} {:>12.0} {:>12.0} {:>12.0}",
+                r.layout,
+                format!("{}x{}", r.size.0, r.size.1),
+                r.grasps,
+                r.solves,
+                r.infeasible,
+                r.t_pose_data * 1e6,
+                r.t_set_grasp * 1e6,
+                r.t_solve * 1e6,
+                r.t_feasible * 1e6,
+                r.t_infeasible * 1e6,
+                1.0 / r.t_solve,
+                r.sub1_rate(),
+                1.0 / (r.t_pose_data + r.t_set_grasp + r.t_solve)
+            );
+            let mut j = r.to_json();
+            j["solver"] = json!(solver.name());
+            solver_json.push(j);
+        }
+        let _ = writeln!(
+            rep,
+            "(solve only: update_b + solve on the loaded grasp; Sub1 path: + one pose_data and one set_grasp per pose, amortised over its vertex pairs; probe path: pose_data + set_grasp + one solve)"
+        );
+    }
+    let load_after = load_average();
+    let _ = writeln!(
+        rep,
+        "\nload average after: {load_after}; benchmark wall time {:.1} s",
+        t_all.elapsed().as_secs_f64()
+    );
+    let js = json!({
+        "format": "graspsynth.bench/1",
+        "machine": {"cpu": cpu, "mhz": mhz, "logical_cpus": cores},
+        "load_average_before": load_before,
+        "load_average_after": load_after,
+        "repeat": o.repeat.max(1),
+        "full_repeat": o.full_repeat.max(1),
+        "skip_full": o.skip_full,
+        "cases": cases_json,
+        "single_solver": solver_json,
+    });
+    Ok((rep, js))
+}

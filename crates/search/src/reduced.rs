@@ -1,0 +1,1330 @@
+//! Reduced-space Subproblem 2 (issue #7): the equalities are eliminated once
+//! per (grasp, pose), and each vertex pair is a small linear program in the
+//! internal-force / redundancy variables, solved exactly by a dense dual
+//! simplex.
+//!
+//! # Reduction (per grasp and pose, [`Reduced::new`])
+//!
+//! Subproblem 2 ([`crate::sub2`]) in `x = (q_dd [M], f [L d], t)`:
+//!
+//! ```text
+//! minimise t  s.t.  |M_r q_dd + g_r + J^T f|_inf <= t,
+//!                   J q_dd = G^T r_dd,  G f = M_B r_dd + w_d,  f in the cones.
+//! ```
+//!
+//! The two equalities are decoupled. With SVDs `J = U_J S_J V_J^T` and
+//! `G = U_G S_G V_G^T` (nalgebra, zero-padded to square so the full right
+//! factor is available):
+//!
+//! - `q_dd = P_q r_dd + N_q z_q`, `P_q = J^+ G^T`, `N_q` = right singular
+//!   vectors of `J` with zero singular value (free joint accelerations of
+//!   redundant or singular fingers; they enter `tau` through `M_r`);
+//! - `f = G^+ (M_B r_dd + w_d) + N_f z_f`, `N_f` = null space of `G`
+//!   (internal forces).
+//!
+//! Kinematic feasibility (`G^T r_dd` in the range of `J`) and wrench
+//! feasibility (`M_B r_dd + w_d` in the range of `G`) are the residuals
+//! `(I - U U^T) b` of the range projectors, checked per vertex.
+//!
+//! With `z = (z_q, z_f)`: `tau = tau_p(r_dd, w_d) + T z`,
+//! `T = [M_r N_q, J^T N_f]`, and the friction rows are
+//! `s = s_p(r_dd, w_d) + S z`, `S = [0, C N_f]` (`C` = the planar 2-edge rows
+//! or the pyramid facet rows of [`crate::sub2`]). Directions of `z` that
+//! change neither `tau` nor `s` are removed (SVD of the column-normalised
+//! `[T; S]`), leaving `k` variables (`k = 1` for the paper's planar
+//! one-contact-per-finger grasps, 5 for two contacts per finger).
+//!
+//! Rank decisions use the singular values relative to the largest one:
+//! `sigma <= RANK_ZERO * sigma_max` is an exact null direction,
+//! `sigma >= RANK_FULL * sigma_max` a regular one; anything in between
+//! (ill-conditioned `J` or `G`, e.g. a finger close to a singular
+//! configuration) makes [`Reduced::new`] refuse with a [`Fallback`] and the
+//! caller uses clarabel (counted in [`crate::sub2::Sub2Counters`]).
+//!
+//! # Linear program (per vertex, [`Reduced::solve`])
+//!
+//! In `u = (z, t)` (`n = k + 1`), rows `a_i . u <= b_i`:
+//! `(T_i, -1) u <= -tau_p,i`, `(-T_i, -1) u <= tau_p,i` (joints `i`), and
+//! `(-S_r, 0) u <= s_p,r` (friction rows). Its dual
+//! `min b.y, A^T y = -e_t, y >= 0` is always feasible (no primal direction
+//! lowers `t` indefinitely), and **dual feasibility of a basis does not
+//! depend on `b`**: a dual-feasible basis is computed once per grasp, and
+//! every vertex runs the dual simplex (phase 2 only) from that same basis.
+//! Entering rule: most violated row (violation relative to its rounding
+//! scale), ties by index; after [`BLAND_AFTER`] iterations Bland's rule
+//! (smallest violated index), which cannot cycle. Leaving rule: minimum
+//! ratio, ties by index. Each iteration refactors the `n x n` basis (LU with
+//! partial pivoting); the returned `rho` is `t` of the final basis, solved
+//! with the basis rows in ascending order. No state is carried from one
+//! vertex to the next, so the answer is a pure function of (grasp, vertex)
+//! and bit-identical whichever thread or vertex order computes it.
+//!
+//! # Tolerances
+//!
+//! Every row `i` has a rounding scale `mag_i` = sum of the absolute values of
+//! the terms that make `b_i` and `a_i . u` (computed alongside). A row is
+//! satisfied if `b_i - a_i . u >= -LP_TOL * mag_i`; an infeasibility
+//! certificate (a violated row the basis cannot absorb) is accepted only if
+//! the violation exceeds `LP_INFEAS * mag_i`, otherwise the vertex falls back
+//! to clarabel. Equality residuals: feasible below `EQ_FEAS` times the
+//! rounding scale of the right-hand side, infeasible above `EQ_INFEAS`, and a
+//! clarabel fallback in between. The optimal value is exact up to rounding
+//! (a relative error of ~1e-12 on the test instances); clarabel's own answer
+//! is only ~1e-8 accurate, which is why the differential tests compare with
+//! `max(1e-7 |rho|, 1e-9)`.
+//!
+//! # Cones
+//!
+//! Linear cones (planar, spatial pyramids) are solved here. The spatial
+//! second-order cone is not (yet, [`SOC_SUPPORTED`] is `false`):
+//! [`Reduced::new`] returns [`Fallback::SecondOrderCone`] and
+//! [`crate::sub2::Sub2Solver`] uses clarabel on the full program.
+//!
+//! # Verification
+//!
+//! Differential tests (this module): 100,000 random solves against clarabel
+//! (feasibility identical; `rho` within [`agree_tol`] of the tuned clarabel,
+//! or, where the tuned clarabel itself is off, within [`tight_tol`] of a
+//! 1e-12-tolerance clarabel solve). `graspsynth solve --check-solver` does
+//! the same on every Subproblem 2 of a real task.
+
+// Index loops mirror the row/column bookkeeping of the small dense kernels.
+#![allow(clippy::needless_range_loop)]
+
+use crate::math::{DMat, DVec};
+use crate::sub2::{friction_coefs, ConeKind, Sub2Instance};
+
+/// Singular values `<= RANK_ZERO * sigma_max` are exact null directions.
+pub const RANK_ZERO: f64 = 1e-12;
+/// Singular values `>= RANK_FULL * sigma_max` are regular; in between the
+/// reduction refuses (ill-conditioned, clarabel fallback).
+pub const RANK_FULL: f64 = 1e-6;
+/// Directions of `z` with singular value of the column-normalised `[T; S]`
+/// `<= Z_RANK * sigma_max` change nothing and are removed.
+pub const Z_RANK: f64 = 1e-10;
+/// Equality residual (relative to its rounding scale) below which a vertex
+/// is kinematically / statically feasible.
+pub const EQ_FEAS: f64 = 1e-9;
+/// Equality residual above which a vertex is infeasible (between: fallback).
+pub const EQ_INFEAS: f64 = 1e-6;
+/// A row is satisfied if its violation is `<= LP_TOL * mag_i`.
+pub const LP_TOL: f64 = 1e-10;
+/// An infeasibility certificate needs a violation `> LP_INFEAS * mag_i`.
+pub const LP_INFEAS: f64 = 1e-7;
+/// Ratio-test pivots must exceed this fraction of the largest entry.
+pub const PIVOT_REL: f64 = 1e-11;
+/// Dantzig (most violated) entering rule for this many iterations, then
+/// Bland's rule.
+pub const BLAND_AFTER: usize = 50;
+/// Iteration limit of the dual simplex (then: fallback).
+pub const MAX_ITER: usize = 1000;
+/// Whether the spatial second-order cone is solved in reduced space.
+pub const SOC_SUPPORTED: bool = false;
+
+/// Why the reduced solver declined and clarabel must answer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Fallback {
+    /// `J` has a singular value between `RANK_ZERO` and `RANK_FULL` times the
+    /// largest (finger near a singular configuration).
+    IllConditionedJ,
+    /// `G` is ill-conditioned in the same sense.
+    IllConditionedG,
+    /// The spatial second-order cone (not solved in reduced space).
+    SecondOrderCone,
+    /// No well-conditioned dual-feasible starting basis.
+    NoBasis,
+    /// An equality residual between `EQ_FEAS` and `EQ_INFEAS`.
+    AmbiguousEquality,
+    /// An infeasibility certificate with a violation below `LP_INFEAS`.
+    AmbiguousInfeasibility,
+    /// A numerically singular basis during the simplex.
+    SingularBasis,
+    /// `MAX_ITER` reached.
+    IterationLimit,
+}
+
+/// Outcome of one reduced solve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ReducedValue {
+    /// Optimal value (N m).
+    Optimal(f64),
+    /// Infeasible (equality residual or friction).
+    Infeasible,
+    /// Declined: ask clarabel.
+    Fallback(Fallback),
+}
+
+/// Optimal primal solution of the last [`Reduced::solve`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReducedSolution {
+    /// Peak torque `t` (N m).
+    pub rho: f64,
+    /// Joint torques (N m).
+    pub tau: DVec,
+    /// Contact forces (N).
+    pub f: DVec,
+    /// Joint accelerations (rad/s^2).
+    pub q_dd: DVec,
+}
+
+/// Row-major dense matrix helper: `out[i] = sum_j a[i * c + j] x[j]`.
+#[inline]
+fn matvec_acc(a: &[f64], c: usize, x: &[f64], out: &mut [f64], mag: &mut [f64]) {
+    for (i, (o, g)) in out.iter_mut().zip(mag.iter_mut()).enumerate() {
+        let row = &a[i * c..i * c + c];
+        let mut s = 0.0;
+        let mut m = 0.0;
+        for (aij, xj) in row.iter().zip(x) {
+            let p = aij * xj;
+            s += p;
+            m += p.abs();
+        }
+        *o += s;
+        *g += m;
+    }
+}
+
+fn to_rowmajor(m: &DMat) -> Vec<f64> {
+    let mut v = Vec::with_capacity(m.len());
+    for i in 0..m.nrows() {
+        for j in 0..m.ncols() {
+            v.push(m[(i, j)]);
+        }
+    }
+    v
+}
+
+/// Range basis, pseudo-inverse pieces and null space of `a` (`r x c`).
+struct Factor {
+    /// Orthonormal basis of the range (r x rank).
+    range: DMat,
+    /// Pseudo-inverse (c x r).
+    pinv: DMat,
+    /// Orthonormal basis of the null space (c x (c - rank)).
+    null: DMat,
+}
+
+/// One-sided Jacobi SVD of `a` (`r x c`): returns the singular values
+/// (column norms of `W = A V`, one per column, unsorted), `W` and the
+/// orthogonal `V` (`c x c`). Accurate to a few ulps relative to the largest
+/// singular value (nalgebra's bidiagonal SVD was measured at ~1e-11 on grasp
+/// matrices with two nearly equal singular values, too coarse here), and
+/// deterministic (fixed cyclic sweep order).
+fn jacobi_svd(a: &DMat) -> (Vec<f64>, DMat, DMat) {
+    let (r, c) = a.shape();
+    let mut w = a.clone();
+    let mut v = DMat::identity(c, c);
+    for _sweep in 0..60 {
+        let mut rotated = false;
+        for p in 0..c {
+            for q in p + 1..c {
+                let (mut al, mut be, mut ga) = (0.0, 0.0, 0.0);
+                for i in 0..r {
+                    let (x, y) = (w[(i, p)], w[(i, q)]);
+                    al += x * x;
+                    be += y * y;
+                    ga += x * y;
+                }
+                if ga == 0.0 || ga.abs() <= 1e-16 * (al * be).sqrt() {
+                    continue;
+                }
+                rotated = true;
+                let zeta = (be - al) / (2.0 * ga);
+                let t = zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt());
+                let t = if zeta == 0.0 { 1.0 } else { t };
+                let cs = 1.0 / (1.0 + t * t).sqrt();
+                let sn = cs * t;
+                for i in 0..r {
+                    let (x, y) = (w[(i, p)], w[(i, q)]);
+                    w[(i, p)] = cs * x - sn * y;
+                    w[(i, q)] = sn * x + cs * y;
+                }
+                for i in 0..c {
+                    let (x, y) = (v[(i, p)], v[(i, q)]);
+                    v[(i, p)] = cs * x - sn * y;
+                    v[(i, q)] = sn * x + cs * y;
+                }
+            }
+        }
+        if !rotated {
+            break;
+        }
+    }
+    let sv = (0..c).map(|j| w.column(j).norm()).collect();
+    (sv, w, v)
+}
+
+/// Rank-revealing SVD with the `RANK_ZERO` / `RANK_FULL` classification.
+fn factor(a: &DMat) -> Option<Factor> {
+    let (r, c) = a.shape();
+    let (sv, w, v) = jacobi_svd(a);
+    let smax = sv.iter().fold(0.0f64, |m, &x| m.max(x));
+    let mut regular = Vec::new();
+    let mut zero = Vec::new();
+    for (i, &x) in sv.iter().enumerate() {
+        if smax > 0.0 && x >= RANK_FULL * smax {
+            regular.push(i);
+        } else if x <= RANK_ZERO * smax || smax == 0.0 {
+            zero.push(i);
+        } else {
+            return None;
+        }
+    }
+    let mut range = DMat::zeros(r, regular.len());
+    let mut pinv = DMat::zeros(c, r);
+    for (q, &i) in regular.iter().enumerate() {
+        let inv = 1.0 / sv[i];
+        for row in 0..r {
+            range[(row, q)] = w[(row, i)] * inv;
+        }
+        for col in 0..c {
+            for row in 0..r {
+                pinv[(col, row)] += v[(col, i)] * inv * range[(row, q)];
+            }
+        }
+    }
+    let mut null = DMat::zeros(c, zero.len());
+    for (q, &i) in zero.iter().enumerate() {
+        for col in 0..c {
+            null[(col, q)] = v[(col, i)];
+        }
+    }
+    Some(Factor { range, pinv, null })
+}
+
+fn abs_mat(m: &DMat) -> DMat {
+    m.map(f64::abs)
+}
+
+/// The reduced program of one grasp at one pose, with its work buffers.
+#[derive(Clone, Debug)]
+pub struct Reduced {
+    m: usize,
+    ld: usize,
+    dd: usize,
+    /// Friction rows.
+    nr: usize,
+    /// Reduced variables `k` and `n = k + 1`.
+    k: usize,
+    n: usize,
+    /// LP rows `2 M + nr`.
+    rows: usize,
+    // Per-vertex affine maps, row-major (rows x D).
+    tau_r: Vec<f64>,
+    tau_w: Vec<f64>,
+    tau_r_abs: Vec<f64>,
+    tau_w_abs: Vec<f64>,
+    s_r: Vec<f64>,
+    s_w: Vec<f64>,
+    s_r_abs: Vec<f64>,
+    s_w_abs: Vec<f64>,
+    /// Kinematic residual map `(I - U U^T) G^T` (L d x D), if `J` is not of
+    /// full row rank; with its rounding-scale map.
+    kin_res: Option<(Vec<f64>, Vec<f64>)>,
+    /// Wrench residual map `I - U U^T` (D x D), if `G` is not of full row
+    /// rank.
+    wr_res: Option<Vec<f64>>,
+    m_b: Vec<f64>,
+    /// LP matrix (rows x n), row-major.
+    a: Vec<f64>,
+    basis0: Vec<usize>,
+    // Full-solution maps.
+    q_r: DMat,
+    f_r: DMat,
+    f_w: DMat,
+    zq: DMat,
+    zf: DMat,
+    t_mat: DMat,
+    // Work.
+    b: Vec<f64>,
+    mag: Vec<f64>,
+    tau_p: Vec<f64>,
+    tau_mag: Vec<f64>,
+    wtot: Vec<f64>,
+    wmag: Vec<f64>,
+    res: Vec<f64>,
+    resmag: Vec<f64>,
+    u: Vec<f64>,
+    y: Vec<f64>,
+    lam: Vec<f64>,
+    lu: Vec<f64>,
+    piv: Vec<usize>,
+    tmp: Vec<f64>,
+    basis: Vec<usize>,
+    in_basis: Vec<bool>,
+    /// Dual simplex iterations of the last solve.
+    pub last_iterations: usize,
+}
+
+impl Reduced {
+    /// Reduces a (validated) instance. `Err` means clarabel must be used for
+    /// this grasp.
+    pub fn new(inst: &Sub2Instance) -> Result<Self, Fallback> {
+        let (m, l, d, dd) = (
+            inst.n_joints(),
+            inst.n_contacts(),
+            inst.contact_dim(),
+            inst.wrench_dim(),
+        );
+        let ld = l * d;
+        let fr = match (d, inst.effective_cone()) {
+            (2, _) => 2,
+            (_, ConeKind::Exact) => return Err(Fallback::SecondOrderCone),
+            (_, ConeKind::Pyramid { edges, .. }) => edges,
+        };
+        let nr = l * fr;
+        let mut coef = vec![0.0; nr * d];
+        friction_coefs(inst, fr, &mut coef);
+        // C: nr x ld, block diagonal by contact.
+        let mut cmat = DMat::zeros(nr, ld);
+        for c in 0..l {
+            for q in 0..fr {
+                for a in 0..d {
+                    cmat[(c * fr + q, c * d + a)] = coef[(c * fr + q) * d + a];
+                }
+            }
+        }
+        let fj = factor(&inst.j).ok_or(Fallback::IllConditionedJ)?;
+        let fg = factor(&inst.g).ok_or(Fallback::IllConditionedG)?;
+        let gt = inst.g.transpose();
+        let jt = inst.j.transpose();
+        let q_r = &fj.pinv * &gt; // M x D
+        let f_w = fg.pinv.clone(); // Ld x D
+        let f_r = &fg.pinv * &inst.m_b; // Ld x D
+        let tau_r = &inst.m_r * &q_r + &jt * &f_r;
+        let tau_w = &jt * &f_w;
+        let tau_r_abs = abs_mat(&inst.m_r) * abs_mat(&q_r) + abs_mat(&jt) * abs_mat(&f_r);
+        let tau_w_abs = abs_mat(&jt) * abs_mat(&f_w);
+        let s_r = &cmat * &f_r;
+        let s_w = &cmat * &f_w;
+        let s_r_abs = abs_mat(&cmat) * abs_mat(&f_r);
+        let s_w_abs = abs_mat(&cmat) * abs_mat(&f_w);
+        let kin_res = (fj.range.ncols() < ld).then(|| {
+            let p = DMat::identity(ld, ld) - &fj.range * fj.range.transpose();
+            (to_rowmajor(&(&p * &gt)), to_rowmajor(&abs_mat(&gt)))
+        });
+        let wr_res = (fg.range.ncols() < dd).then(|| {
+            let p = DMat::identity(dd, dd) - &fg.range * fg.range.transpose();
+            to_rowmajor(&p)
+        });
+        // z = (z_q, z_f); T0 = [M_r N_q, J^T N_f], S0 = [0, C N_f].
+        let (kq, kf) = (fj.null.ncols(), fg.null.ncols());
+        let k0 = kq + kf;
+        let mut t0 = DMat::zeros(m, k0);
+        let mut s0 = DMat::zeros(nr, k0);
+        if kq > 0 {
+            t0.view_mut((0, 0), (m, kq))
+                .copy_from(&(&inst.m_r * &fj.null));
+        }
+        if kf > 0 {
+            t0.view_mut((0, kq), (m, kf)).copy_from(&(&jt * &fg.null));
+            s0.view_mut((0, kq), (nr, kf))
+                .copy_from(&(&cmat * &fg.null));
+        }
+        // Remove directions that change nothing (column-normalised SVD).
+        let mut kmat = DMat::zeros(m + nr, k0);
+        kmat.view_mut((0, 0), (m, k0)).copy_from(&t0);
+        kmat.view_mut((m, 0), (nr, k0)).copy_from(&s0);
+        let mut dcol = DVec::zeros(k0);
+        for j in 0..k0 {
+            let nrm = kmat.column(j).norm();
+            dcol[j] = if nrm > 0.0 { 1.0 / nrm } else { 0.0 };
+            let mut col = kmat.column_mut(j);
+            col *= dcol[j];
+        }
+        let mut basis_z = DMat::zeros(k0, 0);
+        if k0 > 0 {
+            let (sv, _, vz) = jacobi_svd(&kmat);
+            let smax = sv.iter().fold(0.0f64, |m, &x| m.max(x));
+            let keep: Vec<usize> = (0..k0)
+                .filter(|&i| smax > 0.0 && sv[i] > Z_RANK * smax)
+                .collect();
+            basis_z = DMat::zeros(k0, keep.len());
+            for (q, &i) in keep.iter().enumerate() {
+                for j in 0..k0 {
+                    basis_z[(j, q)] = dcol[j] * vz[(j, i)];
+                }
+            }
+        }
+        let k = basis_z.ncols();
+        let n = k + 1;
+        let t_mat = &t0 * &basis_z; // M x k
+        let s_mat = &s0 * &basis_z; // nr x k
+        let zq = &fj.null * basis_z.rows(0, kq);
+        let zf = &fg.null * basis_z.rows(kq, kf);
+        let rows = 2 * m + nr;
+        let mut a = vec![0.0; rows * n];
+        for i in 0..m {
+            for j in 0..k {
+                a[i * n + j] = t_mat[(i, j)];
+                a[(m + i) * n + j] = -t_mat[(i, j)];
+            }
+            a[i * n + k] = -1.0;
+            a[(m + i) * n + k] = -1.0;
+        }
+        for r in 0..nr {
+            for j in 0..k {
+                a[(2 * m + r) * n + j] = -s_mat[(r, j)];
+            }
+        }
+        let basis0 = initial_basis(&a, rows, n, m).ok_or(Fallback::NoBasis)?;
+        Ok(Reduced {
+            m,
+            ld,
+            dd,
+            nr,
+            k,
+            n,
+            rows,
+            tau_r: to_rowmajor(&tau_r),
+            tau_w: to_rowmajor(&tau_w),
+            tau_r_abs: to_rowmajor(&tau_r_abs),
+            tau_w_abs: to_rowmajor(&tau_w_abs),
+            s_r: to_rowmajor(&s_r),
+            s_w: to_rowmajor(&s_w),
+            s_r_abs: to_rowmajor(&s_r_abs),
+            s_w_abs: to_rowmajor(&s_w_abs),
+            kin_res,
+            wr_res,
+            m_b: to_rowmajor(&inst.m_b),
+            a,
+            basis0,
+            q_r,
+            f_r,
+            f_w,
+            zq,
+            zf,
+            t_mat,
+            b: vec![0.0; rows],
+            mag: vec![0.0; rows],
+            tau_p: vec![0.0; m],
+            tau_mag: vec![0.0; m],
+            wtot: vec![0.0; dd],
+            wmag: vec![0.0; dd],
+            res: vec![0.0; ld.max(dd)],
+            resmag: vec![0.0; ld.max(dd)],
+            u: vec![0.0; n],
+            y: vec![0.0; n],
+            lam: vec![0.0; n],
+            lu: vec![0.0; n * n],
+            piv: vec![0; n],
+            tmp: vec![0.0; n],
+            basis: Vec::with_capacity(n),
+            in_basis: vec![false; rows],
+            last_iterations: 0,
+        })
+    }
+
+    /// Number of joints `M`.
+    pub fn n_joints(&self) -> usize {
+        self.m
+    }
+
+    /// Object wrench dimension `D`.
+    pub fn wrench_dim(&self) -> usize {
+        self.dd
+    }
+
+    /// Number of friction rows.
+    pub fn n_friction_rows(&self) -> usize {
+        self.nr
+    }
+
+    /// Number of reduced variables `k` (without `t`).
+    pub fn n_free(&self) -> usize {
+        self.k
+    }
+
+    /// Number of LP rows (`2 M` torque rows plus the friction rows).
+    pub fn n_rows(&self) -> usize {
+        self.rows
+    }
+
+    /// Solves one vertex pair (`r_dd`, `w_d`: D; `g_r`: M; sizes and
+    /// finiteness checked by the caller). No allocation.
+    pub fn solve(&mut self, r_dd: &[f64], w_d: &[f64], g_r: &[f64]) -> ReducedValue {
+        let (m, dd, ld) = (self.m, self.dd, self.ld);
+        // Kinematic residual.
+        if let Some((res_map, gt_abs)) = &self.kin_res {
+            let (res, mag) = (&mut self.res[..ld], &mut self.resmag[..ld]);
+            res.fill(0.0);
+            mag.fill(0.0);
+            matvec_acc(res_map, dd, r_dd, res, mag);
+            abs_acc(gt_abs, dd, r_dd, mag);
+            if let Some(v) = classify(res, mag) {
+                return v;
+            }
+        }
+        // Wrench residual on w = M_B r_dd + w_d.
+        if let Some(res_map) = &self.wr_res {
+            self.wtot.copy_from_slice(w_d);
+            for (x, w) in self.wmag.iter_mut().zip(w_d) {
+                *x = w.abs();
+            }
+            matvec_acc(&self.m_b, dd, r_dd, &mut self.wtot, &mut self.wmag);
+            let (res, mag) = (&mut self.res[..dd], &mut self.resmag[..dd]);
+            for i in 0..dd {
+                let mut s = 0.0;
+                let mut g = self.wmag[i];
+                for j in 0..dd {
+                    s += res_map[i * dd + j] * self.wtot[j];
+                    g += res_map[i * dd + j].abs() * self.wmag[j];
+                }
+                res[i] = s;
+                mag[i] = g;
+            }
+            if let Some(v) = classify(res, mag) {
+                return v;
+            }
+        }
+        // tau_p and s_p, with their rounding scales.
+        for i in 0..m {
+            self.tau_p[i] = g_r[i];
+            self.tau_mag[i] = g_r[i].abs();
+        }
+        matvec_acc(&self.tau_r, dd, r_dd, &mut self.tau_p, &mut self.tau_mag);
+        matvec_acc(&self.tau_w, dd, w_d, &mut self.tau_p, &mut self.tau_mag);
+        abs_acc(&self.tau_r_abs, dd, r_dd, &mut self.tau_mag);
+        abs_acc(&self.tau_w_abs, dd, w_d, &mut self.tau_mag);
+        for i in 0..m {
+            self.b[i] = -self.tau_p[i];
+            self.b[m + i] = self.tau_p[i];
+            self.mag[i] = self.tau_mag[i];
+            self.mag[m + i] = self.tau_mag[i];
+        }
+        {
+            let (b, mag) = (&mut self.b[2 * m..], &mut self.mag[2 * m..]);
+            b.fill(0.0);
+            mag.fill(0.0);
+            matvec_acc(&self.s_r, dd, r_dd, b, mag);
+            matvec_acc(&self.s_w, dd, w_d, b, mag);
+            abs_acc(&self.s_r_abs, dd, r_dd, mag);
+            abs_acc(&self.s_w_abs, dd, w_d, mag);
+        }
+        self.dual_simplex()
+    }
+
+    /// The optimal solution of the last successful [`Reduced::solve`]
+    /// (`g_r` must be the same vertex's).
+    pub fn solution(&self, r_dd: &DVec, w_d: &DVec, g_r: &DVec) -> ReducedSolution {
+        let z = DVec::from_column_slice(&self.u[..self.k]);
+        let q_dd = &self.q_r * r_dd + &self.zq * &z;
+        let f = &self.f_r * r_dd + &self.f_w * w_d + &self.zf * &z;
+        let tp = DVec::from_column_slice(&self.tau_p);
+        let tau = tp + &self.t_mat * &z;
+        let _ = g_r;
+        let rho = self.u[self.k];
+        ReducedSolution {
+            rho: if rho > 0.0 { rho } else { 0.0 },
+            tau,
+            f,
+            q_dd,
+        }
+    }
+
+    /// Factor the current basis into `lu`/`piv`; `false` if singular.
+    fn factor_basis(&mut self) -> bool {
+        let n = self.n;
+        for (r, &row) in self.basis.iter().enumerate() {
+            self.lu[r * n..r * n + n].copy_from_slice(&self.a[row * n..row * n + n]);
+        }
+        lu_factor(n, &mut self.lu, &mut self.piv)
+    }
+
+    fn dual_simplex(&mut self) -> ReducedValue {
+        let (n, rows, k) = (self.n, self.rows, self.k);
+        self.basis.clear();
+        self.basis.extend_from_slice(&self.basis0);
+        self.in_basis.fill(false);
+        for &i in &self.basis0 {
+            self.in_basis[i] = true;
+        }
+        let mut iter = 0;
+        loop {
+            if !self.factor_basis() {
+                return ReducedValue::Fallback(Fallback::SingularBasis);
+            }
+            // u = A_B^-1 b_B.
+            for (j, &row) in self.basis.iter().enumerate() {
+                self.u[j] = self.b[row];
+            }
+            lu_solve(n, &self.lu, &self.piv, &mut self.u, &mut self.tmp);
+            // Entering row: a violated row.
+            let mut enter = None;
+            let mut worst = 0.0;
+            let mut enter_viol = 0.0;
+            let mut enter_mag = 0.0;
+            for i in 0..rows {
+                if self.in_basis[i] {
+                    continue;
+                }
+                let row = &self.a[i * n..i * n + n];
+                let mut s = 0.0;
+                let mut g = 0.0;
+                for (aij, uj) in row.iter().zip(&self.u) {
+                    let p = aij * uj;
+                    s += p;
+                    g += p.abs();
+                }
+                let viol = s - self.b[i];
+                let mag = self.mag[i] + g + f64::MIN_POSITIVE;
+                if viol > LP_TOL * mag {
+                    let rel = viol / mag;
+                    if iter >= BLAND_AFTER {
+                        enter = Some(i);
+                        enter_viol = viol;
+                        enter_mag = mag;
+                        break;
+                    }
+                    if rel > worst {
+                        worst = rel;
+                        enter = Some(i);
+                        enter_viol = viol;
+                        enter_mag = mag;
+                    }
+                }
+            }
+            let Some(ent) = enter else {
+                break;
+            };
+            if iter >= MAX_ITER {
+                return ReducedValue::Fallback(Fallback::IterationLimit);
+            }
+            iter += 1;
+            // y_B: A_B^T y = -e_t; lambda: A_B^T lambda = a_ent.
+            self.y.fill(0.0);
+            self.y[k] = -1.0;
+            lu_solve_t(n, &self.lu, &self.piv, &mut self.y, &mut self.tmp);
+            self.lam.copy_from_slice(&self.a[ent * n..ent * n + n]);
+            lu_solve_t(n, &self.lu, &self.piv, &mut self.lam, &mut self.tmp);
+            let lmax = self.lam.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+            let mut leave = None;
+            let mut best = f64::INFINITY;
+            for j in 0..n {
+                let lj = self.lam[j];
+                if lj > PIVOT_REL * lmax {
+                    let th = self.y[j].max(0.0) / lj;
+                    let better = match leave {
+                        None => true,
+                        Some(p) => th < best || (th == best && self.basis[j] < self.basis[p]),
+                    };
+                    if better {
+                        best = th;
+                        leave = Some(j);
+                    }
+                }
+            }
+            let Some(lv) = leave else {
+                // Dual ray: the primal is infeasible, if clearly so.
+                return if enter_viol > LP_INFEAS * enter_mag {
+                    ReducedValue::Infeasible
+                } else {
+                    ReducedValue::Fallback(Fallback::AmbiguousInfeasibility)
+                };
+            };
+            self.in_basis[self.basis[lv]] = false;
+            self.in_basis[ent] = true;
+            self.basis[lv] = ent;
+        }
+        self.last_iterations = iter;
+        // Canonical final solve: basis rows in ascending order.
+        self.basis.sort_unstable();
+        if !self.factor_basis() {
+            return ReducedValue::Fallback(Fallback::SingularBasis);
+        }
+        for (j, &row) in self.basis.iter().enumerate() {
+            self.u[j] = self.b[row];
+        }
+        lu_solve(n, &self.lu, &self.piv, &mut self.u, &mut self.tmp);
+        // rho >= 0 always; a rounding-level negative (or -0.0) becomes 0.
+        let rho = self.u[k];
+        ReducedValue::Optimal(if rho > 0.0 { rho } else { 0.0 })
+    }
+}
+
+/// `mag[i] += sum_j a_abs[i, j] |x_j|`.
+#[inline]
+fn abs_acc(a_abs: &[f64], c: usize, x: &[f64], mag: &mut [f64]) {
+    for (i, g) in mag.iter_mut().enumerate() {
+        let row = &a_abs[i * c..i * c + c];
+        let mut s = 0.0;
+        for (aij, xj) in row.iter().zip(x) {
+            s += aij * xj.abs();
+        }
+        *g += s;
+    }
+}
+
+/// Equality residual classification: `None` = feasible.
+fn classify(res: &[f64], mag: &[f64]) -> Option<ReducedValue> {
+    let mut amb = false;
+    for (r, g) in res.iter().zip(mag) {
+        let r = r.abs();
+        if r > EQ_INFEAS * g && r > 0.0 {
+            return Some(ReducedValue::Infeasible);
+        }
+        if r > EQ_FEAS * g {
+            amb = true;
+        }
+    }
+    amb.then_some(ReducedValue::Fallback(Fallback::AmbiguousEquality))
+}
+
+/// A dual-feasible starting basis (`A_B^T y = -e_t`, `y >= 0`, `A_B`
+/// well-conditioned), depending on `A` only: the torque pair `(i+, i-)` of
+/// the joint with the largest row of `T` (`y = 1/2` each; or `i+` alone with
+/// `y = 1` if `T = 0`), completed greedily (pivoted Gram-Schmidt, ties by
+/// index) with rows of `y = 0`.
+fn initial_basis(a: &[f64], rows: usize, n: usize, m: usize) -> Option<Vec<usize>> {
+    let k = n - 1;
+    let tnorm = |i: usize| (0..k).map(|j| a[i * n + j].powi(2)).sum::<f64>().sqrt();
+    let mut best = 0;
+    for i in 1..m {
+        if tnorm(i) > tnorm(best) {
+            best = i;
+        }
+    }
+    let tmax = (0..rows).map(&tnorm).fold(0.0f64, f64::max);
+    let mut basis = vec![best];
+    if k > 0 && tnorm(best) > 1e-9 * tmax.max(f64::MIN_POSITIVE) {
+        basis.push(m + best);
+    }
+    // Orthonormal basis of the chosen rows.
+    let mut q: Vec<Vec<f64>> = Vec::new();
+    let push = |v: &[f64], q: &mut Vec<Vec<f64>>| -> f64 {
+        let mut w = v.to_vec();
+        for qq in q.iter() {
+            let d: f64 = w.iter().zip(qq).map(|(x, y)| x * y).sum();
+            for (x, y) in w.iter_mut().zip(qq) {
+                *x -= d * y;
+            }
+        }
+        let nw = w.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let nv = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if nw > 0.0 {
+            for x in &mut w {
+                *x /= nw;
+            }
+        }
+        q.push(w);
+        if nv > 0.0 {
+            nw / nv
+        } else {
+            0.0
+        }
+    };
+    for &i in &basis.clone() {
+        if push(&a[i * n..i * n + n], &mut q) < 1e-9 {
+            return None;
+        }
+    }
+    while basis.len() < n {
+        let mut pick = None;
+        let mut pick_val = 0.0;
+        for i in 0..rows {
+            if basis.contains(&i) {
+                continue;
+            }
+            let v = &a[i * n..i * n + n];
+            let nv = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if nv == 0.0 {
+                continue;
+            }
+            let mut w = v.to_vec();
+            for qq in &q {
+                let d: f64 = w.iter().zip(qq).map(|(x, y)| x * y).sum();
+                for (x, y) in w.iter_mut().zip(qq) {
+                    *x -= d * y;
+                }
+            }
+            let rel = w.iter().map(|x| x * x).sum::<f64>().sqrt() / nv;
+            if rel > pick_val {
+                pick_val = rel;
+                pick = Some(i);
+            }
+        }
+        let i = pick?;
+        if pick_val < 1e-6 {
+            return None;
+        }
+        push(&a[i * n..i * n + n], &mut q);
+        basis.push(i);
+    }
+    Some(basis)
+}
+
+/// In-place LU with partial pivoting of the row-major `n x n` matrix `a`
+/// (`P A = L U`, unit lower `L`); `piv[r]` = original row now at `r`.
+/// Returns `false` if a pivot is (numerically) zero.
+fn lu_factor(n: usize, a: &mut [f64], piv: &mut [usize]) -> bool {
+    for (r, p) in piv.iter_mut().enumerate() {
+        *p = r;
+    }
+    let scale = a.iter().fold(0.0f64, |s, x| s.max(x.abs()));
+    for c in 0..n {
+        let mut p = c;
+        let mut pv = a[c * n + c].abs();
+        for r in c + 1..n {
+            let v = a[r * n + c].abs();
+            if v > pv {
+                pv = v;
+                p = r;
+            }
+        }
+        if pv <= 1e-14 * scale || pv == 0.0 {
+            return false;
+        }
+        if p != c {
+            for j in 0..n {
+                a.swap(c * n + j, p * n + j);
+            }
+            piv.swap(c, p);
+        }
+        let d = a[c * n + c];
+        for r in c + 1..n {
+            let f = a[r * n + c] / d;
+            a[r * n + c] = f;
+            if f != 0.0 {
+                for j in c + 1..n {
+                    a[r * n + j] -= f * a[c * n + j];
+                }
+            }
+        }
+    }
+    true
+}
+
+/// Solves `A x = b` in place (`x` holds `b` on entry).
+fn lu_solve(n: usize, lu: &[f64], piv: &[usize], x: &mut [f64], tmp: &mut [f64]) {
+    for r in 0..n {
+        tmp[r] = x[piv[r]];
+    }
+    for r in 0..n {
+        let mut s = tmp[r];
+        for j in 0..r {
+            s -= lu[r * n + j] * tmp[j];
+        }
+        tmp[r] = s;
+    }
+    for r in (0..n).rev() {
+        let mut s = tmp[r];
+        for j in r + 1..n {
+            s -= lu[r * n + j] * tmp[j];
+        }
+        tmp[r] = s / lu[r * n + r];
+    }
+    x[..n].copy_from_slice(&tmp[..n]);
+}
+
+/// Solves `A^T x = c` in place (`x` holds `c` on entry).
+fn lu_solve_t(n: usize, lu: &[f64], piv: &[usize], x: &mut [f64], tmp: &mut [f64]) {
+    // A^T = U^T L^T P: U^T v = c, L^T w = v, x = P^T w.
+    for r in 0..n {
+        let mut s = x[r];
+        for j in 0..r {
+            s -= lu[j * n + r] * tmp[j];
+        }
+        tmp[r] = s / lu[r * n + r];
+    }
+    for r in (0..n).rev() {
+        let mut s = tmp[r];
+        for j in r + 1..n {
+            s -= lu[j * n + r] * tmp[j];
+        }
+        tmp[r] = s;
+    }
+    for r in 0..n {
+        x[piv[r]] = tmp[r];
+    }
+}
+
+/// Agreement tolerance of the reduced solver with clarabel on `rho`:
+/// `max(1e-7 |rho|, 1e-9)` N m (clarabel itself is ~1e-8 accurate).
+pub fn agree_tol(rho: f64) -> f64 {
+    (1e-7 * rho.abs()).max(1e-9)
+}
+
+/// Agreement tolerance with a 1e-12-tolerance clarabel solve:
+/// `max(1e-9 |rho|, 1e-9)` N m (such a solve still leaves ~3e-10 N m on
+/// problems whose optimum is exactly 0).
+pub fn tight_tol(rho: f64) -> f64 {
+    (1e-9 * rho.abs()).max(1e-9)
+}
+
+/// Summary of a solver cross-check ([`crate::sub2::Sub2Backend::Check`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CheckReport {
+    /// Subproblem 2 solves compared (both solvers answered).
+    pub compared: u64,
+    /// Both optimal.
+    pub both_feasible: u64,
+    /// Both infeasible.
+    pub both_infeasible: u64,
+    /// One feasible, the other not.
+    pub feasibility_mismatch: u64,
+    /// Solves where the reduced solver declined (fallback, not compared).
+    pub reduced_declined: u64,
+    /// Largest `|rho_reduced - rho_clarabel|` (N m).
+    pub max_abs_diff: f64,
+    /// Largest `|rho_reduced - rho_clarabel| / max(|rho_clarabel|, 1e-12)`.
+    pub max_rel_diff: f64,
+    /// Largest `|diff| / agree_tol(rho_clarabel)` (<= 1: within tolerance).
+    pub max_tol_ratio: f64,
+    /// Solves with `|diff| > agree_tol`.
+    pub over_tolerance: u64,
+    /// `(rho_reduced, rho_clarabel)` of the largest `max_tol_ratio`.
+    pub worst: Option<(f64, f64)>,
+    /// Of the solves over tolerance or with a feasibility mismatch, those
+    /// where a 1e-12-tolerance clarabel solve agrees with the reduced solver
+    /// (to `max(1e-9 |rho|, 1e-9)`, or on infeasibility): the tuned
+    /// clarabel was the inaccurate one.
+    pub resolved_by_tight: u64,
+}
+
+impl CheckReport {
+    /// Adds one comparison: `reduced` against clarabel's optimal value
+    /// (`None` = infeasible).
+    pub fn record(&mut self, reduced: ReducedValue, clarabel: Option<f64>) {
+        let r = match reduced {
+            ReducedValue::Fallback(_) => {
+                self.reduced_declined += 1;
+                return;
+            }
+            ReducedValue::Optimal(r) => Some(r),
+            ReducedValue::Infeasible => None,
+        };
+        self.compared += 1;
+        match (r, clarabel) {
+            (Some(a), Some(b)) => {
+                self.both_feasible += 1;
+                let d = (a - b).abs();
+                self.max_abs_diff = self.max_abs_diff.max(d);
+                self.max_rel_diff = self.max_rel_diff.max(d / b.abs().max(1e-12));
+                let q = d / agree_tol(b);
+                if q > 1.0 {
+                    self.over_tolerance += 1;
+                }
+                if q > self.max_tol_ratio || self.worst.is_none() {
+                    self.max_tol_ratio = self.max_tol_ratio.max(q);
+                    self.worst = Some((a, b));
+                }
+            }
+            (None, None) => self.both_infeasible += 1,
+            _ => self.feasibility_mismatch += 1,
+        }
+    }
+
+    /// `true` if feasibility always agreed and every value is within
+    /// [`agree_tol`], except where a tight clarabel solve sided with the
+    /// reduced solver ([`CheckReport::resolved_by_tight`]).
+    pub fn agrees(&self) -> bool {
+        self.feasibility_mismatch + self.over_tolerance == self.resolved_by_tight
+    }
+
+    /// Like [`CheckReport::record`]; a disagreement is then judged against
+    /// `tight()` (a high-accuracy clarabel value, `None` = infeasible), called
+    /// only on disagreement.
+    pub fn record_judged(
+        &mut self,
+        reduced: ReducedValue,
+        clarabel: Option<f64>,
+        tight: impl FnOnce() -> Option<Option<f64>>,
+    ) {
+        let before = *self;
+        self.record(reduced, clarabel);
+        let disagreed = self.feasibility_mismatch + self.over_tolerance
+            > before.feasibility_mismatch + before.over_tolerance;
+        if !disagreed {
+            return;
+        }
+        let r = match reduced {
+            ReducedValue::Optimal(r) => Some(r),
+            _ => None,
+        };
+        let ok = match (r, tight()) {
+            (Some(a), Some(Some(b))) => (a - b).abs() <= tight_tol(b),
+            (None, Some(None)) => true,
+            _ => false,
+        };
+        if ok {
+            self.resolved_by_tight += 1;
+        }
+    }
+}
+
+/// Shared, thread-safe accumulator of a solver cross-check.
+#[derive(Debug, Default)]
+pub struct SolverCheck {
+    inner: std::sync::Mutex<CheckReport>,
+}
+
+impl SolverCheck {
+    /// Adds one comparison (see [`CheckReport::record_judged`]).
+    pub fn record(
+        &self,
+        reduced: ReducedValue,
+        clarabel: Option<f64>,
+        tight: impl FnOnce() -> Option<Option<f64>>,
+    ) {
+        let mut one = CheckReport::default();
+        one.record_judged(reduced, clarabel, tight);
+        let mut g = self.inner.lock().unwrap_or_else(|e| e.into_inner());
+        let worst = if one.max_tol_ratio > g.max_tol_ratio || g.worst.is_none() {
+            one.worst
+        } else {
+            g.worst
+        };
+        g.compared += one.compared;
+        g.both_feasible += one.both_feasible;
+        g.both_infeasible += one.both_infeasible;
+        g.feasibility_mismatch += one.feasibility_mismatch;
+        g.reduced_declined += one.reduced_declined;
+        g.max_abs_diff = g.max_abs_diff.max(one.max_abs_diff);
+        g.max_rel_diff = g.max_rel_diff.max(one.max_rel_diff);
+        g.max_tol_ratio = g.max_tol_ratio.max(one.max_tol_ratio);
+        g.over_tolerance += one.over_tolerance;
+        g.resolved_by_tight += one.resolved_by_tight;
+        g.worst = worst;
+    }
+
+    /// The summary so far.
+    pub fn report(&self) -> CheckReport {
+        *self.inner.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sub2::{solve_tight_value, PyramidPlacement, Sub2Backend, Sub2Solver, Sub2Value};
+    use crate::synth::{random_planar_grasp, random_spatial_instance, SplitMix64};
+    use std::f64::consts::PI;
+
+    type Case = (Sub2Instance, Vec<(DVec, DVec, DVec)>);
+
+    /// A random grasp with `nv` random vertices: planar (one or two contacts
+    /// per finger, random friction, occasionally a stretched or nearly
+    /// stretched finger, occasionally a single contact) or spatial pyramid.
+    fn random_case(rng: &mut SplitMix64, nv: usize) -> Case {
+        let kind = rng.uniform();
+        if kind < 0.15 {
+            let placement = if rng.uniform() < 0.5 {
+                PyramidPlacement::Inscribed
+            } else {
+                PyramidPlacement::Circumscribed
+            };
+            let edges = 3 + (rng.next_u64() % 8) as usize;
+            let (mut inst, ..) =
+                random_spatial_instance(rng, ConeKind::Pyramid { edges, placement });
+            inst.mu.iter_mut().for_each(|m| *m = rng.range(0.2, 1.0));
+            let verts = (0..nv)
+                .map(|_| {
+                    let r_dd = DVec::from_fn(6, |_, _| rng.range(-0.5, 0.5));
+                    let mut w_d = DVec::from_fn(6, |i, _| {
+                        if i < 3 {
+                            rng.range(-1.5, 1.5)
+                        } else {
+                            rng.range(-0.03, 0.03)
+                        }
+                    });
+                    w_d[2] += 4.0;
+                    let g_r = DVec::from_fn(inst.n_joints(), |_, _| rng.range(-0.02, 0.02));
+                    (r_dd, w_d, g_r)
+                })
+                .collect();
+            return (inst, verts);
+        }
+        let cpf = if rng.uniform() < 0.7 { 1 } else { 2 };
+        let mut g = random_planar_grasp(rng, cpf);
+        g.mu = rng.range(0.1, 0.9);
+        let sing = rng.uniform();
+        if sing < 0.03 {
+            g.q[0][1] = 0.0; // stretched: J rank-deficient
+        } else if sing < 0.05 {
+            g.q[0][1] = 1e-9; // nearly stretched: ill-conditioned
+        } else if sing < 0.07 {
+            g.q[1][1] = PI; // folded back
+        }
+        let mut inst = g.instance();
+        if cpf == 1 && rng.uniform() < 0.05 {
+            // Tip of finger 1 only (G of rank 2: wrench residual path).
+            inst.j = inst.j.rows(2, 2).into_owned();
+            inst.j.columns_mut(0, 2).fill(0.0);
+            inst.g = inst.g.columns(2, 2).into_owned();
+            inst.normals.remove(0);
+            inst.mu.remove(0);
+            if let Some(fs) = &mut inst.fingers {
+                fs.contact_finger.remove(0);
+            }
+        }
+        let verts = (0..nv)
+            .map(|_| {
+                let mut r_dd = DVec::from_fn(3, |_, _| rng.range(-0.5, 0.5));
+                if cpf == 2 && rng.uniform() < 0.8 {
+                    r_dd.fill(0.0);
+                }
+                if rng.uniform() < 0.1 {
+                    r_dd.fill(0.0);
+                }
+                let a = rng.range(0.0, 2.0 * PI);
+                let mag = rng.range(0.0, 8.0);
+                let w_d = DVec::from_vec(vec![mag * a.cos(), mag * a.sin(), rng.range(-0.1, 0.1)]);
+                let gd = rng.range(0.0, 2.0 * PI);
+                let g_r = g.gravity_torque([9.81 * gd.cos(), 9.81 * gd.sin()]);
+                (r_dd, w_d, g_r)
+            })
+            .collect();
+        (inst, verts)
+    }
+
+    /// Outcome of a differential run.
+    #[derive(Debug, Default)]
+    struct Diff {
+        /// Reduced vs tuned clarabel, on the solves within `agree_tol` or
+        /// agreeing on feasibility.
+        rep: CheckReport,
+        /// Solves outside `agree_tol` of the tuned clarabel but within
+        /// `max(1e-9 |rho|, 1e-9)` of a 1e-12-tolerance clarabel solve.
+        tight_ok: u64,
+        /// Largest `|diff| / agree_tol` against tuned clarabel among those.
+        tight_ok_worst_ratio: f64,
+        /// Real disagreements (also outside the tight tolerance).
+        disagreements: Vec<String>,
+        /// Solves where clarabel failed (no comparison possible).
+        clarabel_failures: u64,
+        counters: crate::sub2::Sub2Counters,
+    }
+
+    /// Runs `n_grasps` random grasps (4 vertices each) through both solvers.
+    fn differential(seed: u64, n_grasps: usize) -> Diff {
+        let mut rng = SplitMix64::new(seed);
+        let mut clar = Sub2Solver::new();
+        let mut red = Sub2Solver::with_backend(Sub2Backend::Reduced);
+        let mut out = Diff::default();
+        for _ in 0..n_grasps {
+            let (inst, verts) = random_case(&mut rng, 4);
+            clar.set_grasp(&inst).unwrap();
+            red.set_grasp(&inst).unwrap();
+            for (r, w, g) in &verts {
+                // Clarabel fails (InsufficientProgress) on a few nearly
+                // stretched fingers, which the reduced solver declines too.
+                let (Ok(v), Ok(c)) = (red.solve_value(r, w, g), clar.solve_value(r, w, g)) else {
+                    out.clarabel_failures += 1;
+                    continue;
+                };
+                let rv = match v {
+                    Sub2Value::Optimal { rho, .. } => ReducedValue::Optimal(rho),
+                    Sub2Value::Infeasible => ReducedValue::Infeasible,
+                };
+                let mut one = CheckReport::default();
+                one.record(rv, c.rho());
+                if one.agrees() {
+                    out.rep.record(rv, c.rho());
+                    continue;
+                }
+                // Outside the tolerance of the tuned (1e-8) clarabel: judge
+                // against a 1e-12 clarabel solve instead.
+                let t = solve_tight_value(&inst, r, w, g).unwrap();
+                let ok = match (v.rho(), t) {
+                    (Some(a), Some(b)) => (a - b).abs() <= tight_tol(b),
+                    (None, None) => true,
+                    _ => false,
+                };
+                if ok {
+                    out.tight_ok += 1;
+                    out.tight_ok_worst_ratio = out.tight_ok_worst_ratio.max(one.max_tol_ratio);
+                } else {
+                    out.disagreements.push(format!(
+                        "{inst:?}\n{r} {w} {g}\nreduced {v:?} clarabel {c:?} tight {t:?}"
+                    ));
+                }
+            }
+        }
+        out.counters = red.counters();
+        out
+    }
+
+    fn check_diff(d: &Diff, n: u64) {
+        eprintln!("{d:#?}");
+        assert!(d.disagreements.is_empty(), "{:#?}", d.disagreements);
+        assert!(d.rep.agrees(), "{:?}", d.rep);
+        assert_eq!(d.rep.compared + d.tight_ok + d.clarabel_failures, n);
+        assert!(d.clarabel_failures * 1000 < n, "{d:?}");
+        assert!(
+            d.rep.both_feasible > n / 2 && d.rep.both_infeasible > n / 20,
+            "{:?}",
+            d.rep
+        );
+        let c = d.counters;
+        assert!(
+            c.reduced_declined > 0 && c.reduced_solves > n * 9 / 10,
+            "{c:?}"
+        );
+    }
+
+    /// 100,000 solves (25,000 grasps x 4 vertices): planar one and two
+    /// contacts per finger, stretched, folded and nearly stretched fingers,
+    /// single contacts, spatial pyramids (3-10 facets, inscribed and
+    /// circumscribed); feasible and infeasible. ~8 s in the dev profile,
+    /// ~5 s with `cargo test --release -p graspsynth-search --lib
+    /// differential_100k -- --nocapture` (which prints the statistics).
+    #[test]
+    fn differential_100k_solves() {
+        check_diff(&differential(7, 25_000), 100_000);
+    }
+}
+
+#[cfg(test)]
+mod factor_tests {
+    use super::*;
+    use crate::synth::{random_planar_grasp, random_spatial_instance, SplitMix64};
+
+    #[test]
+    fn jacobi_factor_is_accurate() {
+        let mut rng = SplitMix64::new(5);
+        for i in 0..50 {
+            let a = if i % 2 == 0 {
+                random_planar_grasp(&mut rng, 1 + i % 3 / 2).instance().g
+            } else {
+                random_spatial_instance(&mut rng, ConeKind::Exact).0.g
+            };
+            let f = factor(&a).unwrap();
+            let r = a.nrows();
+            assert!((&a * &f.pinv - DMat::identity(r, r)).amax() < 1e-13);
+            assert!((&a * &f.null).amax() < 1e-14);
+            assert_eq!(f.range.ncols() + f.null.ncols(), a.ncols());
+            let v = f.null.transpose() * &f.null;
+            assert!((v - DMat::identity(f.null.ncols(), f.null.ncols())).amax() < 1e-13);
+        }
+        // Exactly singular: a stretched finger's Jacobian.
+        let j = DMat::from_row_slice(2, 2, &[-0.1, -0.05, 0.0, 0.0]);
+        let f = factor(&j).unwrap();
+        assert_eq!((f.range.ncols(), f.null.ncols()), (1, 1));
+        // Ill-conditioned: refused.
+        let j = DMat::from_row_slice(2, 2, &[-0.1, -0.05, 0.0, 1e-9]);
+        assert!(factor(&j).is_none());
+    }
+}
+
+impl std::fmt::Display for CheckReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "solver check (reduced vs clarabel): {} Subproblem 2 solves compared ({} both feasible, {} both infeasible), {} feasibility mismatches, {} declined by the reduced solver; largest |diff| {:.3e} N m, largest relative {:.3e}, largest diff / max(1e-7 |rho|, 1e-9) = {:.3} ({} over tolerance, {} of them and of the mismatches confirmed for the reduced solver by a 1e-12-tolerance clarabel solve){}",
+            self.compared,
+            self.both_feasible,
+            self.both_infeasible,
+            self.feasibility_mismatch,
+            self.reduced_declined,
+            self.max_abs_diff,
+            self.max_rel_diff,
+            self.max_tol_ratio,
+            self.over_tolerance,
+            self.resolved_by_tight,
+            match self.worst {
+                Some((a, b)) => format!(", at reduced {a:.12} vs clarabel {b:.12}"),
+                None => String::new(),
+            }
+        )
+    }
+}

@@ -1,0 +1,90 @@
+//! End-to-end: the reduced-space Subproblem 2 solver (issue #7) gives the
+//! same grasp tables as clarabel on coarse copies of both paper cases, and
+//! the `--check-solver` mode finds no disagreement.
+
+use graspsynth::run::{run_solve, RunArgs};
+use graspsynth::table::TableFile;
+use search::sub2::SolverKind;
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A coarse-grid copy of a shipped task, next to it (relative paths resolve).
+fn coarse(task: &str) -> PathBuf {
+    let src = root().join("tasks").join(task);
+    let mut text = std::fs::read_to_string(&src).unwrap();
+    for (a, b) in [
+        (
+            "x = { from = -0.05, to = 0.05, step = 0.005 }",
+            "x = { from = -0.03, to = 0.03, step = 0.01 }",
+        ),
+        (
+            "y = { from = -0.155, to = -0.055, step = 0.005 }",
+            "y = { from = -0.09, to = -0.06, step = 0.01 }",
+        ),
+    ] {
+        assert!(text.contains(a), "{a} not in {task}");
+        text = text.replace(a, b);
+    }
+    let p = root()
+        .join("tasks")
+        .join(format!(".test_reduced_{}_{task}", std::process::id()));
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn solve(task: &Path, solver: Option<SolverKind>, check: bool, out: &Path) -> TableFile {
+    run_solve(&RunArgs {
+        task: task.to_path_buf(),
+        top: Some(5),
+        threads: Some(2),
+        out: Some(out.to_path_buf()),
+        solver,
+        check_solver: check,
+        ..Default::default()
+    })
+    .unwrap_or_else(|e| panic!("{e:#}"))
+    .0
+}
+
+#[test]
+fn reduced_and_clarabel_give_the_same_tables_on_coarse_paper_cases() {
+    for case in ["paper_case1.toml", "paper_case2.toml"] {
+        let task = coarse(case);
+        let dir =
+            std::env::temp_dir().join(format!("graspsynth_reduced_{}_{case}", std::process::id()));
+        let c = solve(&task, Some(SolverKind::Clarabel), false, &dir.join("c"));
+        let r = solve(&task, Some(SolverKind::Reduced), false, &dir.join("r"));
+        let d = solve(&task, None, false, &dir.join("d"));
+        let k = solve(&task, None, true, &dir.join("k"));
+        let _ = std::fs::remove_file(&task);
+        assert!(!c.grasps.is_empty(), "{case}: no grasp");
+        // Default = reduced, bit for bit; check mode = clarabel's answers.
+        for (x, y) in r.grasps.iter().zip(&d.grasps) {
+            assert_eq!(x.rho.to_bits(), y.rho.to_bits());
+        }
+        for (x, y) in c.grasps.iter().zip(&k.grasps) {
+            assert_eq!(x.rho.to_bits(), y.rho.to_bits());
+        }
+        assert_eq!(c.grasps.len(), r.grasps.len(), "{case}");
+        for (x, y) in c.grasps.iter().zip(&r.grasps) {
+            assert!(
+                (x.rho - y.rho).abs() <= (1e-7 * x.rho.abs()).max(1e-9),
+                "{case} rank {}: clarabel {} reduced {}",
+                x.rank,
+                x.rho,
+                y.rho
+            );
+            assert_eq!(
+                (x.base_index, &x.tips, &x.branches, &x.binding),
+                (y.base_index, &y.tips, &y.branches, &y.binding),
+                "{case} rank {}",
+                x.rank
+            );
+            // Worst torques are computed with clarabel in both runs.
+            assert_eq!(x.worst_torque, y.worst_torque);
+        }
+    }
+}

@@ -1,0 +1,281 @@
+//! End-to-end tests of the spatial pipeline (issue #5): the project's
+//! three-finger hand on project-made objects, and three fingers of the
+//! third-party Allegro hand on the YCB mug from ../shared/data.
+
+use geometry::{tip_error, CheckScratch, TipContact};
+use graspsynth::run::{load_spatial_setup, run_solve, RunArgs};
+use graspsynth::table::{candidate_from_grasp, TableFile};
+use model::{forward_kinematics, HandData};
+use search::solve::{run_spatial, spatial_evaluator, Progress, RunOptions};
+use search::spatial_setup::{spatial_setup, SpatialSetup};
+use search::sub1::{sub1, Sub1Options, Sub1Result};
+use search::sub2::Sub2Solver;
+use search::task::{Method, Task};
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A small variant of tasks/spatial_sphere.toml (fewer palm poses and object poses).
+const SMALL_SPHERE: &str = r#"
+name = "small_sphere"
+mode = "spatial"
+[hand]
+urdf = "../robots/tri_finger.urdf"
+description = "../robots/tri_finger.toml"
+[object]
+mesh = "../objects/sphere.stl"
+mass = 0.1
+[contacts]
+rule = "surface"
+count = 100
+seed = 1
+mu = 0.5
+[link_contacts]
+rule = "geometric"
+tolerance = 0.001
+[base]
+kind = "approach"
+directions = 4
+standoff = [0.085]
+rolls = [0.0, 1.0471975511965976]
+[poses]
+kind = "translations"
+x = [-0.003, 0.0, 0.003]
+[ras]
+kind = "linear_box"
+half = [0.5, 0.5, 0.5]
+[refs.gravitational]
+kind = "cone"
+magnitude = 0.981
+half_angle = 0.5
+count = 3
+[search]
+top_k = 4
+"#;
+
+fn small_setup() -> SpatialSetup {
+    let t = Task::from_toml_str(SMALL_SPHERE, &root().join("tasks/small_sphere.toml")).unwrap();
+    spatial_setup(&t).unwrap()
+}
+
+fn opts(method: Method, top_k: usize, threads: usize) -> RunOptions {
+    RunOptions {
+        method,
+        top_k,
+        threads,
+        record_pruned: false,
+        early_exit: true,
+        solver: Default::default(),
+    }
+}
+
+#[test]
+fn branch_and_bound_equals_exhaustive_spatial() {
+    let s = small_setup();
+    let p = Progress::default();
+    let bnb = run_spatial(&s, &opts(Method::BranchAndBound, 4, 2), &p).unwrap();
+    let exh = run_spatial(
+        &s,
+        &RunOptions {
+            early_exit: false,
+            ..opts(Method::Exhaustive, 4, 1)
+        },
+        &p,
+    )
+    .unwrap();
+    assert!(
+        bnb.run.searched.len() >= 4,
+        "too few candidates: {}",
+        bnb.run.searched.len()
+    );
+    assert!(!bnb.run.table.is_empty());
+    assert_eq!(bnb.run.table.len(), exh.run.table.len());
+    for (a, b) in bnb.run.table.iter().zip(&exh.run.table) {
+        assert!(
+            (a.rho - b.rho).abs() <= 1e-9 * b.rho.max(1.0),
+            "rank {}: bnb {} vs exhaustive {}",
+            a.rank,
+            a.rho,
+            b.rho
+        );
+    }
+    assert_eq!(bnb.run.table[0].candidate, exh.run.table[0].candidate);
+    // Determinism across thread counts: the same candidates and report.
+    assert_eq!(bnb.report, exh.report);
+    assert_eq!(bnb.run.candidates, exh.run.candidates);
+}
+
+/// Re-check every grasp of a table from the table alone: forward kinematics
+/// from its joint angles, tips on their contact points, the whole-hand
+/// interference check finding exactly the table's link contacts, and
+/// Subproblem 1 giving the table's rho.
+fn recheck(table: &TableFile) {
+    let s = load_spatial_setup(Path::new(&table.task)).unwrap();
+    let hand = &s.hand;
+    let mut data = HandData::new(hand);
+    let mut scratch = CheckScratch::new(&s.shapes);
+    assert!(!table.grasps.is_empty(), "empty table");
+    for g in &table.grasps {
+        let cand = candidate_from_grasp(&s, g).unwrap();
+        for (pi, pg) in cand.poses.iter().enumerate() {
+            forward_kinematics(hand, &mut data, &pg.q);
+            assert!(
+                hand.within_limits(&pg.q, 1e-9),
+                "rank {} pose {pi}: limits",
+                g.rank
+            );
+            let mut tips: Vec<Option<TipContact>> = vec![None; hand.fingers.len()];
+            for c in pg.contacts.iter() {
+                if let search::candidate::ContactKind::Tip { .. } = c.kind {
+                    let t = TipContact {
+                        p_W: c.p_W,
+                        n_W: -c.n_W,
+                    };
+                    let e = tip_error(hand, &data, &cand.X_WP, c.finger, &t);
+                    assert!(e < 1e-6, "rank {} pose {pi}: tip off by {e} m", g.rank);
+                    tips[c.finger] = Some(t);
+                }
+            }
+            assert!(
+                tips.iter().all(|t| t.is_some()),
+                "a finger without a tip contact"
+            );
+            let links = s
+                .shapes
+                .check(
+                    hand,
+                    &data,
+                    &cand.X_WP,
+                    &s.object,
+                    &pg.X_WO,
+                    &tips,
+                    &s.tol,
+                    &mut scratch,
+                )
+                .unwrap_or_else(|e| panic!("rank {} pose {pi}: interference {e:?}", g.rank));
+            let table_links: Vec<_> = pg
+                .contacts
+                .iter()
+                .filter(|c| c.kind == search::candidate::ContactKind::Surface)
+                .collect();
+            assert_eq!(links.len(), table_links.len(), "rank {} pose {pi}", g.rank);
+            for (a, b) in links.iter().zip(&table_links) {
+                assert_eq!(a.link, b.link);
+                assert!((a.p_W - b.p_W).norm() < 1e-9);
+            }
+        }
+        let cs = [cand];
+        let eval = spatial_evaluator(&s, &cs);
+        let mut ws = Sub2Solver::new();
+        match sub1(&mut ws, &eval, 0, &Sub1Options::default())
+            .unwrap()
+            .result
+        {
+            Sub1Result::Feasible { rho, .. } => assert!(
+                (rho - g.rho).abs() <= 1e-6 * g.rho.max(1e-3),
+                "rank {}: re-check rho {rho} vs table {}",
+                g.rank,
+                g.rho
+            ),
+            r => panic!("rank {}: re-check gives {r:?}", g.rank),
+        }
+    }
+}
+
+#[test]
+fn shipped_spatial_task_table_passes_independent_recheck_and_renders() {
+    let dir = std::env::temp_dir().join(format!("graspsynth_spatial_{}", std::process::id()));
+    let (table, out) = run_solve(&RunArgs {
+        task: root().join("tasks/spatial_box.toml"),
+        top: Some(3),
+        out: Some(dir.clone()),
+        ..Default::default()
+    })
+    .unwrap();
+    assert_eq!(table.mode, "spatial");
+    assert!(table.generation.is_some());
+    assert_eq!(table.grasps[0].base.len(), 6);
+    // The written file round-trips and re-checks.
+    let t2 = graspsynth::render::read_table(&out.join("table.json")).unwrap();
+    assert_eq!(t2, table);
+    recheck(&t2);
+    let csv = std::fs::read_to_string(out.join("table.csv")).unwrap();
+    assert!(csv.starts_with("rank,rho_Nm,base_index,base_x,base_y,base_z,base_roll"));
+    // Scene export.
+    let (obj, mtl) = graspsynth::render::render_scene(&t2, 1, 0, "scene.mtl").unwrap();
+    assert!(obj.contains("mtllib scene.mtl") && obj.contains("o object"));
+    assert!(obj.contains("o contact_0") && obj.contains("o force_0"));
+    assert!(mtl.contains("newmtl object"));
+    assert!(graspsynth::render::render_svg(&t2, 1).is_err());
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn approach_keys_are_validated_by_name() {
+    let bad = |from: &str, to: &str| {
+        let text = SMALL_SPHERE.replace(from, to);
+        Task::from_toml_str(&text, &root().join("tasks/x.toml"))
+            .unwrap_err()
+            .to_string()
+    };
+    assert!(bad("standoff = [0.085]", "standoff = [-1.0]").contains("base.standoff[0]"));
+    assert!(bad("directions = 4", "directions = 0").contains("base.directions"));
+    assert!(bad("directions = 4", "directions = [[0.0, 0.0, 0.0]]").contains("base.directions[0]"));
+    assert!(bad("half_angle = 0.5", "half_angle = 2.0").contains("refs.gravitational.half_angle"));
+    assert!(bad("[search]", "[generation]\nik_seeds = 0\n[search]").contains("generation.ik_seeds"));
+}
+
+#[test]
+fn allegro_three_fingers_on_the_ycb_mug() {
+    let Some(data) = model::testutil::shared_data() else {
+        return;
+    };
+    assert!(
+        data.join("hands/allegro_right/allegro_hand_right.urdf")
+            .is_file()
+            && data.join("objects/ycb/mug.urdf").is_file(),
+        "Allegro hand or YCB mug missing under {}",
+        data.display()
+    );
+    // tasks/allegro_mug.toml, made smaller for the dev profile; the shared
+    // data folder may be elsewhere (GRASPSYNTH_SHARED_DATA).
+    let text = std::fs::read_to_string(root().join("tasks/allegro_mug.toml"))
+        .unwrap()
+        .replace(
+            "../../shared/data",
+            &data.canonicalize().unwrap().display().to_string(),
+        )
+        .replace(
+            "directions = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]",
+            "directions = [[0.0, -1.0, 0.0]]",
+        )
+        .replace("standoff = [0.06, 0.075]", "standoff = [0.075]")
+        .replace(
+            "kind = \"perturbations\"\ntranslation = 0.003",
+            "kind = \"translations\"\nz = [0.0, 0.003]",
+        );
+    let dir = std::env::temp_dir().join(format!("graspsynth_allegro_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let task = root().join("tasks/allegro_mug_test.toml");
+    let tmp_task = dir.join("allegro_mug_test.toml");
+    // Relative paths resolve against the task file: keep it in tasks/ terms.
+    let text = text.replace("\"../robots/", &format!("\"{}/robots/", root().display()));
+    std::fs::write(&tmp_task, &text).unwrap();
+    let _ = task;
+    let (table, _) = run_solve(&RunArgs {
+        task: tmp_task,
+        top: Some(2),
+        out: Some(dir.join("out")),
+        ..Default::default()
+    })
+    .unwrap();
+    let g = table.generation.as_ref().unwrap();
+    eprintln!("{}", graspsynth::table::generation_summary(g));
+    assert!(!table.grasps.is_empty(), "no feasible grasp");
+    assert!(table.grasps[0].rho > 0.0 && table.grasps[0].rho < 1.0);
+    assert_eq!(table.fingers, ["index", "middle", "thumb"]);
+    recheck(&table);
+    let _ = std::fs::remove_dir_all(dir);
+}
