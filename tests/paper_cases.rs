@@ -225,3 +225,30 @@ fn task_errors_name_the_key() {
     )]);
     assert!(e.contains("nothere.urdf"), "{e}");
 }
+
+#[test]
+fn render_candidate_highlights_the_offending_link() {
+    let s = graspsynth::run::load_setup(&root().join("tasks/paper_case1.toml")).unwrap();
+    // Base 24 = (-0.035, -0.15): finger 2's tip on point 39 (left edge, near
+    // the lower-left corner) with finger 1 on point 0: finger 2's link 2
+    // enters the object's bottom edge (the generator's first failure).
+    let svg = graspsynth::render_pruned::render_candidate_svg(&s, 24, &[0, 39], &[1, 0]).unwrap();
+    assert!(
+        svg.contains("finger_object") && svg.contains("f2_link2"),
+        "{svg}"
+    );
+    let magenta: Vec<&str> = svg.lines().filter(|l| l.contains("#e040fb")).collect();
+    assert_eq!(magenta.len(), 1, "{svg}");
+    assert!(magenta[0].contains("<title>f2_link2</title>"));
+    // A candidate that passes draws nothing in magenta.
+    let ok = graspsynth::render_pruned::render_candidate_svg(&s, 0, &[0, 1], &[0, 0]).unwrap();
+    assert!(ok.contains("pruned") || ok.contains("passes"));
+    assert!(graspsynth::render_pruned::parse_candidate("24:0,39").is_err());
+}
+
+#[test]
+fn render_candidate_rejects_a_candidate_that_does_not_exist() {
+    let s = graspsynth::run::load_setup(&root().join("tasks/paper_case1.toml")).unwrap();
+    let e = graspsynth::render_pruned::render_candidate_svg(&s, 24, &[0, 39], &[1]).unwrap_err();
+    assert!(format!("{e:#}").contains("no such candidate"), "{e:#}");
+}

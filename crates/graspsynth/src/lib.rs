@@ -4,6 +4,7 @@
 pub mod bench;
 pub mod inspect;
 pub mod render;
+pub mod render_pruned;
 pub mod run;
 pub mod table;
 
@@ -121,8 +122,13 @@ pub struct CheckArgs {
 #[derive(Debug, clap::Args)]
 #[command(group(clap::ArgGroup::new("output").required(true).args(["svg", "scene"])))]
 pub struct RenderArgs {
-    /// A table.json written by `solve`.
+    /// A table.json written by `solve` (with --candidate: the task file).
     pub table: PathBuf,
+    /// Draw one candidate of a planar task as the generator checks it, at the
+    /// pose where it fails, offending link(s) highlighted:
+    /// `BASE:TIPS:BRANCHES` as in pruned.csv, e.g. `25:1,0:1,0`.
+    #[arg(long)]
+    pub candidate: Option<String>,
     /// Rank of the grasp to draw.
     #[arg(long, default_value_t = 1)]
     pub rank: usize,
@@ -234,6 +240,18 @@ pub fn run(cli: Cli) -> Result<()> {
             println!("wrote {}", path.display());
         }
         Command::Render(a) => {
+            if let Some(c) = &a.candidate {
+                let path = a
+                    .svg
+                    .as_ref()
+                    .context("--candidate draws an SVG: give --svg OUT.svg")?;
+                let (base, tips, branches) = render_pruned::parse_candidate(c)?;
+                let setup = run::load_setup(&a.table)?;
+                let svg = render_pruned::render_candidate_svg(&setup, base, &tips, &branches)?;
+                table::write_atomic(path, svg.as_bytes())?;
+                println!("wrote {}", path.display());
+                return Ok(());
+            }
             let t = render::read_table(&a.table)?;
             if let Some(path) = &a.svg {
                 let svg = render::render_svg(&t, a.rank)?;

@@ -11,12 +11,21 @@ use std::fmt::Write;
 /// Parse `BASE:TIP,TIP:BRANCH,BRANCH` (as in pruned.csv: base_index, tips, branches).
 pub fn parse_candidate(text: &str) -> Result<(usize, Vec<usize>, Vec<u8>)> {
     let parts: Vec<&str> = text.split(':').collect();
-    anyhow::ensure!(parts.len() == 3, "--candidate expects BASE:TIPS:BRANCHES, e.g. 210:31,13:0,1 (got '{text}')");
-    let base = parts[0].trim().parse().with_context(|| format!("base index '{}'", parts[0]))?;
+    anyhow::ensure!(
+        parts.len() == 3,
+        "--candidate expects BASE:TIPS:BRANCHES, e.g. 210:31,13:0,1 (got '{text}')"
+    );
+    let base = parts[0]
+        .trim()
+        .parse()
+        .with_context(|| format!("base index '{}'", parts[0]))?;
     let list = |s: &str| -> Result<Vec<usize>> {
         s.split([',', ' '])
             .filter(|t| !t.is_empty())
-            .map(|t| t.parse::<usize>().with_context(|| format!("'{t}' is not an index")))
+            .map(|t| {
+                t.parse::<usize>()
+                    .with_context(|| format!("'{t}' is not an index"))
+            })
             .collect()
     };
     let tips = list(parts[1])?;
@@ -26,7 +35,12 @@ pub fn parse_candidate(text: &str) -> Result<(usize, Vec<usize>, Vec<u8>)> {
 
 /// SVG of candidate (`base`, `tips`, `branches`) of a planar setup at the pose
 /// where it fails (or at B_r if it passes), offending links in magenta.
-pub fn render_candidate_svg(s: &PlanarSetup, base: usize, tips: &[usize], branches: &[u8]) -> Result<String> {
+pub fn render_candidate_svg(
+    s: &PlanarSetup,
+    base: usize,
+    tips: &[usize],
+    branches: &[u8],
+) -> Result<String> {
     let hand = &s.hand;
     let p = &s.problem;
     let ex = explain(hand, p, base, tips, branches)?;
@@ -40,7 +54,11 @@ pub fn render_candidate_svg(s: &PlanarSetup, base: usize, tips: &[usize], branch
         p.outline
             .vertices
             .iter()
-            .map(|v| to2(x.transform_point(&nalgebra::Point3::new(v.x, v.y, 0.0)).coords))
+            .map(|v| {
+                to2(x
+                    .transform_point(&nalgebra::Point3::new(v.x, v.y, 0.0))
+                    .coords)
+            })
             .collect()
     };
     let obj = outline(&x_wo);
@@ -51,10 +69,16 @@ pub fn render_candidate_svg(s: &PlanarSetup, base: usize, tips: &[usize], branch
         forward_kinematics(hand, &mut data, ex.q[qi].as_ref().expect("known"));
         for l in hand.fingers.iter().flat_map(|f| f.links.iter()) {
             for c in &hand.links[*l].collisions {
-                if let GeometryDesc::Capsule { length, .. } | GeometryDesc::Cylinder { length, .. } = &c.geometry {
+                if let GeometryDesc::Capsule { length, .. }
+                | GeometryDesc::Cylinder { length, .. } = &c.geometry
+                {
                     let x = x_wp * data.X_PL[*l] * c.X_LG;
-                    let a = to2(x.transform_point(&nalgebra::Point3::new(0.0, 0.0, -length / 2.0)).coords);
-                    let b = to2(x.transform_point(&nalgebra::Point3::new(0.0, 0.0, length / 2.0)).coords);
+                    let a = to2(x
+                        .transform_point(&nalgebra::Point3::new(0.0, 0.0, -length / 2.0))
+                        .coords);
+                    let b = to2(x
+                        .transform_point(&nalgebra::Point3::new(0.0, 0.0, length / 2.0))
+                        .coords);
                     links.push((*l, a, b));
                 }
             }
@@ -66,7 +90,9 @@ pub fn render_candidate_svg(s: &PlanarSetup, base: usize, tips: &[usize], branch
             if let GeometryDesc::Box { size } = &c.geometry {
                 let (hx, hy) = (size.x / 2.0, size.y / 2.0);
                 for q in [[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]] {
-                    palm.push(to2((x_wp * c.X_LG).transform_point(&nalgebra::Point3::new(q[0], q[1], 0.0)).coords));
+                    palm.push(to2((x_wp * c.X_LG)
+                        .transform_point(&nalgebra::Point3::new(q[0], q[1], 0.0))
+                        .coords));
                 }
             }
         }
@@ -75,12 +101,19 @@ pub fn render_candidate_svg(s: &PlanarSetup, base: usize, tips: &[usize], branch
         .iter()
         .map(|&t| {
             let c = &p.points[t];
-            to2(x_wo.transform_point(&nalgebra::Point3::new(c.p_O.x, c.p_O.y, 0.0)).coords)
+            to2(x_wo
+                .transform_point(&nalgebra::Point3::new(c.p_O.x, c.p_O.y, 0.0))
+                .coords)
         })
         .collect();
     let mut lo = [f64::INFINITY; 2];
     let mut hi = [f64::NEG_INFINITY; 2];
-    for q in obj.iter().chain(&obj_r).chain(&palm).chain(links.iter().flat_map(|l| [&l.1, &l.2])) {
+    for q in obj
+        .iter()
+        .chain(&obj_r)
+        .chain(&palm)
+        .chain(links.iter().flat_map(|l| [&l.1, &l.2]))
+    {
         for k in 0..2 {
             lo[k] = lo[k].min(q[k]);
             hi[k] = hi[k].max(q[k]);
@@ -90,24 +123,55 @@ pub fn render_candidate_svg(s: &PlanarSetup, base: usize, tips: &[usize], branch
     let (w, h) = (hi[0] - lo[0] + 2.0 * m, hi[1] - lo[1] + 2.0 * m);
     let px = 600.0 / w.max(h);
     let tx = |q: [f64; 2]| ((q[0] - lo[0] + m) * px, (hi[1] + m - q[1]) * px + 60.0);
-    let pts = |v: &[[f64; 2]]| v.iter().map(|&q| { let (x, y) = tx(q); format!("{x:.2},{y:.2}") }).collect::<Vec<_>>().join(" ");
+    let pts = |v: &[[f64; 2]]| {
+        v.iter()
+            .map(|&q| {
+                let (x, y) = tx(q);
+                format!("{x:.2},{y:.2}")
+            })
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
     let (wp, hp) = ((w * px).max(480.0), h * px + 70.0);
     let mut o = String::new();
-    let _ = writeln!(o, r#"<svg xmlns="http://www.w3.org/2000/svg" width="{wp:.0}" height="{hp:.0}" viewBox="0 0 {wp:.1} {hp:.1}" font-family="sans-serif">"#);
+    let _ = writeln!(
+        o,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{wp:.0}" height="{hp:.0}" viewBox="0 0 {wp:.1} {hp:.1}" font-family="sans-serif">"#
+    );
     let _ = writeln!(o, r#"<rect width="100%" height="100%" fill="white"/>"#);
     let title = match &ex.failure {
         Some((i, r, d)) => format!("pruned at pose {i}: {} ({d})", r.name()),
         None => "passes every geometric check".to_string(),
     };
-    let _ = writeln!(o, r#"<text x="10" y="20" font-size="14">{} — candidate base {base}, tips {tips:?}, branches {branches:?}</text>"#, s.task.name);
+    let _ = writeln!(
+        o,
+        r#"<text x="10" y="20" font-size="14">{} — candidate base {base}, tips {tips:?}, branches {branches:?}</text>"#,
+        s.task.name
+    );
     let _ = writeln!(o, r#"<text x="10" y="40" font-size="13">{title}</text>"#);
     if pose != 0 {
-        let _ = writeln!(o, r##"<polygon points="{}" fill="none" stroke="#888" stroke-dasharray="4 3"><title>object at B_r</title></polygon>"##, pts(&obj_r));
+        let _ = writeln!(
+            o,
+            r##"<polygon points="{}" fill="none" stroke="#888" stroke-dasharray="4 3"><title>object at B_r</title></polygon>"##,
+            pts(&obj_r)
+        );
     }
-    let _ = writeln!(o, r##"<polygon points="{}" fill="#dde8f5" stroke="#1f4e8c" stroke-width="2"><title>object at pose {pose}</title></polygon>"##, pts(&obj));
+    let _ = writeln!(
+        o,
+        r##"<polygon points="{}" fill="#dde8f5" stroke="#1f4e8c" stroke-width="2"><title>object at pose {pose}</title></polygon>"##,
+        pts(&obj)
+    );
     if !palm.is_empty() {
-        let bad = ex.failure.as_ref().is_some_and(|f| f.1 == search::candidate::PruneReason::PalmObject);
-        let _ = writeln!(o, r##"<polygon points="{}" fill="{}" stroke="#333"><title>palm</title></polygon>"##, pts(&palm), if bad { "#e040fb" } else { "#999" });
+        let bad = ex
+            .failure
+            .as_ref()
+            .is_some_and(|f| f.1 == search::candidate::PruneReason::PalmObject);
+        let _ = writeln!(
+            o,
+            r##"<polygon points="{}" fill="{}" stroke="#333"><title>palm</title></polygon>"##,
+            pts(&palm),
+            if bad { "#e040fb" } else { "#999" }
+        );
     }
     for (l, a, b) in &links {
         let bad = ex.offending.contains(l);
@@ -123,10 +187,20 @@ pub fn render_candidate_svg(s: &PlanarSetup, base: usize, tips: &[usize], branch
     }
     for t in &targets {
         let (x, y) = tx(*t);
-        let _ = writeln!(o, r##"<circle cx="{x:.2}" cy="{y:.2}" r="4" fill="#c0392b"><title>tip target</title></circle>"##);
+        let _ = writeln!(
+            o,
+            r##"<circle cx="{x:.2}" cy="{y:.2}" r="4" fill="#c0392b"><title>tip target</title></circle>"##
+        );
     }
     if qpose != Some(pose) {
-        let _ = writeln!(o, r#"<text x="10" y="{:.0}" font-size="12">fingers drawn at the last pose where every IK succeeded ({})</text>"#, hp - 8.0, qpose.map(|q| q.to_string()).unwrap_or_else(|| "none".into()));
+        let _ = writeln!(
+            o,
+            r#"<text x="10" y="{:.0}" font-size="12">fingers drawn at the last pose where every IK succeeded ({})</text>"#,
+            hp - 8.0,
+            qpose
+                .map(|q| q.to_string())
+                .unwrap_or_else(|| "none".into())
+        );
     }
     let _ = writeln!(o, "</svg>");
     Ok(o)
