@@ -253,6 +253,18 @@ pub fn summary(t: &TableFile) -> String {
     s
 }
 
+/// Run options of `check`: generate and prune only (no search), records kept.
+fn check_options(a: &RunArgs, sp: &search::task::SearchSpec) -> RunOptions {
+    RunOptions {
+        method: Method::BranchAndBound,
+        top_k: 0,
+        threads: a.threads.unwrap_or(sp.threads),
+        record_pruned: true,
+        early_exit: true,
+        solver: sp.solver.into(),
+    }
+}
+
 /// Run `check`: counts per reason per pose and pruned.csv. Returns the
 /// printed report and the path of pruned.csv.
 pub fn run_check(a: &RunArgs) -> Result<(String, PathBuf)> {
@@ -260,14 +272,7 @@ pub fn run_check(a: &RunArgs) -> Result<(String, PathBuf)> {
         return run_check_spatial(a);
     }
     let s = load_setup(&a.task)?;
-    let opts = RunOptions {
-        method: Method::BranchAndBound,
-        top_k: 0,
-        threads: a.threads.unwrap_or(s.task.file.search.threads),
-        record_pruned: true,
-        early_exit: true,
-        solver: s.task.file.search.solver.into(),
-    };
+    let opts = check_options(a, &s.task.file.search);
     let progress = Progress::default();
     let out = with_progress(a.progress, &progress, || run_planar(&s, &opts, &progress))?;
     use std::fmt::Write;
@@ -349,14 +354,7 @@ pub fn run_check(a: &RunArgs) -> Result<(String, PathBuf)> {
 /// check or the kinematic test).
 fn run_check_spatial(a: &RunArgs) -> Result<(String, PathBuf)> {
     let s = load_spatial_setup(&a.task)?;
-    let opts = RunOptions {
-        method: Method::BranchAndBound,
-        top_k: 0,
-        threads: a.threads.unwrap_or(s.task.file.search.threads),
-        record_pruned: true,
-        early_exit: true,
-        solver: s.task.file.search.solver.into(),
-    };
+    let opts = check_options(a, &s.task.file.search);
     let progress = Progress::default();
     let out = with_progress(a.progress, &progress, || run_spatial(&s, &opts, &progress))?;
     use std::fmt::Write;

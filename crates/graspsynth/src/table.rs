@@ -131,15 +131,16 @@ fn a3(v: &model::math::Vec3) -> [f64; 3] {
     [v.x, v.y, v.z]
 }
 
-/// Build the table of a planar run.
-pub fn planar_table(
-    s: &PlanarSetup,
-    out: &RunOutput,
-    method: &str,
-    top_k: usize,
-    total: f64,
-) -> TableFile {
-    let hand = &s.hand;
+/// Maps of a table: key value for value.
+type Maps = (
+    BTreeMap<String, u64>,
+    BTreeMap<String, u64>,
+    BTreeMap<String, u64>,
+    BTreeMap<String, f64>,
+);
+
+/// The `counts`, `pruned`, `search` and `timings_s` maps of a run.
+fn run_maps(out: &RunOutput, total: f64) -> Maps {
     let mut counts = BTreeMap::new();
     counts.insert("bases".into(), out.gen.bases as u64);
     counts.insert("considered".into(), out.gen.considered);
@@ -174,6 +175,19 @@ pub fn planar_table(
     timings.insert("search".into(), t.search.as_secs_f64());
     timings.insert("table".into(), t.table.as_secs_f64());
     timings.insert("total".into(), total);
+    (counts, pruned, search, timings)
+}
+
+/// Build the table of a planar run.
+pub fn planar_table(
+    s: &PlanarSetup,
+    out: &RunOutput,
+    method: &str,
+    top_k: usize,
+    total: f64,
+) -> TableFile {
+    let hand = &s.hand;
+    let (counts, pruned, search, timings) = run_maps(out, total);
     let grasps = out
         .table
         .iter()
@@ -337,40 +351,7 @@ pub fn spatial_table(
 ) -> TableFile {
     let hand = &s.hand;
     let run = &out.run;
-    let mut counts = BTreeMap::new();
-    counts.insert("bases".into(), run.gen.bases as u64);
-    counts.insert("considered".into(), run.gen.considered);
-    counts.insert("kept_geometric".into(), run.candidates.len() as u64);
-    counts.insert("searched".into(), run.searched.len() as u64);
-    let mut pruned = BTreeMap::new();
-    for r in PruneReason::ALL {
-        pruned.insert(r.name().to_string(), run.gen.total(r));
-    }
-    let mut search = BTreeMap::new();
-    if let Some(st) = &run.search {
-        for (k, v) in [
-            ("sub2_first", st.sub2_first),
-            ("sub2_probe", st.sub2_probe),
-            ("sub2_sub1", st.sub2_sub1),
-            ("sub2_total", st.sub2_total()),
-            ("probe_sweeps", st.probe_sweeps),
-            ("probes_skipped", st.probes_skipped),
-            ("evaluated", st.evaluated),
-            ("pruned_probe_infeasible", st.pruned_probe_infeasible),
-            ("pruned_probe_bound", st.pruned_probe_bound),
-            ("pruned_sub1_infeasible", st.pruned_sub1_infeasible),
-            ("pruned_early_exit", st.pruned_early_exit),
-        ] {
-            search.insert(k.to_string(), v as u64);
-        }
-    }
-    let t = &run.timings;
-    let mut timings = BTreeMap::new();
-    timings.insert("generate".into(), t.generate.as_secs_f64());
-    timings.insert("kinematic".into(), t.kinematic.as_secs_f64());
-    timings.insert("search".into(), t.search.as_secs_f64());
-    timings.insert("table".into(), t.table.as_secs_f64());
-    timings.insert("total".into(), total);
+    let (counts, pruned, search, timings) = run_maps(run, total);
     let grasps = run
         .table
         .iter()

@@ -61,6 +61,20 @@ pub struct PlanarSetup {
     pub mu: f64,
 }
 
+/// Load the hand of a task's `[hand]` (description, package path).
+pub fn load_task_hand(h: &crate::task::HandSpec) -> Result<Hand, SetupError> {
+    let description = match &h.description {
+        Some(p) => Some(model::HandDesc::from_file(p)?),
+        None => None,
+    };
+    let opts = model::LoadOptions {
+        description,
+        packages: model::PackagePaths::from_env().with_dirs(&h.package_path),
+        no_auto_description: false,
+    };
+    Ok(model::load_hand(&h.urdf, &opts)?)
+}
+
 /// Load and prepare a planar task.
 pub fn planar_setup(task: &Task) -> Result<PlanarSetup, SetupError> {
     let f = &task.file;
@@ -71,16 +85,7 @@ pub fn planar_setup(task: &Task) -> Result<PlanarSetup, SetupError> {
     if f.mode != TaskMode::Planar {
         return Err(unsupported("not a planar task".into()));
     }
-    let description = match &f.hand.description {
-        Some(p) => Some(model::HandDesc::from_file(p)?),
-        None => None,
-    };
-    let opts = model::LoadOptions {
-        description,
-        packages: model::PackagePaths::from_env().with_dirs(&f.hand.package_path),
-        no_auto_description: false,
-    };
-    let hand = model::load_hand(&f.hand.urdf, &opts)?;
+    let hand = load_task_hand(&f.hand)?;
     if !hand.is_planar() {
         return Err(unsupported(format!(
             "hand {} is not planar (moving joint axes must be parallel to the palm z axis)",

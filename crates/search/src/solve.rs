@@ -199,100 +199,16 @@ fn run_planar_in_pool(
     progress.phase.store(0, Ordering::Relaxed);
     let g = generate(&s.hand, &s.problem, opts.record_pruned)?;
     timings.generate = t.elapsed();
-    let mut gen = g.stats;
-    let mut pruned = g.pruned;
-    let candidates = g.candidates;
-
-    // Kinematic test.
-    progress.phase.store(1, Ordering::Relaxed);
-    let t = Instant::now();
-    let eval = planar_evaluator(s, &candidates);
-    let kin: Vec<Option<(usize, usize)>> = (0..candidates.len())
-        .into_par_iter()
-        .map(|k| kinematic_failure(&eval, k))
-        .collect::<crate::Result<_>>()?;
-    let mut searched = Vec::new();
-    for (k, f) in kin.iter().enumerate() {
-        match f {
-            None => searched.push(k),
-            Some((pose, _)) => {
-                gen.add(*pose, PruneReason::KinematicallyInfeasible, 1);
-                gen.kept -= 1;
-                if opts.record_pruned {
-                    let c = &candidates[k];
-                    pruned.push(PruneRecord {
-                        base_index: c.base_index,
-                        tips: c.tips.clone(),
-                        branches: c.branches.clone(),
-                        reason: PruneReason::KinematicallyInfeasible,
-                        pose: *pose,
-                        detail: "G^T a not in the range of J".into(),
-                    });
-                }
-            }
-        }
-    }
-    timings.kinematic = t.elapsed();
-    let kept: Vec<Candidate> = searched.iter().map(|&k| candidates[k].clone()).collect();
-    let eval = CountingEval {
-        inner: planar_evaluator(s, &kept),
+    let template = planar_evaluator(s, &[]);
+    search_generated(
+        g.candidates,
+        g.stats,
+        g.pruned,
+        &template,
+        opts,
         progress,
-    };
-    let vertices = eval.inner.vertices.clone();
-    if opts.record_pruned && opts.top_k == 0 {
-        return Ok(RunOutput {
-            candidates,
-            searched,
-            gen,
-            pruned,
-            search: None,
-            table: vec![],
-            vertices,
-            timings,
-        });
-    }
-    progress.phase.store(2, Ordering::Relaxed);
-    let t = Instant::now();
-    let so = SearchOptions {
-        top_k: opts.top_k.max(1),
-        early_exit: opts.early_exit,
-        solver: opts.solver.clone(),
-        ..SearchOptions::default()
-    };
-    let res: SearchResult = match opts.method {
-        Method::BranchAndBound => branch_and_bound(&eval, &so)?,
-        Method::Exhaustive => exhaustive(&eval, &so)?,
-    };
-    timings.search = t.elapsed();
-    progress.phase.store(3, Ordering::Relaxed);
-    let t = Instant::now();
-    let table = res
-        .table
-        .par_iter()
-        .enumerate()
-        .map(|(r, e)| {
-            let worst = worst_torques(&eval, e.candidate)?;
-            Ok(TableRow {
-                rank: r + 1,
-                candidate: searched[e.candidate],
-                rho: e.rho,
-                binding: e.argmax,
-                worst_torque: worst,
-            })
-        })
-        .collect::<crate::Result<Vec<_>>>()?;
-    timings.table = t.elapsed();
-    progress.phase.store(4, Ordering::Relaxed);
-    Ok(RunOutput {
-        candidates,
-        searched,
-        gen,
-        pruned,
-        search: Some(res.stats),
-        table,
-        vertices,
         timings,
-    })
+    )
 }
 
 /// Largest |tau_k| per joint over every triple of candidate `k`.

@@ -7,7 +7,7 @@
 //! Frames: W world (B_r is given in it), P palm, O object. Units SI.
 
 use crate::eval::ObjectInertia;
-use crate::setup::SetupError;
+use crate::setup::{load_task_hand, SetupError};
 use crate::task::{
     BaseSpec, Directions, GenerationSpec, PoseSetSpec, RasSpec, RefsVertex, Task, TaskError,
     TaskMode,
@@ -132,16 +132,7 @@ pub fn spatial_setup(task: &Task) -> Result<SpatialSetup, SetupError> {
     }
     let f = task.file.clone();
     // Hand.
-    let description = match &f.hand.description {
-        Some(p) => Some(model::HandDesc::from_file(p)?),
-        None => None,
-    };
-    let opts = model::LoadOptions {
-        description,
-        packages: model::PackagePaths::from_env().with_dirs(&f.hand.package_path),
-        no_auto_description: false,
-    };
-    let hand = model::load_hand(&f.hand.urdf, &opts)?;
+    let hand = load_task_hand(&f.hand)?;
     if hand.fingers.is_empty() {
         return Err(unsupported(format!(
             "hand {} has no fingers",
