@@ -252,3 +252,43 @@ fn render_candidate_rejects_a_candidate_that_does_not_exist() {
     let e = graspsynth::render_pruned::render_candidate_svg(&s, 24, &[0, 39], &[1]).unwrap_err();
     assert!(format!("{e:#}").contains("no such candidate"), "{e:#}");
 }
+
+#[test]
+fn search_checkpoints_its_table_and_solve_replaces_the_checkpoint() {
+    use search::solve::{run_planar, Progress, RunOptions};
+    let t = variant("paper_case1.toml", &COARSE, "ckpt");
+    let s = graspsynth::run::load_setup(&t).unwrap();
+    let out = tmpdir("ckpt");
+    let partial = out.join("partial.json");
+    let progress = Progress {
+        checkpoint: Some(partial.clone()),
+        ..Progress::default()
+    };
+    let opts = RunOptions {
+        method: search::task::Method::BranchAndBound,
+        top_k: 3,
+        threads: 2,
+        record_pruned: false,
+        early_exit: true,
+        solver: Default::default(),
+    };
+    let run = run_planar(&s, &opts, &progress).unwrap();
+    // The checkpoint holds the last table the search saw: the final one.
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&partial).unwrap()).unwrap();
+    assert_eq!(v["format"], "graspsynth.partial/1");
+    assert_eq!(v["complete"], false);
+    let g = v["grasps"].as_array().unwrap();
+    assert_eq!(g.len(), run.table.len());
+    for (c, r) in g.iter().zip(&run.table) {
+        assert_eq!(c["rho"].as_f64().unwrap(), r.rho);
+        let cand = &run.candidates[r.candidate];
+        assert_eq!(c["base_index"].as_u64().unwrap() as usize, cand.base_index);
+    }
+    // solve writes the table and removes its checkpoint.
+    let table = solve(&t, false, 2, 3, &out);
+    std::fs::remove_file(&t).ok();
+    assert!(!partial.exists());
+    assert!(out.join("table.json").exists());
+    assert_eq!(table.grasps[0].rho, run.table[0].rho);
+}

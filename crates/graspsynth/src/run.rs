@@ -127,26 +127,59 @@ pub fn run_solve(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
         solver,
     };
     anyhow::ensure!(opts.top_k >= 1, "--top must be >= 1");
-    let progress = Progress::default();
+    let dir = out_dir(a, &s.task.name);
+    let progress = checkpointing(&dir);
     let out: RunOutput = with_progress(a.progress, &progress, || run_planar(&s, &opts, &progress))?;
-    let mname = match method {
-        Method::BranchAndBound => "branch_and_bound",
-        Method::Exhaustive => "exhaustive",
-    };
     if let Some(c) = &check {
         println!("{}", c.report());
     }
-    let table = planar_table(&s, &out, mname, opts.top_k, t0.elapsed().as_secs_f64());
-    let dir = a
-        .out
+    let table = planar_table(
+        &s,
+        &out,
+        method_name(method),
+        opts.top_k,
+        t0.elapsed().as_secs_f64(),
+    );
+    write_table(&dir, &table)?;
+    Ok((table, dir))
+}
+
+/// The output directory of a run: `--out` or `out/<task name>`.
+fn out_dir(a: &RunArgs, name: &str) -> PathBuf {
+    a.out
         .clone()
-        .unwrap_or_else(|| PathBuf::from("out").join(&s.task.name));
+        .unwrap_or_else(|| PathBuf::from("out").join(name))
+}
+
+/// Progress that checkpoints the search's table to `dir/partial.json`.
+fn checkpointing(dir: &Path) -> Progress {
+    Progress {
+        checkpoint: Some(dir.join("partial.json")),
+        ..Progress::default()
+    }
+}
+
+fn method_name(m: Method) -> &'static str {
+    match m {
+        Method::BranchAndBound => "branch_and_bound",
+        Method::Exhaustive => "exhaustive",
+    }
+}
+
+/// Write table.json and table.csv atomically; the finished table replaces
+/// the run's checkpoint (partial.json).
+fn write_table(dir: &Path, table: &TableFile) -> Result<()> {
     write_atomic(
         &dir.join("table.json"),
-        (serde_json::to_string_pretty(&table)? + "\n").as_bytes(),
+        (serde_json::to_string_pretty(table)? + "\n").as_bytes(),
     )?;
-    write_atomic(&dir.join("table.csv"), table_csv(&table).as_bytes())?;
-    Ok((table, dir))
+    write_atomic(&dir.join("table.csv"), table_csv(table).as_bytes())?;
+    let partial = dir.join("partial.json");
+    if partial.exists() {
+        std::fs::remove_file(&partial)
+            .with_context(|| format!("cannot remove {}", partial.display()))?;
+    }
+    Ok(())
 }
 
 /// `solve` of a spatial task.
@@ -168,22 +201,17 @@ fn run_solve_spatial(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
         solver: a.solver.unwrap_or(sp.solver).into(),
     };
     anyhow::ensure!(opts.top_k >= 1, "--top must be >= 1");
-    let progress = Progress::default();
+    let dir = out_dir(a, &s.task.name);
+    let progress = checkpointing(&dir);
     let out = with_progress(a.progress, &progress, || run_spatial(&s, &opts, &progress))?;
-    let mname = match method {
-        Method::BranchAndBound => "branch_and_bound",
-        Method::Exhaustive => "exhaustive",
-    };
-    let table = spatial_table(&s, &out, mname, opts.top_k, t0.elapsed().as_secs_f64());
-    let dir = a
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("out").join(&s.task.name));
-    write_atomic(
-        &dir.join("table.json"),
-        (serde_json::to_string_pretty(&table)? + "\n").as_bytes(),
-    )?;
-    write_atomic(&dir.join("table.csv"), table_csv(&table).as_bytes())?;
+    let table = spatial_table(
+        &s,
+        &out,
+        method_name(method),
+        opts.top_k,
+        t0.elapsed().as_secs_f64(),
+    );
+    write_table(&dir, &table)?;
     Ok((table, dir))
 }
 

@@ -73,6 +73,32 @@ use rayon::prelude::*;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
+/// A callback told the table (best first) every time it changes, e.g. to
+/// checkpoint finished results of a long run. It must not influence the
+/// search (it sees a snapshot).
+#[derive(Clone, Default)]
+pub struct TableObserver(pub Option<std::sync::Arc<TableCallback>>);
+
+/// The callback type of a [`TableObserver`].
+pub type TableCallback = dyn Fn(&[Ranked]) + Send + Sync;
+
+impl std::fmt::Debug for TableObserver {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(if self.0.is_some() {
+            "TableObserver(set)"
+        } else {
+            "TableObserver(none)"
+        })
+    }
+}
+
+impl PartialEq for TableObserver {
+    /// Observers never change results; all compare equal.
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
 /// Options of the search.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SearchOptions {
@@ -87,6 +113,8 @@ pub struct SearchOptions {
     /// Subproblem 2 solver (default: the reduced-space solver, clarabel
     /// where it declines).
     pub solver: Sub2Backend,
+    /// Told the table whenever it changes (checkpoints); default none.
+    pub on_table: TableObserver,
 }
 
 impl Default for SearchOptions {
@@ -97,6 +125,7 @@ impl Default for SearchOptions {
             tol_abs: 1e-12,
             early_exit: true,
             solver: Sub2Backend::default(),
+            on_table: TableObserver::default(),
         }
     }
 }
@@ -231,13 +260,15 @@ impl SearchResult {
 struct Table {
     k: usize,
     entries: Vec<Ranked>,
+    observer: TableObserver,
 }
 
 impl Table {
-    fn new(k: usize) -> Self {
+    fn new(k: usize, observer: TableObserver) -> Self {
         Table {
             k,
             entries: Vec::with_capacity(k + 1),
+            observer,
         }
     }
 
@@ -256,6 +287,9 @@ impl Table {
         let pos = self.entries.partition_point(|e| Self::key_less(e, &r));
         self.entries.insert(pos, r);
         self.entries.truncate(self.k);
+        if let Some(f) = &self.observer.0 {
+            f(&self.entries);
+        }
         true
     }
 
@@ -332,7 +366,7 @@ pub fn branch_and_bound<E: Evaluator + ?Sized>(
     let mut last_probe = vec![f64::INFINITY; n];
     let mut known: Vec<Vec<(VertexIdx, f64)>> = vec![Vec::new(); n];
     let mut swept: Vec<VertexIdx> = Vec::new();
-    let mut table = Table::new(opts.top_k);
+    let mut table = Table::new(opts.top_k, opts.on_table.clone());
     let pool = SolverPool {
         backend: opts.solver.clone(),
         ..SolverPool::default()
@@ -480,7 +514,7 @@ pub fn exhaustive<E: Evaluator + ?Sized>(eval: &E, opts: &SearchOptions) -> Resu
         ..SearchStats::default()
     };
     let mut fate = vec![Fate::Live; n];
-    let mut table = Table::new(opts.top_k);
+    let mut table = Table::new(opts.top_k, opts.on_table.clone());
     let mut record = |k: usize, res: Sub1Result, st: &mut SearchStats, table: &mut Table| match res
     {
         Sub1Result::Feasible { rho, argmax } => {

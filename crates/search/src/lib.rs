@@ -18,6 +18,7 @@ pub mod bnb;
 pub mod candidate;
 pub mod error;
 pub mod eval;
+pub mod io;
 pub mod math;
 pub mod planar_gen;
 pub mod reduced;

@@ -48,9 +48,15 @@ pub struct RunOptions {
     pub solver: crate::sub2::Sub2Backend,
 }
 
-/// Progress counters, readable from another thread while a run goes on.
+/// Progress counters, readable from another thread while a run goes on, and
+/// where to checkpoint finished results.
 #[derive(Debug, Default)]
 pub struct Progress {
+    /// When set, every change of the search's table is written there
+    /// atomically (JSON, format `graspsynth.partial/1`: rank, rho, base,
+    /// tips, branches, binding of each grasp found so far), so an interrupted
+    /// run keeps its finished results.
+    pub checkpoint: Option<std::path::PathBuf>,
     /// Current phase (0 generate, 1 kinematic test, 2 search, 3 table, 4 done).
     pub phase: AtomicU64,
     /// Subproblem 2 data assemblies so far (one per candidate and pose visited).
@@ -209,6 +215,53 @@ fn run_planar_in_pool(
         progress,
         timings,
     )
+}
+
+/// The observer writing `progress.checkpoint` (if any) on every table change.
+fn checkpoint_observer(progress: &Progress, kept: &[Candidate]) -> crate::bnb::TableObserver {
+    let Some(path) = progress.checkpoint.clone() else {
+        return crate::bnb::TableObserver::default();
+    };
+    // (base index, base pose [x y z roll pitch yaw], tips, branches)
+    type Summary = (usize, Vec<f64>, Vec<usize>, Vec<u8>);
+    let summary: Vec<Summary> = kept
+        .iter()
+        .map(|c| {
+            let t = c.X_WP.translation.vector;
+            let (r, p, y) = c.X_WP.rotation.euler_angles();
+            (
+                c.base_index,
+                vec![t.x, t.y, t.z, r, p, y],
+                c.tips.clone(),
+                c.branches.clone(),
+            )
+        })
+        .collect();
+    crate::bnb::TableObserver(Some(std::sync::Arc::new(
+        move |table: &[crate::bnb::Ranked]| {
+            let grasps: Vec<serde_json::Value> = table
+            .iter()
+            .enumerate()
+            .map(|(i, r)| {
+                let (b, pose, tips, br) = &summary[r.candidate];
+                serde_json::json!({
+                    "rank": i + 1, "rho": r.rho, "base_index": b, "base_pose": pose,
+                    "tips": tips, "branches": br,
+                    "binding": {"pose": r.argmax.pose, "acc": r.argmax.acc, "force": r.argmax.force},
+                })
+            })
+            .collect();
+            let doc = serde_json::json!({
+                "format": "graspsynth.partial/1",
+                "complete": false,
+                "note": "best grasps found so far by a run that has not finished; table.json replaces this file when it does",
+                "grasps": grasps,
+            });
+            // A failed checkpoint must not stop the search; the final table is
+            // written (and its errors reported) by the caller.
+            let _ = crate::io::write_atomic(&path, format!("{doc:#}\n").as_bytes());
+        },
+    )))
 }
 
 /// Largest |tau_k| per joint over every triple of candidate `k`.
@@ -426,6 +479,7 @@ fn search_generated(
         top_k: opts.top_k.max(1),
         early_exit: opts.early_exit,
         solver: opts.solver.clone(),
+        on_table: checkpoint_observer(progress, &kept),
         ..SearchOptions::default()
     };
     let res: SearchResult = match opts.method {
