@@ -2,6 +2,21 @@
 //! end-to-end tests can call them.
 
 pub mod bench;
+/// Print to stdout; a closed pipe (`graspsynth ... | head`) ends the
+/// program quietly instead of panicking.
+macro_rules! out {
+    ($($t:tt)*) => {
+        $crate::emit(&format!($($t)*))
+    };
+}
+
+/// [`out!`] with a newline.
+macro_rules! outln {
+    ($($t:tt)*) => {
+        $crate::emit(&(format!($($t)*) + "\n"))
+    };
+}
+
 pub mod inspect;
 pub mod render;
 pub mod render_pruned;
@@ -204,12 +219,25 @@ pub fn run_inspect(a: &InspectArgs) -> Result<String> {
     })
 }
 
+/// Write `text` to stdout; exit quietly (status 0) when the reader has gone.
+pub fn emit(text: &str) {
+    use std::io::Write;
+    let mut o = std::io::stdout().lock();
+    if let Err(e) = o.write_all(text.as_bytes()).and_then(|_| o.flush()) {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        eprintln!("error: cannot write to stdout: {e}");
+        std::process::exit(1);
+    }
+}
+
 /// Entry point of the binary.
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Inspect(a) => {
             let out = run_inspect(&a)?;
-            print!("{out}");
+            out!("{out}");
         }
         Command::Solve(a) => {
             let args = run::RunArgs {
@@ -224,8 +252,8 @@ pub fn run(cli: Cli) -> Result<()> {
                 check_solver: a.check_solver,
             };
             let (t, dir) = run::run_solve(&args)?;
-            print!("{}", run::summary(&t));
-            println!("wrote {}/table.json and table.csv", dir.display());
+            out!("{}", run::summary(&t));
+            outln!("wrote {}/table.json and table.csv", dir.display());
         }
         Command::Check(a) => {
             let args = run::RunArgs {
@@ -236,8 +264,8 @@ pub fn run(cli: Cli) -> Result<()> {
                 ..Default::default()
             };
             let (report, path) = run::run_check(&args)?;
-            print!("{report}");
-            println!("wrote {}", path.display());
+            out!("{report}");
+            outln!("wrote {}", path.display());
         }
         Command::Render(a) => {
             if let Some(c) = &a.candidate {
@@ -249,14 +277,14 @@ pub fn run(cli: Cli) -> Result<()> {
                 let setup = run::load_setup(&a.table)?;
                 let svg = render_pruned::render_candidate_svg(&setup, base, &tips, &branches)?;
                 table::write_atomic(path, svg.as_bytes())?;
-                println!("wrote {}", path.display());
+                outln!("wrote {}", path.display());
                 return Ok(());
             }
             let t = render::read_table(&a.table)?;
             if let Some(path) = &a.svg {
                 let svg = render::render_svg(&t, a.rank)?;
                 table::write_atomic(path, svg.as_bytes())?;
-                println!("wrote {}", path.display());
+                outln!("wrote {}", path.display());
             }
             if let Some(path) = &a.scene {
                 let mtl = path.with_extension("mtl");
@@ -267,7 +295,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 let (obj, mtl_text) = render::render_scene(&t, a.rank, a.pose, &mtl_name)?;
                 table::write_atomic(path, obj.as_bytes())?;
                 table::write_atomic(&mtl, mtl_text.as_bytes())?;
-                println!("wrote {} and {}", path.display(), mtl.display());
+                outln!("wrote {} and {}", path.display(), mtl.display());
             }
         }
         Command::Bench(a) => {
@@ -291,10 +319,10 @@ pub fn run(cli: Cli) -> Result<()> {
                 solvers: a.solvers,
             };
             let (report, js) = bench::run_bench(&o)?;
-            print!("{report}");
+            out!("{report}");
             if let Some(p) = a.json {
                 table::write_atomic(&p, (serde_json::to_string_pretty(&js)? + "\n").as_bytes())?;
-                println!("wrote {}", p.display());
+                outln!("wrote {}", p.display());
             }
         }
     }

@@ -131,7 +131,7 @@ pub fn run_solve(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
     let progress = checkpointing(&dir);
     let out: RunOutput = with_progress(a.progress, &progress, || run_planar(&s, &opts, &progress))?;
     if let Some(c) = &check {
-        println!("{}", c.report());
+        crate::emit(&format!("{}\n", c.report()));
     }
     let table = planar_table(
         &s,
