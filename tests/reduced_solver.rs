@@ -88,3 +88,73 @@ fn reduced_and_clarabel_give_the_same_tables_on_coarse_paper_cases() {
         }
     }
 }
+
+/// Regression: on real Case I grasps, every Subproblem 2 triple (not only
+/// those a search visits) gets the same feasibility from both solvers. An
+/// infeasible program used to look feasible to the reduced solver "at
+/// infinity" (rho ~ 1e13) when the friction rows were nearly parallel to the
+/// internal-force direction; such solutions now go to clarabel.
+#[test]
+fn same_feasibility_on_every_triple_of_real_grasps() {
+    use search::solve::{planar_evaluator, run_planar, Progress, RunOptions};
+    use search::sub2::{Sub2Backend, Sub2Solver};
+    let s = graspsynth::run::load_setup(
+        &PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tasks/paper_case1.toml"),
+    )
+    .unwrap();
+    let opts = RunOptions {
+        method: search::task::Method::BranchAndBound,
+        top_k: 0,
+        threads: 2,
+        record_pruned: false,
+        early_exit: true,
+        solver: Default::default(),
+    };
+    let out = run_planar(&s, &opts, &Progress::default()).unwrap();
+    let kept: Vec<_> = out
+        .searched
+        .iter()
+        .map(|&k| out.candidates[k].clone())
+        .collect();
+    let eval = planar_evaluator(&s, &kept);
+    let tv = eval.vertices.clone();
+    let mut wr = Sub2Solver::with_backend(Sub2Backend::Reduced);
+    let mut wc = Sub2Solver::with_backend(Sub2Backend::Clarabel);
+    let (mut n, mut infeasible) = (0, 0);
+    // Every 100th candidate, and 4720 (the one that exposed the bug).
+    let picks: Vec<usize> = (0..kept.len())
+        .step_by(100)
+        .chain([4720.min(kept.len() - 1)])
+        .collect();
+    for k in picks {
+        for p in 0..tv.n_poses() {
+            let pd = eval.compute(k, p);
+            wr.set_grasp(&pd.inst).unwrap();
+            wc.set_grasp(&pd.inst).unwrap();
+            for a in &tv.acc[p] {
+                for (xi, w) in tv.force[p].iter().enumerate() {
+                    let g = pd.g_r_for(xi).unwrap();
+                    let r = wr.solve_value(a, w, g).unwrap().rho();
+                    let c = wc.solve_value(a, w, g).unwrap().rho();
+                    assert_eq!(
+                        r.is_some(),
+                        c.is_some(),
+                        "candidate {k} pose {p}: reduced {r:?} vs clarabel {c:?}"
+                    );
+                    if let (Some(r), Some(c)) = (r, c) {
+                        assert!(
+                            (r - c).abs() <= 2e-7 * c.abs().max(1e-2),
+                            "candidate {k} pose {p}: {r} vs {c}"
+                        );
+                    }
+                    n += 1;
+                    infeasible += r.is_none() as usize;
+                }
+            }
+        }
+    }
+    assert!(
+        n > 30_000 && infeasible > 1000,
+        "{n} triples, {infeasible} infeasible"
+    );
+}

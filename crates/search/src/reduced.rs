@@ -118,6 +118,9 @@ pub const PIVOT_REL: f64 = 1e-11;
 pub const BLAND_AFTER: usize = 50;
 /// Iteration limit of the dual simplex (then: fallback).
 pub const MAX_ITER: usize = 1000;
+/// Largest ratio of the solution's terms (sum_j |a_ij u_j| of any row) to the
+/// largest right-hand side scale before the reduced solver declines.
+pub const HUGE_SOLUTION: f64 = 1e6;
 /// Whether the spatial second-order cone is solved in reduced space.
 pub const SOC_SUPPORTED: bool = false;
 
@@ -141,6 +144,9 @@ pub enum Fallback {
     SingularBasis,
     /// `MAX_ITER` reached.
     IterationLimit,
+    /// The optimum has terms `HUGE_SOLUTION` times larger than the data
+    /// (near-degenerate cones: feasibility decided by rounding).
+    HugeSolution,
 }
 
 /// Outcome of one reduced solve.
@@ -736,6 +742,25 @@ impl Reduced {
             self.u[j] = self.b[row];
         }
         lu_solve(n, &self.lu, &self.piv, &mut self.u, &mut self.tmp);
+        // A solution whose terms dwarf the data (huge internal forces whose
+        // contributions cancel) is decided by rounding: the row tolerances
+        // above scale with those terms, so an infeasible program can look
+        // feasible "at infinity". Let clarabel decide.
+        let data = self.mag[..rows]
+            .iter()
+            .fold(f64::MIN_POSITIVE, |a, x| a.max(*x));
+        let terms = (0..rows)
+            .map(|i| {
+                self.a[i * n..i * n + n]
+                    .iter()
+                    .zip(&self.u)
+                    .map(|(aij, uj)| (aij * uj).abs())
+                    .sum::<f64>()
+            })
+            .fold(0.0f64, f64::max);
+        if terms > HUGE_SOLUTION * data {
+            return ReducedValue::Fallback(Fallback::HugeSolution);
+        }
         // rho >= 0 always; a rounding-level negative (or -0.0) becomes 0.
         let rho = self.u[k];
         ReducedValue::Optimal(if rho > 0.0 { rho } else { 0.0 })
