@@ -548,8 +548,9 @@ pub fn run_bench(o: &BenchOptions) -> Result<(String, Value)> {
                 if let (Some(a), Some(b)) = (get(m, 1), get(m, all)) {
                     let _ = writeln!(
                         rep,
-                        "thread speed-up {m}, 1 -> {all} threads: total {:.2}x, search {:.2}x, generate {:.2}x",
+                        "thread speed-up {m}, 1 -> {all} threads: total {:.2}x (of the fastest runs {:.2}x), search {:.2}x, generate {:.2}x",
                         a.total / b.total,
+                        a.total_min / b.total_min,
                         a.search / b.search,
                         a.generate / b.generate
                     );
@@ -557,6 +558,7 @@ pub fn run_bench(o: &BenchOptions) -> Result<(String, Value)> {
                         "method": m,
                         "threads": all,
                         "total": a.total / b.total,
+                        "total_min": a.total_min / b.total_min,
                         "search": a.search / b.search,
                         "generate": a.generate / b.generate,
                     }));
