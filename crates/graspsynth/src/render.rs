@@ -127,11 +127,11 @@ pub fn render_svg(table: &TableFile, rank: usize) -> Result<String> {
     let margin = 0.015;
     let (w, h) = (hi[0] - lo[0] + 2.0 * margin, hi[1] - lo[1] + 2.0 * margin);
     let px = 600.0 / w.max(h);
-    let (wp, hp) = (w * px, h * px + 60.0);
+    let (wp, hp) = (w * px, h * px + 75.0);
     let tx = |p: [f64; 2]| {
         (
             (p[0] - lo[0] + margin) * px,
-            (hi[1] + margin - p[1]) * px + 50.0,
+            (hi[1] + margin - p[1]) * px + 65.0,
         )
     };
     let pts = |v: &[[f64; 2]]| {
@@ -159,8 +159,12 @@ pub fn render_svg(table: &TableFile, rank: usize) -> Result<String> {
     );
     let _ = writeln!(
         o,
-        r#"<text x="10" y="40" font-size="11">base ({:.3}, {:.3}) m; object and fingers at B_r solid, other poses ghosted; binding pose {} (acc {}, force {})</text>"#,
+        r#"<text x="10" y="38" font-size="11">base ({:.3}, {:.3}) m; binding pose {} (acc {}, force {})</text>"#,
         g.base[0], g.base[1], g.binding.pose, g.binding.acc, g.binding.force
+    );
+    let _ = writeln!(
+        o,
+        r#"<text x="10" y="52" font-size="11">object and fingers at B_r solid, other poses ghosted; orange: friction cone edges</text>"#
     );
     for (i, ob) in objects.iter().enumerate().skip(1) {
         let _ = writeln!(
