@@ -167,6 +167,14 @@ impl SplitMix64 {
     pub fn next_f64(&mut self) -> f64 {
         (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }
+    /// Uniform in `[0, 1)` (same as [`Self::next_f64`]).
+    pub fn uniform(&mut self) -> f64 {
+        self.next_f64()
+    }
+    /// Uniform in `[lo, hi)`.
+    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next_f64()
+    }
 }
 
 /// Draw `m` points uniformly by area on the object's surface (deterministic

@@ -113,27 +113,34 @@ pub struct RunOutput {
     pub timings: Timings,
 }
 
-/// Build the evaluator of a planar setup over `candidates`.
-pub fn planar_evaluator<'a>(s: &'a PlanarSetup, candidates: &'a [Candidate]) -> GraspEvaluator<'a> {
-    let np = s.problem.poses.len();
-    let vertices = TaskVertices {
-        acc: (0..np)
-            .map(|i| {
-                s.ras[i]
-                    .iter()
-                    .map(|a| DVec::from_column_slice(a))
+/// The vertex sets: RAS vertices per pose, the REFS vertices at every pose.
+fn task_vertices<A: AsRef<[f64]>>(
+    ras: &[Vec<A>],
+    refs: &[crate::task::RefsVertex],
+) -> TaskVertices {
+    TaskVertices {
+        acc: ras
+            .iter()
+            .map(|v| {
+                v.iter()
+                    .map(|a| DVec::from_column_slice(a.as_ref()))
                     .collect()
             })
             .collect(),
-        force: (0..np)
+        force: ras
+            .iter()
             .map(|_| {
-                s.refs
-                    .iter()
+                refs.iter()
                     .map(|r| DVec::from_column_slice(&r.w_d))
                     .collect()
             })
             .collect(),
-    };
+    }
+}
+
+/// Build the evaluator of a planar setup over `candidates`.
+pub fn planar_evaluator<'a>(s: &'a PlanarSetup, candidates: &'a [Candidate]) -> GraspEvaluator<'a> {
+    let vertices = task_vertices(&s.ras, &s.refs);
     let gravity = s.refs.iter().map(|r| Vec3::from(r.gravity)).collect();
     let mut inertia = Mat3::zeros();
     inertia[(2, 2)] = s.mass.izz;
@@ -332,25 +339,7 @@ pub fn spatial_evaluator<'a>(
     s: &'a crate::spatial_setup::SpatialSetup,
     candidates: &'a [Candidate],
 ) -> GraspEvaluator<'a> {
-    let np = s.poses.len();
-    let vertices = TaskVertices {
-        acc: (0..np)
-            .map(|i| {
-                s.ras[i]
-                    .iter()
-                    .map(|a| DVec::from_column_slice(a))
-                    .collect()
-            })
-            .collect(),
-        force: (0..np)
-            .map(|_| {
-                s.refs
-                    .iter()
-                    .map(|r| DVec::from_column_slice(&r.w_d))
-                    .collect()
-            })
-            .collect(),
-    };
+    let vertices = task_vertices(&s.ras, &s.refs);
     GraspEvaluator {
         hand: &s.hand,
         candidates,
