@@ -32,9 +32,9 @@ fn rot(v: [f64; 2], th: f64) -> [f64; 2] {
     [c * v[0] - s * v[1], s * v[0] + c * v[1]]
 }
 
-/// Render grasp `rank` of `table` as SVG text.
-pub fn render_svg(table: &TableFile, rank: usize) -> Result<String> {
-    let g: &GraspOut = table
+/// The grasp of rank `rank` (1 = best).
+fn grasp_of_rank(table: &TableFile, rank: usize) -> Result<&GraspOut> {
+    table
         .grasps
         .iter()
         .find(|g| g.rank == rank)
@@ -43,7 +43,12 @@ pub fn render_svg(table: &TableFile, rank: usize) -> Result<String> {
                 "the table has no grasp of rank {rank} (it has {})",
                 table.grasps.len()
             )
-        })?;
+        })
+}
+
+/// Render grasp `rank` of `table` as SVG text.
+pub fn render_svg(table: &TableFile, rank: usize) -> Result<String> {
+    let g = grasp_of_rank(table, rank)?;
     anyhow::ensure!(
         table.mode == "planar",
         "--svg draws planar grasps; this table is {}",
@@ -389,16 +394,7 @@ pub fn render_scene(
         "--scene draws spatial grasps; this table is {} (use --svg)",
         table.mode
     );
-    let g: &GraspOut = table
-        .grasps
-        .iter()
-        .find(|g| g.rank == rank)
-        .with_context(|| {
-            format!(
-                "the table has no grasp of rank {rank} (it has {})",
-                table.grasps.len()
-            )
-        })?;
+    let g = grasp_of_rank(table, rank)?;
     let p = g
         .poses
         .get(pose)

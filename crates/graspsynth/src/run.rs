@@ -368,11 +368,7 @@ pub fn run_check(a: &RunArgs) -> Result<(String, PathBuf)> {
             p.detail.replace('"', "'")
         );
     }
-    let dir = a
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("out").join(&s.task.name));
-    let path = dir.join("pruned.csv");
+    let path = out_dir(a, &s.task.name).join("pruned.csv");
     write_atomic(&path, csv.as_bytes()).context("pruned.csv")?;
     Ok((r, path))
 }
@@ -427,11 +423,7 @@ fn run_check_spatial(a: &RunArgs) -> Result<(String, PathBuf)> {
             p.detail.replace('"', "'")
         );
     }
-    let dir = a
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("out").join(&s.task.name));
-    let path = dir.join("pruned.csv");
+    let path = out_dir(a, &s.task.name).join("pruned.csv");
     write_atomic(&path, csv.as_bytes()).context("pruned.csv")?;
     Ok((r, path))
 }
