@@ -210,12 +210,13 @@ pub fn hand_from_urdf_str(
     let mut links = Vec::with_capacity(order.len());
     let mut joints: Vec<Joint> = Vec::with_capacity(order.len().saturating_sub(1));
     let mut massless = Vec::new();
+    let mut implausible_links = Vec::new();
     let mut missing_visual = Vec::new();
     for (n, &l) in order.iter().enumerate() {
         let ul = &robot.links[l];
         let (inertial, implausible) = convert_inertial(ul, path)?;
         if let Some(w) = implausible {
-            warnings.push(format!("{}: link '{}': {w}", path.display(), ul.name));
+            implausible_links.push(format!("'{}' ({w})", ul.name));
         }
         let has_inertial = !(ul.inertial.mass.value == 0.0
             && [
@@ -269,6 +270,13 @@ pub fn hand_from_urdf_str(
             "{}: links without an inertial are massless: {}",
             path.display(),
             massless.join(", ")
+        ));
+    }
+    if !implausible_links.is_empty() {
+        warnings.push(format!(
+            "{}: inertias violating the triangle inequality (physically implausible; used as given): {}",
+            path.display(),
+            implausible_links.join(", ")
         ));
     }
     if !missing_visual.is_empty() {
@@ -584,12 +592,8 @@ fn convert_inertial(
     }
     let (a, b, c) = (eig[0], eig[1], eig[2]);
     let tol = 1e-6 * scale;
-    let implausible = (a + b < c - tol || a + c < b - tol || b + c < a - tol).then(|| {
-        format!(
-            "principal moments {a:.3e}, {b:.3e}, {c:.3e} kg m^2 violate the triangle inequality \
-             (physically implausible; used as given)"
-        )
-    });
+    let implausible = (a + b < c - tol || a + c < b - tol || b + c < a - tol)
+        .then(|| format!("principal moments {a:.3e}, {b:.3e}, {c:.3e} kg m^2"));
     let x = iso_from_xyz_rpy(i.origin.xyz.0, i.origin.rpy.0);
     let r = x.rotation.to_rotation_matrix();
     Ok((
