@@ -158,3 +158,101 @@ fn same_feasibility_on_every_triple_of_real_grasps() {
         "{n} triples, {infeasible} infeasible"
     );
 }
+
+/// `graspsynth solve tasks/spatial_box.toml` (exact second-order friction
+/// cones, solved by the reduced solver's interior-point path) gives the same
+/// table with `--solver reduced` and `--solver clarabel`.
+#[test]
+fn spatial_box_same_table_with_reduced_and_clarabel() {
+    let task = root().join("tasks/spatial_box.toml");
+    let dir =
+        std::env::temp_dir().join(format!("graspsynth_reduced_spatial_{}", std::process::id()));
+    let c = solve(&task, Some(SolverKind::Clarabel), false, &dir.join("c"));
+    let r = solve(&task, Some(SolverKind::Reduced), false, &dir.join("r"));
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(!c.grasps.is_empty(), "no grasp");
+    assert_eq!(c.grasps.len(), r.grasps.len());
+    for (x, y) in c.grasps.iter().zip(&r.grasps) {
+        assert!(
+            (x.rho - y.rho).abs() <= (1e-7 * x.rho.abs()).max(1e-9),
+            "rank {}: clarabel {} reduced {}",
+            x.rank,
+            x.rho,
+            y.rho
+        );
+        assert_eq!(
+            (x.base_index, &x.tips, &x.branches, &x.binding),
+            (y.base_index, &y.tips, &y.branches, &y.binding),
+            "rank {}",
+            x.rank
+        );
+    }
+}
+
+/// Every Subproblem 2 of every other candidate of the spatial box task (exact
+/// cones; all poses, acceleration and force vertices): the reduced solver
+/// and clarabel agree on feasibility and rho (a 1e-12 clarabel solve judges
+/// where they differ by more than `max(1e-7 |rho|, 1e-9)`).
+#[test]
+fn spatial_soc_same_answers_on_every_triple_of_real_grasps() {
+    use search::reduced::{agree_tol, tight_tol};
+    use search::solve::{run_spatial, spatial_evaluator, Progress, RunOptions};
+    use search::sub2::{solve_tight_value, Sub2Backend, Sub2Solver};
+    let s = graspsynth::run::load_spatial_setup(&root().join("tasks/spatial_box.toml")).unwrap();
+    let opts = RunOptions {
+        method: search::task::Method::BranchAndBound,
+        top_k: 0,
+        threads: 2,
+        record_pruned: false,
+        early_exit: true,
+        solver: Default::default(),
+    };
+    let out = run_spatial(&s, &opts, &Progress::default()).unwrap().run;
+    let eval = spatial_evaluator(&s, &out.candidates);
+    let tv = eval.vertices.clone();
+    let mut wr = Sub2Solver::with_backend(Sub2Backend::Reduced);
+    let mut wc = Sub2Solver::with_backend(Sub2Backend::Clarabel);
+    let (mut n, mut infeasible, mut judged) = (0, 0, 0);
+    for k in (0..out.candidates.len()).step_by(2) {
+        for p in 0..tv.n_poses() {
+            let pd = eval.compute(k, p);
+            wr.set_grasp(&pd.inst).unwrap();
+            wc.set_grasp(&pd.inst).unwrap();
+            for a in &tv.acc[p] {
+                for (xi, w) in tv.force[p].iter().enumerate() {
+                    let g = pd.g_r_for(xi).unwrap();
+                    let r = wr.solve_value(a, w, g).unwrap().rho();
+                    let c = wc.solve_value(a, w, g).unwrap().rho();
+                    let ok = match (r, c) {
+                        (Some(r), Some(c)) => (r - c).abs() <= agree_tol(c),
+                        (None, None) => true,
+                        _ => false,
+                    };
+                    if !ok {
+                        judged += 1;
+                        let t = solve_tight_value(&pd.inst, a, w, g).unwrap();
+                        let ok = match (r, t) {
+                            (Some(r), Some(t)) => (r - t).abs() <= tight_tol(t),
+                            (None, None) => true,
+                            _ => false,
+                        };
+                        assert!(
+                            ok,
+                            "candidate {k} pose {p}: reduced {r:?} clarabel {c:?} tight {t:?}"
+                        );
+                    }
+                    n += 1;
+                    infeasible += r.is_none() as usize;
+                }
+            }
+        }
+    }
+    let cr = wr.counters();
+    eprintln!("{n} triples, {infeasible} infeasible, {judged} judged by a tight solve; {cr:?}");
+    assert!(
+        n > 20_000 && infeasible > 100,
+        "{n} triples, {infeasible} infeasible"
+    );
+    // The interior-point path answers nearly all of them itself.
+    assert!(cr.reduced_solves * 100 > n as u64 * 99, "{cr:?}");
+}

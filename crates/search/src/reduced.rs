@@ -75,15 +75,57 @@
 //!
 //! # Cones
 //!
-//! Linear cones (planar, spatial pyramids) are solved here. The spatial
-//! second-order cone is not (yet, [`SOC_SUPPORTED`] is `false`):
-//! [`Reduced::new`] returns [`Fallback::SecondOrderCone`] and
-//! [`crate::sub2::Sub2Solver`] uses clarabel on the full program.
+//! Linear cones (planar, spatial pyramids) go to the dual simplex above.
+//! The exact spatial second-order cone ([`SOC_SUPPORTED`]) is solved by a
+//! dense primal-dual interior-point method on the same reduced program,
+//! `min t` over `u = (z, t)` s.t. `G u + s = h`, `s in K`, where `G`, `h` are
+//! the LP rows above: the `2 M` torque rows are the nonnegative part of `K`,
+//! and each contact's three friction rows `(mu f_n, f_t1, f_t2)` one
+//! second-order cone `SOC(3)`.
+//!
+//! - Initial point: least-squares `x`, least-norm `z` (`G^T z = -e_t`), both
+//!   shifted into the cone as in CVXOPT. Always the same, so the answer is a
+//!   pure function of (grasp, vertex).
+//! - Iteration: infeasible-start Mehrotra predictor-corrector with
+//!   Nesterov-Todd scaling; the Newton system `G^T W^-2 G dx = r` is solved
+//!   through a Householder QR of `W^-1 G` (`(2 M + 3 L) x (k + 1)`, no normal
+//!   equations: their squared conditioning fails near the optimum); step
+//!   0.99 of the way to the boundary; at most [`IPM_MAX_ITER`] iterations.
+//!   No allocation (buffers in [`Reduced`]).
+//! - Polish: an interior-point method alone is limited to ~1e-8 here (a
+//!   contact sliding on its cone edge has `s` and `z` both converging to the
+//!   boundary, and `s_0 - |s_1|` ~ gap^2 is lost to cancellation, as in
+//!   clarabel). Once the residuals are below [`IPM_POLISH_AT`], the active
+//!   set is guessed (torque rows with `s_i < z_i` relative to their scales;
+//!   cones at their apex, on their boundary, or inactive) and its KKT
+//!   conditions (stationarity `e_t + sum y_i g_i + sum gamma_c grad phi_c =
+//!   0` with `phi_c = |s_c1| - s_c0`, active rows and cones met) solved by
+//!   Newton's method with a relative `POLISH_REG` static regularisation
+//!   (the optimal `z` of a min-max program is often not unique; the fixed
+//!   points are still exactly the KKT points). The result is accepted only
+//!   if verified: every row and cone primal feasible (`POLISH_FEAS` of the
+//!   rounding scale), multipliers in their dual cones (`POLISH_DUAL`),
+//!   stationarity at rounding level (`POLISH_STAT`), no solution "at
+//!   infinity" (`HUGE_SOLUTION`). The convex program's KKT conditions then
+//!   certify the optimum; `rho` = the largest torque of the polished `z`.
+//!   If no polish verifies, only a fully converged iterate (residuals below
+//!   [`IPM_TOL`] = 1e-12) is accepted.
+//! - Infeasibility: when `h . z < 0` and `|G^T z| <= IPM_CERT_TRY |h . z|`
+//!   (or the iteration stalls), the friction part `y` of `z` is tried as a
+//!   Farkas certificate (`y in K`, `S^T y = 0`, `s_p . y < 0`): projected
+//!   exactly onto `S^T y = 0` (least squares) and into the cones, it must
+//!   keep `s_p . y < -LP_INFEAS sum |s_p,i y_i|` with a residual
+//!   `|S^T y|_j <= IPM_CERT_RES |s_p . y| max_i |S_ij| / max_i |s_p,i|` (a
+//!   feasible `z` would need terms ~1e12 times the data).
+//! - Anything else (iteration limit, a point leaving the cone interior in
+//!   rounding without a verified polish or certificate) returns a
+//!   [`Fallback`] and clarabel decides.
 //!
 //! # Verification
 //!
-//! Differential tests (this module): 100,000 random solves against clarabel
-//! (feasibility identical; `rho` within [`agree_tol`] of the tuned clarabel,
+//! Differential tests (this module): 100,000 random linear-cone solves and
+//! 20,000 spatial second-order-cone solves against clarabel (feasibility
+//! identical; `rho` within [`agree_tol`] of the tuned clarabel,
 //! or, where the tuned clarabel itself is off, within [`tight_tol`] of a
 //! 1e-12-tolerance clarabel solve). `graspsynth solve --check-solver` does
 //! the same on every Subproblem 2 of a real task.
@@ -122,7 +164,7 @@ pub const MAX_ITER: usize = 1000;
 /// largest right-hand side scale before the reduced solver declines.
 pub const HUGE_SOLUTION: f64 = 1e6;
 /// Whether the spatial second-order cone is solved in reduced space.
-pub const SOC_SUPPORTED: bool = false;
+pub const SOC_SUPPORTED: bool = true;
 
 /// Why the reduced solver declined and clarabel must answer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -132,7 +174,7 @@ pub enum Fallback {
     IllConditionedJ,
     /// `G` is ill-conditioned in the same sense.
     IllConditionedG,
-    /// The spatial second-order cone (not solved in reduced space).
+    /// The spatial second-order cone, when [`SOC_SUPPORTED`] is `false`.
     SecondOrderCone,
     /// No well-conditioned dual-feasible starting basis.
     NoBasis,
@@ -334,6 +376,8 @@ pub struct Reduced {
     /// LP matrix (rows x n), row-major.
     a: Vec<f64>,
     basis0: Vec<usize>,
+    /// Interior-point method of the exact spatial cones (`None`: linear).
+    ipm: Option<Ipm>,
     // Full-solution maps.
     q_r: DMat,
     f_r: DMat,
@@ -373,10 +417,11 @@ impl Reduced {
             inst.wrench_dim(),
         );
         let ld = l * d;
-        let fr = match (d, inst.effective_cone()) {
-            (2, _) => 2,
+        let (fr, soc) = match (d, inst.effective_cone()) {
+            (2, _) => (2, false),
+            (_, ConeKind::Exact) if SOC_SUPPORTED => (3, true),
             (_, ConeKind::Exact) => return Err(Fallback::SecondOrderCone),
-            (_, ConeKind::Pyramid { edges, .. }) => edges,
+            (_, ConeKind::Pyramid { edges, .. }) => (edges, false),
         };
         let nr = l * fr;
         let mut coef = vec![0.0; nr * d];
@@ -473,7 +518,14 @@ impl Reduced {
                 a[(2 * m + r) * n + j] = -s_mat[(r, j)];
             }
         }
-        let basis0 = initial_basis(&a, rows, n, m).ok_or(Fallback::NoBasis)?;
+        let (basis0, ipm) = if soc {
+            (Vec::new(), Some(Ipm::new(2 * m, l, n)))
+        } else {
+            (
+                initial_basis(&a, rows, n, m).ok_or(Fallback::NoBasis)?,
+                None,
+            )
+        };
         Ok(Reduced {
             m,
             ld,
@@ -495,6 +547,7 @@ impl Reduced {
             m_b: to_rowmajor(&inst.m_b),
             a,
             basis0,
+            ipm,
             q_r,
             f_r,
             f_w,
@@ -606,6 +659,17 @@ impl Reduced {
             matvec_acc(&self.s_w, dd, w_d, b, mag);
             abs_acc(&self.s_r_abs, dd, r_dd, mag);
             abs_acc(&self.s_w_abs, dd, w_d, mag);
+        }
+        if let Some(ipm) = self.ipm.as_mut() {
+            let (v, it) = ipm.solve(&self.a, &self.b, &self.mag);
+            self.last_iterations = it;
+            if matches!(v, ReducedValue::Optimal(_)) {
+                self.u[..self.k].copy_from_slice(&ipm.x[..self.k]);
+                if let ReducedValue::Optimal(t) = v {
+                    self.u[self.k] = t;
+                }
+            }
+            return v;
         }
         self.dual_simplex()
     }
@@ -764,6 +828,1012 @@ impl Reduced {
         // rho >= 0 always; a rounding-level negative (or -0.0) becomes 0.
         let rho = self.u[k];
         ReducedValue::Optimal(if rho > 0.0 { rho } else { 0.0 })
+    }
+}
+
+/// Iteration cap of the second-order-cone interior-point method.
+pub const IPM_MAX_ITER: usize = 60;
+/// Convergence of the interior-point method: primal and dual residuals and
+/// the duality gap, each relative to its rounding scale.
+pub const IPM_TOL: f64 = 1e-12;
+/// The active-set polish is tried once the interior-point residuals are
+/// below this level (and when the iteration stalls below `IPM_POLISH_STALL`).
+pub const IPM_POLISH_AT: f64 = 1e-6;
+/// See [`IPM_POLISH_AT`].
+pub const IPM_POLISH_STALL: f64 = 1e-4;
+/// Cones with `s_c0 <= POLISH_APEX * scale` are guessed at their apex, with
+/// `z_c0 <= POLISH_APEX * scale` inactive, else on their boundary.
+pub const POLISH_APEX: f64 = 1e-6;
+/// Static regularisation of the polish's KKT matrix (relative).
+const POLISH_REG: f64 = 1e-9;
+/// Newton iterations of the polish.
+const POLISH_ITER: usize = 8;
+/// Polished primal rows / cones: violation `<= POLISH_FEAS` times the
+/// rounding scale.
+pub const POLISH_FEAS: f64 = 1e-11;
+/// Polished multipliers: `>= -POLISH_DUAL` times the largest.
+pub const POLISH_DUAL: f64 = 1e-9;
+/// Polished stationarity: residual `<= POLISH_STAT` times its scale.
+pub const POLISH_STAT: f64 = 1e-11;
+/// A dual iterate is tried as an infeasibility certificate once
+/// `||G^T y||_inf <= IPM_CERT_TRY * |h . y|`.
+pub const IPM_CERT_TRY: f64 = 1e-3;
+/// A verified certificate leaves a residual `|S^T y|_j <= IPM_CERT_RES *
+/// |h . y| * max_i |S_ij| / max_i |h_i|` (a feasible point would need terms
+/// `1 / IPM_CERT_RES` times the data).
+pub const IPM_CERT_RES: f64 = 1e-12;
+/// Fraction of the step to the boundary taken.
+const IPM_STEP: f64 = 0.99;
+
+/// Dense primal-dual interior-point method for the reduced second-order
+/// cone program `min t, G u + s = h, s in K` (`K` = `nl` nonnegative rows,
+/// then `nc` second-order cones of dimension 3), with its work buffers.
+#[derive(Clone, Debug)]
+struct Ipm {
+    nl: usize,
+    nc: usize,
+    rows: usize,
+    n: usize,
+    x: Vec<f64>,
+    dx: Vec<f64>,
+    rx: Vec<f64>,
+    bx: Vec<f64>,
+    s: Vec<f64>,
+    z: Vec<f64>,
+    lam: Vec<f64>,
+    ds: Vec<f64>,
+    dz: Vec<f64>,
+    dst: Vec<f64>,
+    dzt: Vec<f64>,
+    dsa: Vec<f64>,
+    dza: Vec<f64>,
+    rz: Vec<f64>,
+    bz: Vec<f64>,
+    bs: Vec<f64>,
+    q: Vec<f64>,
+    t1: Vec<f64>,
+    /// Linear rows: `w_i = sqrt(s_i / z_i)`.
+    w: Vec<f64>,
+    /// Cones: `W` and `W^-1` (3 x 3 row-major each).
+    wm: Vec<f64>,
+    wi: Vec<f64>,
+    /// `W^-1 G` (rows x n) and the Cholesky factor of `G^T W^-2 G`.
+    gs: Vec<f64>,
+    /// Householder QR of `gs` (reflectors and R), R's diagonal, reflector
+    /// factors, and `Q^T` work.
+    qr: Vec<f64>,
+    rdiag: Vec<f64>,
+    hbeta: Vec<f64>,
+    qt: Vec<f64>,
+    /// Certificate work (3 nc and k).
+    y: Vec<f64>,
+    e: Vec<f64>,
+    kk: Vec<f64>,
+    /// Polish: equality rows, boundary cones, KKT system and its work.
+    eq: Vec<usize>,
+    bnd: Vec<usize>,
+    kkt_cap: usize,
+    kkt: Vec<f64>,
+    ppiv: Vec<usize>,
+    ptmp: Vec<f64>,
+    pu: Vec<f64>,
+    pm: Vec<f64>,
+    pf: Vec<f64>,
+    pd: Vec<f64>,
+    /// Largest of the relative residuals and gap of the current iterate.
+    rel: f64,
+}
+
+#[inline]
+fn soc_sdet(x: &[f64]) -> f64 {
+    let r = x[1].hypot(x[2]);
+    let p = (x[0] - r) * (x[0] + r);
+    if x[0] > r && p > 0.0 {
+        p.sqrt()
+    } else {
+        0.0
+    }
+}
+
+/// Largest `a >= 0` with `x + a d` in the 3-dimensional second-order cone
+/// (`x` interior); `f64::INFINITY` if unbounded.
+fn soc_max_step(x: &[f64], d: &[f64]) -> f64 {
+    let a = d[0] * d[0] - d[1] * d[1] - d[2] * d[2];
+    let b = 2.0 * (x[0] * d[0] - x[1] * d[1] - x[2] * d[2]);
+    let c = x[0] * x[0] - x[1] * x[1] - x[2] * x[2];
+    let scale = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).max(f64::MIN_POSITIVE);
+    if a.abs() <= 1e-14 * scale {
+        // Nearly linear: c + b a = 0 (and the x0 + a d0 >= 0 branch).
+        let mut best = f64::INFINITY;
+        if b < 0.0 {
+            best = -c / b;
+        }
+        if d[0] < 0.0 {
+            best = best.min(-x[0] / d[0]);
+        }
+        return best;
+    }
+    let disc = b * b - 4.0 * a * c;
+    if disc < 0.0 {
+        // f(a) > 0 everywhere (a > 0): the ray stays inside (d0 >= 0) or
+        // cannot (d0 < 0 with a > 0 is impossible then).
+        return if d[0] < 0.0 {
+            -x[0] / d[0]
+        } else {
+            f64::INFINITY
+        };
+    }
+    let sq = disc.sqrt();
+    let qq = -0.5 * (b + b.signum() * sq);
+    let (r1, r2) = if qq != 0.0 {
+        (qq / a, c / qq)
+    } else {
+        (f64::INFINITY, f64::INFINITY)
+    };
+    let mut best = f64::INFINITY;
+    for r in [r1, r2] {
+        if r > 0.0 && r < best {
+            best = r;
+        }
+    }
+    if d[0] < 0.0 {
+        best = best.min(-x[0] / d[0]);
+    }
+    best
+}
+
+/// In-place Cholesky of the row-major SPD `n x n` matrix (lower factor);
+/// `false` if a pivot is not clearly positive.
+fn cholesky(n: usize, a: &mut [f64]) -> bool {
+    let scale = (0..n).fold(0.0f64, |m, i| m.max(a[i * n + i]));
+    for j in 0..n {
+        let mut d = a[j * n + j];
+        for p in 0..j {
+            d -= a[j * n + p] * a[j * n + p];
+        }
+        if d.is_nan() || d <= 1e-15 * scale {
+            return false;
+        }
+        let d = d.sqrt();
+        a[j * n + j] = d;
+        for i in j + 1..n {
+            let mut v = a[i * n + j];
+            for p in 0..j {
+                v -= a[i * n + p] * a[j * n + p];
+            }
+            a[i * n + j] = v / d;
+        }
+    }
+    true
+}
+
+fn chol_solve(n: usize, l: &[f64], x: &mut [f64]) {
+    for i in 0..n {
+        let mut v = x[i];
+        for p in 0..i {
+            v -= l[i * n + p] * x[p];
+        }
+        x[i] = v / l[i * n + i];
+    }
+    for i in (0..n).rev() {
+        let mut v = x[i];
+        for p in i + 1..n {
+            v -= l[p * n + i] * x[p];
+        }
+        x[i] = v / l[i * n + i];
+    }
+}
+
+impl Ipm {
+    fn new(nl: usize, nc: usize, n: usize) -> Self {
+        let rows = nl + 3 * nc;
+        let v = |len: usize| vec![0.0; len];
+        Ipm {
+            nl,
+            nc,
+            rows,
+            n,
+            x: v(n),
+            dx: v(n),
+            rx: v(n),
+            bx: v(n),
+            s: v(rows),
+            z: v(rows),
+            lam: v(rows),
+            ds: v(rows),
+            dz: v(rows),
+            dst: v(rows),
+            dzt: v(rows),
+            dsa: v(rows),
+            dza: v(rows),
+            rz: v(rows),
+            bz: v(rows),
+            bs: v(rows),
+            q: v(rows),
+            t1: v(rows),
+            w: v(nl),
+            wm: v(9 * nc),
+            wi: v(9 * nc),
+            gs: v(rows * n),
+            qr: v(rows * n),
+            rdiag: v(n),
+            hbeta: v(n),
+            qt: v(rows),
+            y: v(3 * nc),
+            e: v(n),
+            kk: v(n * n),
+            rel: f64::INFINITY,
+            eq: Vec::with_capacity(rows),
+            bnd: Vec::with_capacity(nc),
+            kkt_cap: n + rows,
+            kkt: v((n + rows) * (n + rows)),
+            ppiv: vec![0; n + rows],
+            ptmp: v(n + rows),
+            pu: v(n),
+            pm: v(rows),
+            pf: v(n + rows),
+            pd: v(n + rows),
+        }
+    }
+
+    /// Identity scaling (initial point).
+    fn identity_scaling(&mut self) {
+        self.w.fill(1.0);
+        for c in 0..self.nc {
+            let (wm, wi) = (
+                &mut self.wm[9 * c..9 * c + 9],
+                &mut self.wi[9 * c..9 * c + 9],
+            );
+            wm.fill(0.0);
+            wi.fill(0.0);
+            for a in 0..3 {
+                wm[4 * a] = 1.0;
+                wi[4 * a] = 1.0;
+            }
+        }
+    }
+
+    /// Nesterov-Todd scaling of the current `(s, z)` and `lambda = W z`;
+    /// `false` if a point left the interior.
+    fn nt_scaling(&mut self) -> bool {
+        for i in 0..self.nl {
+            let (s, z) = (self.s[i], self.z[i]);
+            if !(s > 0.0 && z > 0.0) {
+                return false;
+            }
+            self.w[i] = (s / z).sqrt();
+            self.lam[i] = (s * z).sqrt();
+        }
+        for c in 0..self.nc {
+            let o = self.nl + 3 * c;
+            let s = [self.s[o], self.s[o + 1], self.s[o + 2]];
+            let z = [self.z[o], self.z[o + 1], self.z[o + 2]];
+            let (sd, zd) = (soc_sdet(&s), soc_sdet(&z));
+            if !(sd > 0.0 && zd > 0.0) {
+                return false;
+            }
+            let beta = (sd / zd).sqrt();
+            let sb = [s[0] / sd, s[1] / sd, s[2] / sd];
+            let zb = [z[0] / zd, z[1] / zd, z[2] / zd];
+            let gamma = ((1.0 + sb[0] * zb[0] + sb[1] * zb[1] + sb[2] * zb[2]) * 0.5).sqrt();
+            let wb = [
+                (sb[0] + zb[0]) / (2.0 * gamma),
+                (sb[1] - zb[1]) / (2.0 * gamma),
+                (sb[2] - zb[2]) / (2.0 * gamma),
+            ];
+            let f = 1.0 / (1.0 + wb[0]);
+            let wm = &mut self.wm[9 * c..9 * c + 9];
+            let blk = [
+                wb[0],
+                wb[1],
+                wb[2],
+                wb[1],
+                1.0 + wb[1] * wb[1] * f,
+                wb[1] * wb[2] * f,
+                wb[2],
+                wb[1] * wb[2] * f,
+                1.0 + wb[2] * wb[2] * f,
+            ];
+            for (o2, b) in wm.iter_mut().zip(&blk) {
+                *o2 = beta * b;
+            }
+            let wi = &mut self.wi[9 * c..9 * c + 9];
+            for (idx, (o2, b)) in wi.iter_mut().zip(&blk).enumerate() {
+                let sign = if idx == 1 || idx == 2 || idx == 3 || idx == 6 {
+                    -1.0
+                } else {
+                    1.0
+                };
+                *o2 = sign * b / beta;
+            }
+            for a in 0..3 {
+                self.lam[o + a] = (0..3).map(|b| self.wm[9 * c + 3 * a + b] * z[b]).sum();
+            }
+        }
+        true
+    }
+
+    /// `out = W^-1 v` (`inv`) or `W v`, blockwise.
+    fn apply_w(&self, v: &[f64], out: &mut [f64], inv: bool) {
+        for i in 0..self.nl {
+            out[i] = if inv {
+                v[i] / self.w[i]
+            } else {
+                v[i] * self.w[i]
+            };
+        }
+        let m = if inv { &self.wi } else { &self.wm };
+        for c in 0..self.nc {
+            let o = self.nl + 3 * c;
+            for a in 0..3 {
+                out[o + a] = (0..3).map(|b| m[9 * c + 3 * a + b] * v[o + b]).sum();
+            }
+        }
+    }
+
+    /// `gs = W^-1 G` and its QR factorisation; `false` if singular.
+    fn factor(&mut self, g: &[f64]) -> bool {
+        let (n, nl) = (self.n, self.nl);
+        for i in 0..nl {
+            let w = 1.0 / self.w[i];
+            for j in 0..n {
+                self.gs[i * n + j] = g[i * n + j] * w;
+            }
+        }
+        for c in 0..self.nc {
+            let o = nl + 3 * c;
+            for a in 0..3 {
+                for j in 0..n {
+                    let mut v = 0.0;
+                    for b in 0..3 {
+                        v += self.wi[9 * c + 3 * a + b] * g[(o + b) * n + j];
+                    }
+                    self.gs[(o + a) * n + j] = v;
+                }
+            }
+        }
+        self.qr.copy_from_slice(&self.gs);
+        // Householder QR of gs (in place: reflectors below the diagonal,
+        // R above, diagonal of R in rdiag).
+        let rows = self.rows;
+        let scale = self.qr.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        for j in 0..n {
+            let nrm = (j..rows)
+                .map(|i| self.qr[i * n + j] * self.qr[i * n + j])
+                .sum::<f64>()
+                .sqrt();
+            let ajj = self.qr[j * n + j];
+            let alpha = if ajj > 0.0 { -nrm } else { nrm };
+            if nrm.is_nan() || nrm <= 1e-300 * scale.max(1.0) || !nrm.is_finite() {
+                return false;
+            }
+            self.qr[j * n + j] = ajj - alpha;
+            let vn2: f64 = (j..rows).map(|i| self.qr[i * n + j].powi(2)).sum();
+            let beta = if vn2 > 0.0 { 2.0 / vn2 } else { 0.0 };
+            for p in j + 1..n {
+                let d: f64 = (j..rows)
+                    .map(|i| self.qr[i * n + j] * self.qr[i * n + p])
+                    .sum();
+                let f = beta * d;
+                for i in j..rows {
+                    self.qr[i * n + p] -= f * self.qr[i * n + j];
+                }
+            }
+            self.rdiag[j] = alpha;
+            self.hbeta[j] = beta;
+        }
+        true
+    }
+
+    /// Solves the scaled Newton system for right-hand sides `bx`, `bz` and
+    /// `q = lambda^-1 <> bs` (already in `self.q`): `dx`, and `dst =
+    /// W^-1 ds`, `dzt = W dz`, `ds`, `dz`.
+    fn newton(&mut self) {
+        let (n, rows) = (self.n, self.rows);
+        // t1 = q - W^-1 bz.
+        let mut t1 = std::mem::take(&mut self.t1);
+        self.apply_w(&self.bz, &mut t1, true);
+        for i in 0..rows {
+            t1[i] = self.q[i] - t1[i];
+        }
+        // R dx = R^-T bx - (Q^T t1)[..n].
+        self.qt.copy_from_slice(&t1);
+        for j in 0..n {
+            let d: f64 = (j..rows).map(|i| self.qr[i * n + j] * self.qt[i]).sum();
+            let f = self.hbeta[j] * d;
+            for i in j..rows {
+                self.qt[i] -= f * self.qr[i * n + j];
+            }
+        }
+        for j in 0..n {
+            let mut v = self.bx[j];
+            for p in 0..j {
+                v -= self.qr[p * n + j] * self.dx[p];
+            }
+            self.dx[j] = v / self.rdiag[j];
+        }
+        for j in 0..n {
+            self.dx[j] -= self.qt[j];
+        }
+        for j in (0..n).rev() {
+            let mut v = self.dx[j];
+            for p in j + 1..n {
+                v -= self.qr[j * n + p] * self.dx[p];
+            }
+            self.dx[j] = v / self.rdiag[j];
+        }
+        for i in 0..rows {
+            let mut v = t1[i];
+            for j in 0..n {
+                v += self.gs[i * n + j] * self.dx[j];
+            }
+            self.dzt[i] = v;
+            self.dst[i] = self.q[i] - v;
+        }
+        self.t1 = t1;
+        let (mut ds, mut dz) = (std::mem::take(&mut self.ds), std::mem::take(&mut self.dz));
+        self.apply_w(&self.dst, &mut ds, false);
+        self.apply_w(&self.dzt, &mut dz, true);
+        self.ds = ds;
+        self.dz = dz;
+    }
+
+    /// `q = lambda^-1 <> bs` (inverse Jordan product).
+    fn lam_div(&mut self) {
+        for i in 0..self.nl {
+            self.q[i] = self.bs[i] / self.lam[i];
+        }
+        for c in 0..self.nc {
+            let o = self.nl + 3 * c;
+            let l = [self.lam[o], self.lam[o + 1], self.lam[o + 2]];
+            let b = [self.bs[o], self.bs[o + 1], self.bs[o + 2]];
+            let det = (l[0] - l[1].hypot(l[2])) * (l[0] + l[1].hypot(l[2]));
+            let q0 = (l[0] * b[0] - l[1] * b[1] - l[2] * b[2]) / det;
+            self.q[o] = q0;
+            self.q[o + 1] = (b[1] - q0 * l[1]) / l[0];
+            self.q[o + 2] = (b[2] - q0 * l[2]) / l[0];
+        }
+    }
+
+    /// Largest step keeping `v + a dv` in the cone (`v` interior).
+    fn max_step(&self, v: &[f64], dv: &[f64]) -> f64 {
+        let mut a = f64::INFINITY;
+        for i in 0..self.nl {
+            if dv[i] < 0.0 {
+                a = a.min(-v[i] / dv[i]);
+            }
+        }
+        for c in 0..self.nc {
+            let o = self.nl + 3 * c;
+            a = a.min(soc_max_step(&v[o..o + 3], &dv[o..o + 3]));
+        }
+        a
+    }
+
+    /// Shifts `v` into the interior: `v += (1 + a) e` if `a = min{a : v + a e
+    /// in K} >= 0`.
+    fn shift_interior(&self, v: &mut [f64]) {
+        let mut a = f64::NEG_INFINITY;
+        for i in 0..self.nl {
+            a = a.max(-v[i]);
+        }
+        for c in 0..self.nc {
+            let o = self.nl + 3 * c;
+            a = a.max(v[o + 1].hypot(v[o + 2]) - v[o]);
+        }
+        if a >= -1e-8 {
+            let sh = 1.0 + a.max(0.0);
+            for i in 0..self.nl {
+                v[i] += sh;
+            }
+            for c in 0..self.nc {
+                v[self.nl + 3 * c] += sh;
+            }
+        }
+    }
+
+    /// Tries the SOC part of `z` as a Farkas certificate of primal
+    /// infeasibility (`y in K`, `S^T y = 0`, `h . y < 0`), after projecting
+    /// it onto `S^T y = 0` and into the cones.
+    fn certify(&mut self, g: &[f64], h: &[f64]) -> bool {
+        let (n, nl, nc) = (self.n, self.nl, self.nc);
+        let k = n - 1;
+        let soc = |i: usize| nl + i;
+        for i in 0..3 * nc {
+            self.y[i] = self.z[soc(i)];
+        }
+        for _pass in 0..2 {
+            // e = G_soc^T y (z columns), kk = G_soc^T G_soc.
+            for j in 0..k {
+                self.e[j] = (0..3 * nc).map(|i| g[soc(i) * n + j] * self.y[i]).sum();
+                for p in 0..k {
+                    self.kk[j * k + p] = (0..3 * nc)
+                        .map(|i| g[soc(i) * n + j] * g[soc(i) * n + p])
+                        .sum();
+                }
+            }
+            if k > 0 {
+                if !cholesky(k, &mut self.kk[..k * k]) {
+                    return false;
+                }
+                chol_solve(k, &self.kk[..k * k], &mut self.e[..k]);
+            }
+            for i in 0..3 * nc {
+                let corr: f64 = (0..k).map(|j| g[soc(i) * n + j] * self.e[j]).sum();
+                self.y[i] -= corr;
+            }
+            for c in 0..nc {
+                let r = self.y[3 * c + 1].hypot(self.y[3 * c + 2]);
+                if self.y[3 * c] < r {
+                    self.y[3 * c] = r;
+                }
+            }
+        }
+        let val: f64 = (0..3 * nc).map(|i| h[soc(i)] * self.y[i]).sum();
+        let mag: f64 = (0..3 * nc).map(|i| (h[soc(i)] * self.y[i]).abs()).sum();
+        if val.is_nan() || val >= -LP_INFEAS * mag {
+            return false;
+        }
+        let hmax = (0..3 * nc).fold(f64::MIN_POSITIVE, |m, i| m.max(h[soc(i)].abs()));
+        for j in 0..k {
+            let e: f64 = (0..3 * nc).map(|i| g[soc(i) * n + j] * self.y[i]).sum();
+            let cn = (0..3 * nc).fold(0.0f64, |m, i| m.max(g[soc(i) * n + j].abs()));
+            if e.abs() > IPM_CERT_RES * val.abs() * cn / hmax {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// Solves `min x[n-1]` s.t. `g x + s = h`, `s in K` (`g` row-major rows x
+    /// n, `mag` = rounding scales of `h`). The answer is a function of the
+    /// data only (fixed initial point, no state carried over).
+    fn solve(&mut self, g: &[f64], h: &[f64], mag: &[f64]) -> (ReducedValue, usize) {
+        let (n, rows, nl, nc) = (self.n, self.rows, self.nl, self.nc);
+        let deg = (nl + nc) as f64;
+        // Initial point (identity scaling): least squares x, least-norm z.
+        self.identity_scaling();
+        if !self.factor(g) {
+            return (ReducedValue::Fallback(Fallback::SingularBasis), 0);
+        }
+        self.bx.fill(0.0);
+        self.bz.copy_from_slice(h);
+        self.q.fill(0.0);
+        self.newton(); // dx = argmin |G dx - h|, dzt = G dx - h
+        self.x.copy_from_slice(&self.dx);
+        for i in 0..rows {
+            self.s[i] = -self.dzt[i];
+        }
+        self.bx.fill(0.0);
+        self.bx[n - 1] = -1.0;
+        self.bz.fill(0.0);
+        self.newton(); // G^T dz = -c, dz least norm
+        self.z.copy_from_slice(&self.dz);
+        let mut s = std::mem::take(&mut self.s);
+        self.shift_interior(&mut s);
+        self.s = s;
+        let mut z = std::mem::take(&mut self.z);
+        self.shift_interior(&mut z);
+        self.z = z;
+        let hmag = mag.iter().fold(f64::MIN_POSITIVE, |m, x| m.max(*x));
+        let mut polish_at = IPM_POLISH_AT;
+        for it in 0..IPM_MAX_ITER {
+            // Residuals and their scales.
+            let mut pres = 0.0f64;
+            let mut pscale = hmag;
+            for i in 0..rows {
+                let mut v = self.s[i] - h[i];
+                let mut sc = h[i].abs() + self.s[i].abs();
+                for j in 0..n {
+                    let p = g[i * n + j] * self.x[j];
+                    v += p;
+                    sc += p.abs();
+                }
+                self.rz[i] = v;
+                pres = pres.max(v.abs());
+                pscale = pscale.max(sc);
+            }
+            let mut dres = 0.0f64;
+            let mut dscale = 1.0f64;
+            for j in 0..n {
+                let mut v = if j == n - 1 { 1.0 } else { 0.0 };
+                let mut sc = v;
+                for i in 0..rows {
+                    let p = g[i * n + j] * self.z[i];
+                    v += p;
+                    sc += p.abs();
+                }
+                self.rx[j] = v;
+                dres = dres.max(v.abs());
+                dscale = dscale.max(sc);
+            }
+            let gap: f64 = self.s.iter().zip(&self.z).map(|(a, b)| a * b).sum();
+            let pcost = self.x[n - 1];
+            let dcost: f64 = -h.iter().zip(&self.z).map(|(a, b)| a * b).sum::<f64>();
+            self.rel = (pres / pscale)
+                .max(dres / dscale)
+                .max(gap / pcost.abs().max(dcost.abs()).max(hmag));
+            if !self.rel.is_finite()
+                || self
+                    .x
+                    .iter()
+                    .chain(&self.s)
+                    .chain(&self.z)
+                    .any(|v| !v.is_finite())
+            {
+                self.rel = f64::INFINITY;
+                return (ReducedValue::Fallback(Fallback::SingularBasis), it);
+            }
+            if self.rel <= polish_at {
+                if let Some(t) = self.polish(g, h, mag) {
+                    self.x.copy_from_slice(&self.pu[..n]);
+                    return (ReducedValue::Optimal(t), it);
+                }
+                // Next attempt after two more digits.
+                polish_at = self.rel * 1e-2;
+            }
+            if self.rel <= IPM_TOL {
+                return (self.optimal(g, h, mag), it);
+            }
+            if dcost > 0.0 {
+                // h . z < 0: a candidate certificate.
+                let hz = -dcost;
+                let mut cres = 0.0f64;
+                for j in 0..n {
+                    let v: f64 = (0..rows).map(|i| g[i * n + j] * self.z[i]).sum();
+                    cres = cres.max(v.abs());
+                }
+                if cres <= IPM_CERT_TRY * hz.abs() && self.certify(g, h) {
+                    return (ReducedValue::Infeasible, it);
+                }
+            }
+            if !self.nt_scaling() || !self.factor(g) {
+                return (self.stalled(g, h, mag, Fallback::SingularBasis), it);
+            }
+            let mu = gap / deg;
+            // Affine (predictor) direction.
+            for j in 0..n {
+                self.bx[j] = -self.rx[j];
+            }
+            for i in 0..rows {
+                self.bz[i] = -self.rz[i];
+                self.q[i] = -self.lam[i];
+            }
+            self.newton();
+            self.dsa.copy_from_slice(&self.dst);
+            self.dza.copy_from_slice(&self.dzt);
+            let a_aff = self
+                .max_step(&self.s, &self.ds)
+                .min(self.max_step(&self.z, &self.dz))
+                .min(1.0);
+            let mut gap_aff = 0.0;
+            for i in 0..rows {
+                gap_aff += (self.s[i] + a_aff * self.ds[i]) * (self.z[i] + a_aff * self.dz[i]);
+            }
+            let sigma = (gap_aff / gap).clamp(0.0, 1.0).powi(3);
+            // Combined direction: bs = -lam o lam - dsa o dza + sigma mu e.
+            for i in 0..nl {
+                self.bs[i] = -self.lam[i] * self.lam[i] - self.dsa[i] * self.dza[i] + sigma * mu;
+            }
+            for c in 0..nc {
+                let o = nl + 3 * c;
+                let (l, a, b) = (
+                    &self.lam[o..o + 3],
+                    &self.dsa[o..o + 3],
+                    &self.dza[o..o + 3],
+                );
+                let ll0 = l[0] * l[0] + l[1] * l[1] + l[2] * l[2];
+                let ab0 = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+                let v = [
+                    -ll0 - ab0 + sigma * mu,
+                    -2.0 * l[0] * l[1] - (a[0] * b[1] + b[0] * a[1]),
+                    -2.0 * l[0] * l[2] - (a[0] * b[2] + b[0] * a[2]),
+                ];
+                self.bs[o..o + 3].copy_from_slice(&v);
+            }
+            self.lam_div();
+            self.newton();
+            let a = (IPM_STEP
+                * self
+                    .max_step(&self.s, &self.ds)
+                    .min(self.max_step(&self.z, &self.dz)))
+            .min(1.0);
+            for j in 0..n {
+                self.x[j] += a * self.dx[j];
+            }
+            for i in 0..rows {
+                self.s[i] += a * self.ds[i];
+                self.z[i] += a * self.dz[i];
+            }
+        }
+        (
+            self.stalled(g, h, mag, Fallback::AmbiguousInfeasibility),
+            IPM_MAX_ITER,
+        )
+    }
+
+    /// Active-set polish: from the interior-point iterate, guesses the
+    /// active torque rows, the cones at their apex (`s_c = 0`) and on their
+    /// boundary (`s_c0 = |s_c1| > 0`), then solves the KKT conditions of
+    /// that structure by Newton's method in full precision, and accepts the
+    /// point only if it is verifiably optimal (primal feasible, multipliers
+    /// dual feasible, stationarity at rounding level). `None` otherwise.
+    fn polish(&mut self, g: &[f64], h: &[f64], mag: &[f64]) -> Option<f64> {
+        let (n, nl, nc) = (self.n, self.nl, self.nc);
+        let sscale = mag.iter().fold(f64::MIN_POSITIVE, |a, x| a.max(*x));
+        let zscale = self.z.iter().fold(f64::MIN_POSITIVE, |a, x| a.max(x.abs()));
+        self.eq.clear();
+        self.bnd.clear();
+        for i in 0..nl {
+            if self.s[i] / sscale < self.z[i] / zscale {
+                self.eq.push(i);
+            }
+        }
+        for c in 0..nc {
+            let o = nl + 3 * c;
+            // s ~ 0: apex; z ~ 0: inactive; else both on the boundary.
+            if self.s[o] <= POLISH_APEX * sscale {
+                self.eq.extend([o, o + 1, o + 2]);
+            } else if self.z[o] > POLISH_APEX * zscale {
+                self.bnd.push(c);
+            }
+        }
+        let (ne, nb) = (self.eq.len(), self.bnd.len());
+        let nk = n + ne + nb;
+        if nk > self.kkt_cap {
+            return None;
+        }
+        self.pu[..n].copy_from_slice(&self.x);
+        for (q, &r) in self.eq.iter().enumerate() {
+            self.pm[q] = self.z[r];
+        }
+        for (q, &c) in self.bnd.iter().enumerate() {
+            self.pm[ne + q] = self.z[nl + 3 * c];
+        }
+        let mut fnorm_prev = f64::INFINITY;
+        for _it in 0..POLISH_ITER {
+            // Residual F and Jacobian K.
+            self.kkt[..nk * nk].fill(0.0);
+            self.pf[..nk].fill(0.0);
+            self.pf[n - 1] = 1.0;
+            for (q, &r) in self.eq.iter().enumerate() {
+                let y = self.pm[q];
+                let mut v = -h[r];
+                for j in 0..n {
+                    let gj = g[r * n + j];
+                    v += gj * self.pu[j];
+                    self.pf[j] += y * gj;
+                    self.kkt[j * nk + n + q] = gj;
+                    self.kkt[(n + q) * nk + j] = gj;
+                }
+                self.pf[n + q] = v;
+            }
+            for (q, &c) in self.bnd.iter().enumerate() {
+                let o = nl + 3 * c;
+                let mut sv = [0.0; 3];
+                for a in 0..3 {
+                    sv[a] = h[o + a] - (0..n).map(|j| g[(o + a) * n + j] * self.pu[j]).sum::<f64>();
+                }
+                let r = sv[1].hypot(sv[2]);
+                if r.is_nan() || r <= 0.0 || sv[0] <= 0.0 {
+                    return None;
+                }
+                let nn = [sv[1] / r, sv[2] / r];
+                let gam = self.pm[ne + q];
+                self.pf[n + ne + q] = r - sv[0];
+                // grad phi = G_c^T (1, -n); Hessian G1^T (I - n n^T) G1 / r.
+                for j in 0..n {
+                    let gr = g[o * n + j] - nn[0] * g[(o + 1) * n + j] - nn[1] * g[(o + 2) * n + j];
+                    self.pf[j] += gam * gr;
+                    self.kkt[j * nk + n + ne + q] = gr;
+                    self.kkt[(n + ne + q) * nk + j] = gr;
+                }
+                // (I - n n^T) = t t^T with t = (-n1, n0).
+                for j in 0..n {
+                    let tj = (-nn[1] * g[(o + 1) * n + j] + nn[0] * g[(o + 2) * n + j]) / r;
+                    for p in 0..n {
+                        let tp = -nn[1] * g[(o + 1) * n + p] + nn[0] * g[(o + 2) * n + p];
+                        self.kkt[j * nk + p] += gam * tj * tp;
+                    }
+                }
+            }
+            let fnorm = self.pf[..nk].iter().fold(0.0f64, |a, x| a.max(x.abs()));
+            if !fnorm.is_finite() {
+                return None;
+            }
+            if fnorm >= fnorm_prev * 0.5 && fnorm <= 1e-13 * (1.0 + sscale) {
+                break;
+            }
+            fnorm_prev = fnorm;
+            // Static regularisation (quasi-definite; fixed points are
+            // still exactly the KKT points): the optimal z of a min-max
+            // program is often not unique (flat directions).
+            let kmax = self.kkt[..nk * nk]
+                .iter()
+                .fold(0.0f64, |a, x| a.max(x.abs()));
+            for i in 0..nk {
+                self.kkt[i * nk + i] += if i < n { POLISH_REG } else { -POLISH_REG } * kmax;
+            }
+            if !lu_factor(nk, &mut self.kkt[..nk * nk], &mut self.ppiv[..nk]) {
+                return None;
+            }
+            for i in 0..nk {
+                self.pd[i] = -self.pf[i];
+            }
+            lu_solve(
+                nk,
+                &self.kkt[..nk * nk],
+                &self.ppiv[..nk],
+                &mut self.pd[..nk],
+                &mut self.ptmp[..nk],
+            );
+            for j in 0..n {
+                self.pu[j] += self.pd[j];
+            }
+            for q in 0..ne + nb {
+                self.pm[q] += self.pd[n + q];
+            }
+        }
+        self.polish_verify(g, h, mag)
+    }
+
+    /// Checks the polished point: KKT conditions at rounding level.
+    fn polish_verify(&self, g: &[f64], h: &[f64], mag: &[f64]) -> Option<f64> {
+        let (n, nl, nc) = (self.n, self.nl, self.nc);
+        let (ne, nb) = (self.eq.len(), self.bnd.len());
+        let u = &self.pu[..n];
+        let data = mag.iter().fold(f64::MIN_POSITIVE, |a, x| a.max(*x));
+        // Primal: every row / cone, with the solution's own rounding scale.
+        let mut terms = 0.0f64;
+        for i in 0..self.rows {
+            let t: f64 = (0..n).map(|j| (g[i * n + j] * u[j]).abs()).sum();
+            terms = terms.max(t);
+        }
+        if !terms.is_finite() || terms > HUGE_SOLUTION * data {
+            return None;
+        }
+        let row = |i: usize| {
+            let mut v = h[i];
+            let mut sc = mag[i];
+            for j in 0..n {
+                let p = g[i * n + j] * u[j];
+                v -= p;
+                sc += p.abs();
+            }
+            (v, sc)
+        };
+        for i in 0..nl {
+            let (v, sc) = row(i);
+            if v < -POLISH_FEAS * sc {
+                return None;
+            }
+        }
+        for c in 0..nc {
+            let o = nl + 3 * c;
+            let ((s0, m0), (s1, m1), (s2, m2)) = (row(o), row(o + 1), row(o + 2));
+            if s0 - s1.hypot(s2) < -POLISH_FEAS * (m0 + m1 + m2) {
+                return None;
+            }
+        }
+        // Dual: multipliers in their cones; stationarity.
+        let ymax = self.pm[..ne + nb]
+            .iter()
+            .fold(f64::MIN_POSITIVE, |a, x| a.max(x.abs()));
+        let mut q = 0;
+        while q < ne {
+            let r = self.eq[q];
+            if r < nl {
+                if self.pm[q] < -POLISH_DUAL * ymax {
+                    return None;
+                }
+                q += 1;
+            } else {
+                let (y0, y1, y2) = (self.pm[q], self.pm[q + 1], self.pm[q + 2]);
+                if y0 - y1.hypot(y2) < -POLISH_DUAL * ymax {
+                    return None;
+                }
+                q += 3;
+            }
+        }
+        for q in 0..nb {
+            if self.pm[ne + q] < -POLISH_DUAL * ymax {
+                return None;
+            }
+        }
+        // Stationarity residual (recomputed) against its scale.
+        let mut st = [0.0f64; 16];
+        let mut sc = [0.0f64; 16];
+        if n > 16 {
+            return None;
+        }
+        st[n - 1] = 1.0;
+        sc[n - 1] = 1.0;
+        for (q, &r) in self.eq.iter().enumerate() {
+            for j in 0..n {
+                let p = self.pm[q] * g[r * n + j];
+                st[j] += p;
+                sc[j] += p.abs();
+            }
+        }
+        for (q, &c) in self.bnd.iter().enumerate() {
+            let o = nl + 3 * c;
+            let (s1, s2) = (row(o + 1).0, row(o + 2).0);
+            let r = s1.hypot(s2);
+            let (n0, n1) = (s1 / r, s2 / r);
+            for j in 0..n {
+                let gr = g[o * n + j] - n0 * g[(o + 1) * n + j] - n1 * g[(o + 2) * n + j];
+                let p = self.pm[ne + q] * gr;
+                st[j] += p;
+                sc[j] += p.abs();
+            }
+        }
+        for j in 0..n {
+            if st[j].abs() > POLISH_STAT * sc[j] {
+                return None;
+            }
+        }
+        // Boundary cones on their boundary; equalities met.
+        for &c in &self.bnd {
+            let o = nl + 3 * c;
+            let ((s0, m0), (s1, m1), (s2, m2)) = (row(o), row(o + 1), row(o + 2));
+            if (s0 - s1.hypot(s2)).abs() > POLISH_FEAS * (m0 + m1 + m2) {
+                return None;
+            }
+        }
+        for &r in &self.eq {
+            let (v, sc) = row(r);
+            if v.abs() > POLISH_FEAS * sc {
+                return None;
+            }
+        }
+        let mut t = 0.0f64;
+        for i in 0..nl {
+            let v: f64 = -h[i] + (0..n - 1).map(|j| g[i * n + j] * u[j]).sum::<f64>();
+            t = t.max(v.abs());
+        }
+        Some(t)
+    }
+
+    /// No convergence: infeasible if the dual iterate is a verified
+    /// certificate, else `why` (clarabel decides).
+    fn stalled(&mut self, g: &[f64], h: &[f64], mag: &[f64], why: Fallback) -> ReducedValue {
+        if self.rel <= IPM_POLISH_STALL && self.rel > IPM_POLISH_AT {
+            if let Some(t) = self.polish(g, h, mag) {
+                self.x.copy_from_slice(&self.pu[..self.n]);
+                return ReducedValue::Optimal(t);
+            }
+        }
+        let hz: f64 = h.iter().zip(&self.z).map(|(a, b)| a * b).sum();
+        if hz < 0.0 && self.certify(g, h) {
+            ReducedValue::Infeasible
+        } else {
+            ReducedValue::Fallback(why)
+        }
+    }
+
+    /// The converged primal point's value: `t` recomputed from `z` as the
+    /// largest torque row (declines solutions "at infinity").
+    fn optimal(&self, g: &[f64], h: &[f64], mag: &[f64]) -> ReducedValue {
+        let n = self.n;
+        let data = mag.iter().fold(f64::MIN_POSITIVE, |a, x| a.max(*x));
+        let mut terms = 0.0f64;
+        for i in 0..self.rows {
+            let t: f64 = (0..n).map(|j| (g[i * n + j] * self.x[j]).abs()).sum();
+            terms = terms.max(t);
+        }
+        if !terms.is_finite() || self.x.iter().any(|x| !x.is_finite()) {
+            return ReducedValue::Fallback(Fallback::SingularBasis);
+        }
+        if terms > HUGE_SOLUTION * data {
+            return ReducedValue::Fallback(Fallback::HugeSolution);
+        }
+        // Torque rows i: (T_i, -1) u <= -tau_p,i, i.e. tau_i = -h_i + T_i z.
+        let mut t = 0.0f64;
+        for i in 0..self.nl {
+            let v: f64 = -h[i] + (0..n - 1).map(|j| g[i * n + j] * self.x[j]).sum::<f64>();
+            t = t.max(v.abs());
+        }
+        ReducedValue::Optimal(t)
     }
 }
 
@@ -1202,6 +2272,29 @@ mod tests {
         (inst, verts)
     }
 
+    /// A random spatial grasp with exact second-order friction cones and
+    /// `nv` random vertices (random friction; feasible and infeasible).
+    fn random_soc_case(rng: &mut SplitMix64, nv: usize) -> Case {
+        let (mut inst, ..) = random_spatial_instance(rng, ConeKind::Exact);
+        inst.mu.iter_mut().for_each(|m| *m = rng.range(0.1, 1.0));
+        let verts = (0..nv)
+            .map(|_| {
+                let r_dd = DVec::from_fn(6, |_, _| rng.range(-0.5, 0.5));
+                let mut w_d = DVec::from_fn(6, |i, _| {
+                    if i < 3 {
+                        rng.range(-2.0, 2.0)
+                    } else {
+                        rng.range(-0.04, 0.04)
+                    }
+                });
+                w_d[2] += 4.0;
+                let g_r = DVec::from_fn(inst.n_joints(), |_, _| rng.range(-0.02, 0.02));
+                (r_dd, w_d, g_r)
+            })
+            .collect();
+        (inst, verts)
+    }
+
     /// Outcome of a differential run.
     #[derive(Debug, Default)]
     struct Diff {
@@ -1222,12 +2315,21 @@ mod tests {
 
     /// Runs `n_grasps` random grasps (4 vertices each) through both solvers.
     fn differential(seed: u64, n_grasps: usize) -> Diff {
+        differential_with(seed, n_grasps, random_case)
+    }
+
+    /// Like [`differential`] with another case generator.
+    fn differential_with(
+        seed: u64,
+        n_grasps: usize,
+        gen: fn(&mut SplitMix64, usize) -> Case,
+    ) -> Diff {
         let mut rng = SplitMix64::new(seed);
         let mut clar = Sub2Solver::new();
         let mut red = Sub2Solver::with_backend(Sub2Backend::Reduced);
         let mut out = Diff::default();
         for _ in 0..n_grasps {
-            let (inst, verts) = random_case(&mut rng, 4);
+            let (inst, verts) = gen(&mut rng, 4);
             clar.set_grasp(&inst).unwrap();
             red.set_grasp(&inst).unwrap();
             for (r, w, g) in &verts {
@@ -1296,6 +2398,102 @@ mod tests {
     #[test]
     fn differential_100k_solves() {
         check_diff(&differential(7, 25_000), 100_000);
+    }
+
+    /// 20,000 spatial solves with exact second-order cones (5,000 grasps x
+    /// 4 vertices, random friction 0.1-1, feasible and infeasible) against
+    /// clarabel: the interior-point path with its polish and certificates.
+    /// ~2 s in the dev profile.
+    #[test]
+    fn differential_soc_20k_solves() {
+        let d = differential_with(11, 5_000, random_soc_case);
+        eprintln!("{d:#?}");
+        let n = 20_000;
+        assert!(d.disagreements.is_empty(), "{:#?}", d.disagreements);
+        assert!(d.rep.agrees(), "{:?}", d.rep);
+        assert_eq!(d.rep.compared + d.tight_ok + d.clarabel_failures, n);
+        assert_eq!(d.clarabel_failures, 0);
+        assert!(
+            d.rep.both_feasible > n / 2 && d.rep.both_infeasible > n / 20,
+            "{:?}",
+            d.rep
+        );
+        let c = d.counters;
+        assert_eq!(c.reduced_grasps, 5_000, "{c:?}");
+        assert!(c.reduced_solves > n * 99 / 100, "{c:?}");
+    }
+
+    /// Accuracy against a 1e-12 clarabel solve: the reduced value is at
+    /// least as close as the tuned clarabel's on the vast majority of
+    /// feasible spatial SOC solves.
+    #[test]
+    fn soc_at_least_as_accurate_as_clarabel() {
+        let mut rng = SplitMix64::new(23);
+        let mut clar = Sub2Solver::new();
+        let (mut n, mut closer, mut red_err, mut clar_err) = (0u32, 0u32, 0.0f64, 0.0f64);
+        for _ in 0..400 {
+            let (inst, verts) = random_soc_case(&mut rng, 4);
+            let mut red = Reduced::new(&inst).unwrap();
+            clar.set_grasp(&inst).unwrap();
+            // Determinism: the same vertex gives bit-identical answers
+            // whatever was solved before (and on a fresh reduction).
+            let (r0, w0, g0) = &verts[0];
+            let first = red.solve(r0.as_slice(), w0.as_slice(), g0.as_slice());
+            for (r, w, g) in verts.iter().rev() {
+                red.solve(r.as_slice(), w.as_slice(), g.as_slice());
+            }
+            let again = red.solve(r0.as_slice(), w0.as_slice(), g0.as_slice());
+            let fresh =
+                Reduced::new(&inst)
+                    .unwrap()
+                    .solve(r0.as_slice(), w0.as_slice(), g0.as_slice());
+            assert_eq!(format!("{first:?}"), format!("{again:?}"));
+            assert_eq!(format!("{first:?}"), format!("{fresh:?}"));
+            if let (ReducedValue::Optimal(a), ReducedValue::Optimal(b)) = (first, again) {
+                assert_eq!(a.to_bits(), b.to_bits());
+            }
+            for (r, w, g) in &verts {
+                let ReducedValue::Optimal(a) = red.solve(r.as_slice(), w.as_slice(), g.as_slice())
+                else {
+                    continue;
+                };
+                let Some(c) = clar.solve_value(r, w, g).unwrap().rho() else {
+                    continue;
+                };
+                let t = solve_tight_value(&inst, r, w, g).unwrap().unwrap();
+                let (er, ec) = ((a - t).abs(), (c - t).abs());
+                n += 1;
+                closer += (er <= ec.max(1e-12 * t.abs())) as u32;
+                red_err = red_err.max(er / t.abs().max(1e-9));
+                clar_err = clar_err.max(ec / t.abs().max(1e-9));
+            }
+        }
+        eprintln!(
+            "{n} feasible: reduced at least as close to tight as clarabel in {closer}; largest relative error vs tight: reduced {red_err:e}, clarabel {clar_err:e}"
+        );
+        assert!(n > 1000);
+        assert!(closer as f64 >= 0.95 * n as f64, "{closer} of {n}");
+    }
+
+    #[test]
+    fn nt_scaling_is_consistent() {
+        let mut ipm = Ipm::new(1, 2, 2);
+        ipm.s.copy_from_slice(&[0.5, 2.0, 0.3, -1.1, 1.5, 1.4, 0.2]);
+        ipm.z
+            .copy_from_slice(&[3.0, 1.0, -0.9, 0.2, 0.7, -0.1, 0.65]);
+        assert!(ipm.nt_scaling());
+        let (mut a, mut b) = (vec![0.0; 7], vec![0.0; 7]);
+        ipm.apply_w(&ipm.z, &mut a, false);
+        ipm.apply_w(&ipm.s, &mut b, true);
+        for i in 0..7 {
+            assert!((a[i] - b[i]).abs() < 1e-14, "{a:?} {b:?}");
+            assert!((a[i] - ipm.lam[i]).abs() < 1e-14);
+        }
+        let mut c = vec![0.0; 7];
+        ipm.apply_w(&a, &mut c, true);
+        for i in 0..7 {
+            assert!((c[i] - ipm.z[i]).abs() < 1e-14);
+        }
     }
 }
 

@@ -408,7 +408,7 @@ pub struct Sub2Counters {
     /// Grasps reduced by the reduced-space solver ([`Sub2Backend::Reduced`]).
     pub reduced_grasps: u64,
     /// Grasps the reduced-space solver declined (ill-conditioned `J`/`G`,
-    /// second-order cone): solved by clarabel.
+    /// second-order cone when `reduced::SOC_SUPPORTED` is off): solved by clarabel.
     pub reduced_declined: u64,
     /// Solves answered by the reduced-space solver.
     pub reduced_solves: u64,
