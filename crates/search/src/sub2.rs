@@ -1841,33 +1841,10 @@ mod tests {
         assert_eq!(c.solves, 2 * cases.len() as u64);
     }
 
-    /// Optimal value with clarabel's defaults and 1e-12 tolerances.
+    /// Optimal value with clarabel's defaults and 1e-12 tolerances
+    /// (`None` if infeasible or unsolved).
     fn tight_rho(inst: &Sub2Instance, r_dd: &DVec, w_d: &DVec, g_r: &DVec) -> Option<f64> {
-        let mut data = GraspData::new(inst);
-        data.fill_b(r_dd, w_d, g_r);
-        let a = CscMatrix::new(
-            data.lay.rows,
-            data.lay.n,
-            data.lay.colptr.clone(),
-            data.lay.rowval.clone(),
-            data.raw.clone(),
-        );
-        let mut q = vec![0.0; data.lay.n];
-        q[data.lay.n - 1] = 1.0;
-        let st = DefaultSettings {
-            tol_gap_abs: 1e-12,
-            tol_gap_rel: 1e-12,
-            tol_feas: 1e-12,
-            max_iter: 500,
-            ..reference_settings()
-        };
-        let mut sol = new_solver(&a, &q, &data.b_raw, &data.lay.cones, &st).unwrap();
-        sol.solve();
-        matches!(
-            sol.solution.status,
-            SolverStatus::Solved | SolverStatus::AlmostSolved
-        )
-        .then(|| sol.solution.x[data.lay.n - 1])
+        solve_tight_value(inst, r_dd, w_d, g_r).ok().flatten()
     }
 
     #[test]
