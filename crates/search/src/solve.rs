@@ -189,17 +189,25 @@ pub fn kinematic_failure<E: Evaluator + ?Sized>(
     Ok(None)
 }
 
+/// Run `f` in a rayon pool of `threads` workers (0 = all cores).
+fn in_pool<T: Send>(
+    threads: usize,
+    f: impl FnOnce() -> Result<T, SolveError> + Send,
+) -> Result<T, SolveError> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| SolveError::Pool(e.to_string()))?
+        .install(f)
+}
+
 /// Run a planar task.
 pub fn run_planar(
     s: &PlanarSetup,
     opts: &RunOptions,
     progress: &Progress,
 ) -> Result<RunOutput, SolveError> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(opts.threads)
-        .build()
-        .map_err(|e| SolveError::Pool(e.to_string()))?;
-    pool.install(|| run_planar_in_pool(s, opts, progress))
+    in_pool(opts.threads, || run_planar_in_pool(s, opts, progress))
 }
 
 fn run_planar_in_pool(
@@ -359,11 +367,7 @@ pub fn run_spatial(
     opts: &RunOptions,
     progress: &Progress,
 ) -> Result<SpatialRunOutput, SolveError> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(opts.threads)
-        .build()
-        .map_err(|e| SolveError::Pool(e.to_string()))?;
-    pool.install(|| {
+    in_pool(opts.threads, || {
         let mut timings = Timings::default();
         let t = Instant::now();
         progress.phase.store(0, Ordering::Relaxed);

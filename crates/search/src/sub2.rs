@@ -1006,27 +1006,7 @@ fn new_solver(
 
 impl GraspData {
     fn check_vertex(&self, r_dd: &DVec, w_d: &DVec, g_r: &DVec) -> Result<()> {
-        let k = &self.key;
-        if r_dd.len() != k.dd || w_d.len() != k.dd || g_r.len() != k.m {
-            return Err(Error::Dimension(format!(
-                "vertex sizes r_dd {}, w_d {}, g_r {}; expected D = {}, D = {}, M = {}",
-                r_dd.len(),
-                w_d.len(),
-                g_r.len(),
-                k.dd,
-                k.dd,
-                k.m
-            )));
-        }
-        if r_dd
-            .iter()
-            .chain(w_d.iter())
-            .chain(g_r.iter())
-            .any(|x| !x.is_finite())
-        {
-            return Err(Error::InvalidInstance("non-finite vertex data".into()));
-        }
-        Ok(())
+        check_vertex_dims(self.key.m, self.key.dd, r_dd, w_d, g_r)
     }
 
     /// Solves the unscaled problem (data of the last `fill_b`) with a fresh
@@ -1388,6 +1368,7 @@ impl Sub2Solver {
     }
 }
 
+/// Sizes (D, D, M) and finiteness of one vertex's data.
 fn check_vertex_dims(m: usize, dd: usize, r_dd: &DVec, w_d: &DVec, g_r: &DVec) -> Result<()> {
     if r_dd.len() != dd || w_d.len() != dd || g_r.len() != m {
         return Err(Error::Dimension(format!(
