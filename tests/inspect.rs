@@ -1,12 +1,10 @@
 //! End-to-end: `graspsynth inspect` on the shipped R1 hand, checked against
 //! trigonometry and the closed-form planar 2-link dynamics.
 
+use common::root;
 use graspsynth::{run_inspect, InspectArgs};
-use std::path::PathBuf;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+mod common;
 
 fn args(q: &str) -> InspectArgs {
     InspectArgs {

@@ -1,46 +1,12 @@
 //! End-to-end: the paper's planar cases on R1 (SPEC §5) through the CLI's
 //! library functions, and the task-file error messages.
 
+use common::{root, run_options, tmpdir, variant, COARSE};
 use graspsynth::run::{run_check, run_solve, RunArgs};
 use graspsynth::table::TableFile;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("graspsynth_e2e_{}_{name}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-/// A copy of a shipped task with a coarser base grid (and other edits),
-/// written next to the shipped one so its relative paths still resolve.
-fn variant(task: &str, edits: &[(&str, &str)], name: &str) -> PathBuf {
-    let src = root().join("tasks").join(task);
-    let mut text = std::fs::read_to_string(&src).unwrap();
-    for (a, b) in edits {
-        assert!(text.contains(a), "{a} not in {task}");
-        text = text.replace(a, b);
-    }
-    let p = root()
-        .join("tasks")
-        .join(format!(".test_{}_{name}.toml", std::process::id()));
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
-const COARSE: [(&str, &str); 2] = [
-    (
-        "x = { from = -0.05, to = 0.05, step = 0.005 }",
-        "x = { from = -0.03, to = 0.03, step = 0.01 }",
-    ),
-    (
-        "y = { from = -0.155, to = -0.055, step = 0.005 }",
-        "y = { from = -0.09, to = -0.06, step = 0.01 }",
-    ),
-];
+mod common;
 
 fn solve(task: &Path, exhaustive: bool, threads: usize, top: usize, out: &Path) -> TableFile {
     run_solve(&RunArgs {
@@ -255,7 +221,7 @@ fn render_candidate_rejects_a_candidate_that_does_not_exist() {
 
 #[test]
 fn search_checkpoints_its_table_and_solve_replaces_the_checkpoint() {
-    use search::solve::{run_planar, Progress, RunOptions};
+    use search::solve::{run_planar, Progress};
     let t = variant("paper_case1.toml", &COARSE, "ckpt");
     let s = graspsynth::run::load_setup(&t).unwrap();
     let out = tmpdir("ckpt");
@@ -264,14 +230,7 @@ fn search_checkpoints_its_table_and_solve_replaces_the_checkpoint() {
         checkpoint: Some(partial.clone()),
         ..Progress::default()
     };
-    let opts = RunOptions {
-        method: search::task::Method::BranchAndBound,
-        top_k: 3,
-        threads: 2,
-        record_pruned: false,
-        early_exit: true,
-        solver: Default::default(),
-    };
+    let opts = run_options(search::task::Method::BranchAndBound, 3, 2);
     let run = run_planar(&s, &opts, &progress).unwrap();
     // The checkpoint holds the last table the search saw: the final one.
     let v: serde_json::Value =

@@ -2,37 +2,22 @@
 //! same grasp tables as clarabel on coarse copies of both paper cases, and
 //! the `--check-solver` mode finds no disagreement.
 
+use common::{root, run_options, variant, COARSE};
 use graspsynth::run::{run_solve, RunArgs};
 use graspsynth::table::TableFile;
+use search::math::DVec;
 use search::sub2::SolverKind;
 use std::path::{Path, PathBuf};
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+mod common;
 
-/// A coarse-grid copy of a shipped task, next to it (relative paths resolve).
+/// A coarse-grid copy of a shipped paper task.
 fn coarse(task: &str) -> PathBuf {
-    let src = root().join("tasks").join(task);
-    let mut text = std::fs::read_to_string(&src).unwrap();
-    for (a, b) in [
-        (
-            "x = { from = -0.05, to = 0.05, step = 0.005 }",
-            "x = { from = -0.03, to = 0.03, step = 0.01 }",
-        ),
-        (
-            "y = { from = -0.155, to = -0.055, step = 0.005 }",
-            "y = { from = -0.09, to = -0.06, step = 0.01 }",
-        ),
-    ] {
-        assert!(text.contains(a), "{a} not in {task}");
-        text = text.replace(a, b);
-    }
-    let p = root()
-        .join("tasks")
-        .join(format!(".test_reduced_{}_{task}", std::process::id()));
-    std::fs::write(&p, text).unwrap();
-    p
+    variant(
+        task,
+        &COARSE,
+        &format!("reduced_{}", task.trim_end_matches(".toml")),
+    )
 }
 
 fn solve(task: &Path, solver: Option<SolverKind>, check: bool, out: &Path) -> TableFile {
@@ -47,6 +32,81 @@ fn solve(task: &Path, solver: Option<SolverKind>, check: bool, out: &Path) -> Ta
     })
     .unwrap_or_else(|e| panic!("{e:#}"))
     .0
+}
+
+/// Clarabel's table `c` and the reduced solver's `r`: the same grasps (base,
+/// tips, branches, binding) in the same order, rho within max(1e-7 rho, 1e-9).
+fn assert_same_grasps(c: &TableFile, r: &TableFile, label: &str) {
+    assert_eq!(c.grasps.len(), r.grasps.len(), "{label}");
+    for (x, y) in c.grasps.iter().zip(&r.grasps) {
+        assert!(
+            (x.rho - y.rho).abs() <= (1e-7 * x.rho.abs()).max(1e-9),
+            "{label} rank {}: clarabel {} reduced {}",
+            x.rank,
+            x.rho,
+            y.rho
+        );
+        assert_eq!(
+            (x.base_index, &x.tips, &x.branches, &x.binding),
+            (y.base_index, &y.tips, &y.branches, &y.binding),
+            "{label} rank {}",
+            x.rank
+        );
+    }
+}
+
+/// One Subproblem 2 solved by both solvers.
+struct Triple<'a> {
+    candidate: usize,
+    pose: usize,
+    data: &'a search::sub1::PoseData,
+    r_dd: &'a DVec,
+    w_d: &'a DVec,
+    g_r: &'a DVec,
+    reduced: Option<f64>,
+    clarabel: Option<f64>,
+}
+
+/// Solve every Subproblem 2 (all poses and vertex pairs) of the candidates
+/// `picks` with the reduced solver and clarabel, handing each to `judge`.
+/// Returns (triples, infeasible for the reduced solver, its counters).
+fn both_solvers_on_every_triple(
+    eval: &search::eval::GraspEvaluator<'_>,
+    picks: impl IntoIterator<Item = usize>,
+    mut judge: impl FnMut(&Triple<'_>),
+) -> (usize, usize, search::sub2::Sub2Counters) {
+    use search::sub2::{Sub2Backend, Sub2Solver};
+    let tv = &eval.vertices;
+    let mut wr = Sub2Solver::with_backend(Sub2Backend::Reduced);
+    let mut wc = Sub2Solver::with_backend(Sub2Backend::Clarabel);
+    let (mut n, mut infeasible) = (0, 0);
+    for k in picks {
+        for p in 0..tv.n_poses() {
+            let pd = eval.compute(k, p);
+            wr.set_grasp(&pd.inst).unwrap();
+            wc.set_grasp(&pd.inst).unwrap();
+            for a in &tv.acc[p] {
+                for (xi, w) in tv.force[p].iter().enumerate() {
+                    let g = pd.g_r_for(xi).unwrap();
+                    let reduced = wr.solve_value(a, w, g).unwrap().rho();
+                    let clarabel = wc.solve_value(a, w, g).unwrap().rho();
+                    judge(&Triple {
+                        candidate: k,
+                        pose: p,
+                        data: &pd,
+                        r_dd: a,
+                        w_d: w,
+                        g_r: g,
+                        reduced,
+                        clarabel,
+                    });
+                    n += 1;
+                    infeasible += reduced.is_none() as usize;
+                }
+            }
+        }
+    }
+    (n, infeasible, wr.counters())
 }
 
 #[test]
@@ -68,21 +128,8 @@ fn reduced_and_clarabel_give_the_same_tables_on_coarse_paper_cases() {
         for (x, y) in c.grasps.iter().zip(&k.grasps) {
             assert_eq!(x.rho.to_bits(), y.rho.to_bits());
         }
-        assert_eq!(c.grasps.len(), r.grasps.len(), "{case}");
+        assert_same_grasps(&c, &r, case);
         for (x, y) in c.grasps.iter().zip(&r.grasps) {
-            assert!(
-                (x.rho - y.rho).abs() <= (1e-7 * x.rho.abs()).max(1e-9),
-                "{case} rank {}: clarabel {} reduced {}",
-                x.rank,
-                x.rho,
-                y.rho
-            );
-            assert_eq!(
-                (x.base_index, &x.tips, &x.branches, &x.binding),
-                (y.base_index, &y.tips, &y.branches, &y.binding),
-                "{case} rank {}",
-                x.rank
-            );
             // Worst torques are computed with clarabel in both runs.
             assert_eq!(x.worst_torque, y.worst_torque);
         }
@@ -96,20 +143,9 @@ fn reduced_and_clarabel_give_the_same_tables_on_coarse_paper_cases() {
 /// internal-force direction; such solutions now go to clarabel.
 #[test]
 fn same_feasibility_on_every_triple_of_real_grasps() {
-    use search::solve::{planar_evaluator, run_planar, Progress, RunOptions};
-    use search::sub2::{Sub2Backend, Sub2Solver};
-    let s = graspsynth::run::load_setup(
-        &PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tasks/paper_case1.toml"),
-    )
-    .unwrap();
-    let opts = RunOptions {
-        method: search::task::Method::BranchAndBound,
-        top_k: 0,
-        threads: 2,
-        record_pruned: false,
-        early_exit: true,
-        solver: Default::default(),
-    };
+    use search::solve::{planar_evaluator, run_planar, Progress};
+    let s = graspsynth::run::load_setup(&root().join("tasks/paper_case1.toml")).unwrap();
+    let opts = run_options(search::task::Method::BranchAndBound, 0, 2);
     let out = run_planar(&s, &opts, &Progress::default()).unwrap();
     let kept: Vec<_> = out
         .searched
@@ -117,42 +153,24 @@ fn same_feasibility_on_every_triple_of_real_grasps() {
         .map(|&k| out.candidates[k].clone())
         .collect();
     let eval = planar_evaluator(&s, &kept);
-    let tv = eval.vertices.clone();
-    let mut wr = Sub2Solver::with_backend(Sub2Backend::Reduced);
-    let mut wc = Sub2Solver::with_backend(Sub2Backend::Clarabel);
-    let (mut n, mut infeasible) = (0, 0);
     // Every 100th candidate, and 4720 (the one that exposed the bug).
-    let picks: Vec<usize> = (0..kept.len())
+    let picks = (0..kept.len())
         .step_by(100)
-        .chain([4720.min(kept.len() - 1)])
-        .collect();
-    for k in picks {
-        for p in 0..tv.n_poses() {
-            let pd = eval.compute(k, p);
-            wr.set_grasp(&pd.inst).unwrap();
-            wc.set_grasp(&pd.inst).unwrap();
-            for a in &tv.acc[p] {
-                for (xi, w) in tv.force[p].iter().enumerate() {
-                    let g = pd.g_r_for(xi).unwrap();
-                    let r = wr.solve_value(a, w, g).unwrap().rho();
-                    let c = wc.solve_value(a, w, g).unwrap().rho();
-                    assert_eq!(
-                        r.is_some(),
-                        c.is_some(),
-                        "candidate {k} pose {p}: reduced {r:?} vs clarabel {c:?}"
-                    );
-                    if let (Some(r), Some(c)) = (r, c) {
-                        assert!(
-                            (r - c).abs() <= 2e-7 * c.abs().max(1e-2),
-                            "candidate {k} pose {p}: {r} vs {c}"
-                        );
-                    }
-                    n += 1;
-                    infeasible += r.is_none() as usize;
-                }
-            }
+        .chain([4720.min(kept.len() - 1)]);
+    let (n, infeasible, _) = both_solvers_on_every_triple(&eval, picks, |t| {
+        let (k, p, r, c) = (t.candidate, t.pose, t.reduced, t.clarabel);
+        assert_eq!(
+            r.is_some(),
+            c.is_some(),
+            "candidate {k} pose {p}: reduced {r:?} vs clarabel {c:?}"
+        );
+        if let (Some(r), Some(c)) = (r, c) {
+            assert!(
+                (r - c).abs() <= 2e-7 * c.abs().max(1e-2),
+                "candidate {k} pose {p}: {r} vs {c}"
+            );
         }
-    }
+    });
     assert!(
         n > 30_000 && infeasible > 1000,
         "{n} triples, {infeasible} infeasible"
@@ -171,22 +189,7 @@ fn spatial_box_same_table_with_reduced_and_clarabel() {
     let r = solve(&task, Some(SolverKind::Reduced), false, &dir.join("r"));
     let _ = std::fs::remove_dir_all(&dir);
     assert!(!c.grasps.is_empty(), "no grasp");
-    assert_eq!(c.grasps.len(), r.grasps.len());
-    for (x, y) in c.grasps.iter().zip(&r.grasps) {
-        assert!(
-            (x.rho - y.rho).abs() <= (1e-7 * x.rho.abs()).max(1e-9),
-            "rank {}: clarabel {} reduced {}",
-            x.rank,
-            x.rho,
-            y.rho
-        );
-        assert_eq!(
-            (x.base_index, &x.tips, &x.branches, &x.binding),
-            (y.base_index, &y.tips, &y.branches, &y.binding),
-            "rank {}",
-            x.rank
-        );
-    }
+    assert_same_grasps(&c, &r, "spatial_box");
 }
 
 /// Every Subproblem 2 of every other candidate of the spatial box task (exact
@@ -196,58 +199,35 @@ fn spatial_box_same_table_with_reduced_and_clarabel() {
 #[test]
 fn spatial_soc_same_answers_on_every_triple_of_real_grasps() {
     use search::reduced::{agree_tol, tight_tol};
-    use search::solve::{run_spatial, spatial_evaluator, Progress, RunOptions};
-    use search::sub2::{solve_tight_value, Sub2Backend, Sub2Solver};
+    use search::solve::{run_spatial, spatial_evaluator, Progress};
+    use search::sub2::solve_tight_value;
     let s = graspsynth::run::load_spatial_setup(&root().join("tasks/spatial_box.toml")).unwrap();
-    let opts = RunOptions {
-        method: search::task::Method::BranchAndBound,
-        top_k: 0,
-        threads: 2,
-        record_pruned: false,
-        early_exit: true,
-        solver: Default::default(),
-    };
+    let opts = run_options(search::task::Method::BranchAndBound, 0, 2);
     let out = run_spatial(&s, &opts, &Progress::default()).unwrap().run;
     let eval = spatial_evaluator(&s, &out.candidates);
-    let tv = eval.vertices.clone();
-    let mut wr = Sub2Solver::with_backend(Sub2Backend::Reduced);
-    let mut wc = Sub2Solver::with_backend(Sub2Backend::Clarabel);
-    let (mut n, mut infeasible, mut judged) = (0, 0, 0);
-    for k in (0..out.candidates.len()).step_by(2) {
-        for p in 0..tv.n_poses() {
-            let pd = eval.compute(k, p);
-            wr.set_grasp(&pd.inst).unwrap();
-            wc.set_grasp(&pd.inst).unwrap();
-            for a in &tv.acc[p] {
-                for (xi, w) in tv.force[p].iter().enumerate() {
-                    let g = pd.g_r_for(xi).unwrap();
-                    let r = wr.solve_value(a, w, g).unwrap().rho();
-                    let c = wc.solve_value(a, w, g).unwrap().rho();
-                    let ok = match (r, c) {
-                        (Some(r), Some(c)) => (r - c).abs() <= agree_tol(c),
-                        (None, None) => true,
-                        _ => false,
-                    };
-                    if !ok {
-                        judged += 1;
-                        let t = solve_tight_value(&pd.inst, a, w, g).unwrap();
-                        let ok = match (r, t) {
-                            (Some(r), Some(t)) => (r - t).abs() <= tight_tol(t),
-                            (None, None) => true,
-                            _ => false,
-                        };
-                        assert!(
-                            ok,
-                            "candidate {k} pose {p}: reduced {r:?} clarabel {c:?} tight {t:?}"
-                        );
-                    }
-                    n += 1;
-                    infeasible += r.is_none() as usize;
-                }
-            }
+    let mut judged = 0;
+    let picks = (0..out.candidates.len()).step_by(2);
+    let (n, infeasible, cr) = both_solvers_on_every_triple(&eval, picks, |t| {
+        let (k, p, r, c) = (t.candidate, t.pose, t.reduced, t.clarabel);
+        let ok = match (r, c) {
+            (Some(r), Some(c)) => (r - c).abs() <= agree_tol(c),
+            (None, None) => true,
+            _ => false,
+        };
+        if !ok {
+            judged += 1;
+            let tight = solve_tight_value(&t.data.inst, t.r_dd, t.w_d, t.g_r).unwrap();
+            let ok = match (r, tight) {
+                (Some(r), Some(x)) => (r - x).abs() <= tight_tol(x),
+                (None, None) => true,
+                _ => false,
+            };
+            assert!(
+                ok,
+                "candidate {k} pose {p}: reduced {r:?} clarabel {c:?} tight {tight:?}"
+            );
         }
-    }
-    let cr = wr.counters();
+    });
     eprintln!("{n} triples, {infeasible} infeasible, {judged} judged by a tight solve; {cr:?}");
     assert!(
         n > 20_000 && infeasible > 100,

@@ -2,6 +2,7 @@
 //! three-finger hand on project-made objects, and three fingers of the
 //! third-party Allegro hand on the YCB mug from ../shared/data.
 
+use common::{root, run_options};
 use geometry::{tip_error, CheckScratch, TipContact};
 use graspsynth::run::{load_spatial_setup, run_solve, RunArgs};
 use graspsynth::table::{candidate_from_grasp, TableFile};
@@ -11,11 +12,9 @@ use search::spatial_setup::{spatial_setup, SpatialSetup};
 use search::sub1::{sub1, Sub1Options, Sub1Result};
 use search::sub2::Sub2Solver;
 use search::task::{Method, Task};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+mod common;
 
 /// A small variant of tasks/spatial_sphere.toml (fewer palm poses and object poses).
 const SMALL_SPHERE: &str = r#"
@@ -60,27 +59,16 @@ fn small_setup() -> SpatialSetup {
     spatial_setup(&t).unwrap()
 }
 
-fn opts(method: Method, top_k: usize, threads: usize) -> RunOptions {
-    RunOptions {
-        method,
-        top_k,
-        threads,
-        record_pruned: false,
-        early_exit: true,
-        solver: Default::default(),
-    }
-}
-
 #[test]
 fn branch_and_bound_equals_exhaustive_spatial() {
     let s = small_setup();
     let p = Progress::default();
-    let bnb = run_spatial(&s, &opts(Method::BranchAndBound, 4, 2), &p).unwrap();
+    let bnb = run_spatial(&s, &run_options(Method::BranchAndBound, 4, 2), &p).unwrap();
     let exh = run_spatial(
         &s,
         &RunOptions {
             early_exit: false,
-            ..opts(Method::Exhaustive, 4, 1)
+            ..run_options(Method::Exhaustive, 4, 1)
         },
         &p,
     )

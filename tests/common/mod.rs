@@ -1,0 +1,59 @@
+//! Helpers shared by the end-to-end tests (each test file uses some of them).
+#![allow(dead_code)]
+
+use search::solve::RunOptions;
+use search::task::Method;
+use std::path::PathBuf;
+
+/// The workspace root.
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A fresh temporary directory for one test.
+pub fn tmpdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("graspsynth_e2e_{}_{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The coarser base grid of the reduced paper cases (36 of the 441 bases).
+pub const COARSE: [(&str, &str); 2] = [
+    (
+        "x = { from = -0.05, to = 0.05, step = 0.005 }",
+        "x = { from = -0.03, to = 0.03, step = 0.01 }",
+    ),
+    (
+        "y = { from = -0.155, to = -0.055, step = 0.005 }",
+        "y = { from = -0.09, to = -0.06, step = 0.01 }",
+    ),
+];
+
+/// A copy of a shipped task with text edits (each must apply), written next
+/// to the shipped one so its relative paths still resolve (tasks/.test_* is
+/// git-ignored).
+pub fn variant(task: &str, edits: &[(&str, &str)], name: &str) -> PathBuf {
+    let src = root().join("tasks").join(task);
+    let mut text = std::fs::read_to_string(&src).unwrap();
+    for (a, b) in edits {
+        assert!(text.contains(a), "{a} not in {task}");
+        text = text.replace(a, b);
+    }
+    let p = root()
+        .join("tasks")
+        .join(format!(".test_{}_{name}.toml", std::process::id()));
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// Run options with early exit, the default solver and no pruned records.
+pub fn run_options(method: Method, top_k: usize, threads: usize) -> RunOptions {
+    RunOptions {
+        method,
+        top_k,
+        threads,
+        record_pruned: false,
+        early_exit: true,
+        solver: Default::default(),
+    }
+}
