@@ -230,7 +230,7 @@ fn search_checkpoints_its_table_and_solve_replaces_the_checkpoint() {
         checkpoint: Some(partial.clone()),
         ..Progress::default()
     };
-    let opts = run_options(search::task::Method::BranchAndBound, 3, 2);
+    let opts = run_options(task::Method::BranchAndBound, 3, 2);
     let run = run_planar(&s, &opts, &progress).unwrap();
     // The checkpoint holds the last table the search saw: the final one.
     let v: serde_json::Value =

@@ -5,9 +5,9 @@
 use common::{root, run_options, variant, COARSE};
 use graspsynth::run::{run_solve, RunArgs};
 use graspsynth::table::TableFile;
-use search::math::DVec;
-use search::sub2::SolverKind;
 use std::path::{Path, PathBuf};
+use sub2::math::DVec;
+use task::SolverKind;
 
 mod common;
 
@@ -74,8 +74,8 @@ fn both_solvers_on_every_triple(
     eval: &search::eval::GraspEvaluator<'_>,
     picks: impl IntoIterator<Item = usize>,
     mut judge: impl FnMut(&Triple<'_>),
-) -> (usize, usize, search::sub2::Sub2Counters) {
-    use search::sub2::{Sub2Backend, Sub2Solver};
+) -> (usize, usize, sub2::Sub2Counters) {
+    use sub2::{Sub2Backend, Sub2Solver};
     let tv = &eval.vertices;
     let mut wr = Sub2Solver::with_backend(Sub2Backend::Reduced);
     let mut wc = Sub2Solver::with_backend(Sub2Backend::Clarabel);
@@ -145,7 +145,7 @@ fn reduced_and_clarabel_give_the_same_tables_on_coarse_paper_cases() {
 fn same_feasibility_on_every_triple_of_real_grasps() {
     use search::solve::{planar_evaluator, run_planar, Progress};
     let s = graspsynth::run::load_setup(&root().join("tasks/paper_case1.toml")).unwrap();
-    let opts = run_options(search::task::Method::BranchAndBound, 0, 2);
+    let opts = run_options(task::Method::BranchAndBound, 0, 2);
     let out = run_planar(&s, &opts, &Progress::default()).unwrap();
     let kept: Vec<_> = out
         .searched
@@ -198,11 +198,11 @@ fn spatial_box_same_table_with_reduced_and_clarabel() {
 /// where they differ by more than `max(1e-7 |rho|, 1e-9)`).
 #[test]
 fn spatial_soc_same_answers_on_every_triple_of_real_grasps() {
-    use search::reduced::{agree_tol, tight_tol};
     use search::solve::{run_spatial, spatial_evaluator, Progress};
-    use search::sub2::solve_tight_value;
+    use sub2::solve_tight_value;
+    use sub2::{agree_tol, tight_tol};
     let s = graspsynth::run::load_spatial_setup(&root().join("tasks/spatial_box.toml")).unwrap();
-    let opts = run_options(search::task::Method::BranchAndBound, 0, 2);
+    let opts = run_options(task::Method::BranchAndBound, 0, 2);
     let out = run_spatial(&s, &opts, &Progress::default()).unwrap().run;
     let eval = spatial_evaluator(&s, &out.candidates);
     let mut judged = 0;

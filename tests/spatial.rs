@@ -2,17 +2,17 @@
 //! three-finger hand on project-made objects, and three fingers of the
 //! third-party Allegro hand on the YCB mug from ../shared/data.
 
+use candidates::spatial_setup::{spatial_setup, SpatialSetup};
 use common::{root, run_options};
 use geometry::{tip_error, CheckScratch, TipContact};
 use graspsynth::run::{load_spatial_setup, run_solve, RunArgs};
 use graspsynth::table::{candidate_from_grasp, TableFile};
 use model::{forward_kinematics, HandData};
 use search::solve::{run_spatial, spatial_evaluator, Progress, RunOptions};
-use search::spatial_setup::{spatial_setup, SpatialSetup};
 use search::sub1::{sub1, Sub1Options, Sub1Result};
-use search::sub2::Sub2Solver;
-use search::task::{Method, Task};
 use std::path::Path;
+use sub2::Sub2Solver;
+use task::{Method, Task};
 
 mod common;
 
@@ -116,7 +116,7 @@ fn recheck(table: &TableFile) {
             );
             let mut tips: Vec<Option<TipContact>> = vec![None; hand.fingers.len()];
             for c in pg.contacts.iter() {
-                if let search::candidate::ContactKind::Tip { .. } = c.kind {
+                if let candidates::candidate::ContactKind::Tip { .. } = c.kind {
                     let t = TipContact {
                         p_W: c.p_W,
                         n_W: -c.n_W,
@@ -146,7 +146,7 @@ fn recheck(table: &TableFile) {
             let table_links: Vec<_> = pg
                 .contacts
                 .iter()
-                .filter(|c| c.kind == search::candidate::ContactKind::Surface)
+                .filter(|c| c.kind == candidates::candidate::ContactKind::Surface)
                 .collect();
             assert_eq!(links.len(), table_links.len(), "rank {} pose {pi}", g.rank);
             for (a, b) in links.iter().zip(&table_links) {

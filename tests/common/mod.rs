@@ -2,8 +2,8 @@
 #![allow(dead_code)]
 
 use search::solve::RunOptions;
-use search::task::Method;
 use std::path::PathBuf;
+use task::Method;
 
 /// The workspace root.
 pub fn root() -> PathBuf {

@@ -11,15 +11,16 @@
 
 use crate::run::load_setup;
 use anyhow::{ensure, Result};
-use search::setup::PlanarSetup;
+use candidates::setup::PlanarSetup;
 use search::solve::{planar_evaluator, run_planar, Progress, RunOptions, RunOutput};
 use search::sub1::PoseData;
-use search::sub2::{program_size, SolverKind, Sub2Backend, Sub2Solver, Sub2Value};
-use search::task::Method;
 use serde_json::{json, Value};
 use std::fmt::Write;
 use std::path::PathBuf;
 use std::time::Instant;
+use sub2::{program_size, Sub2Backend, Sub2Solver, Sub2Value};
+use task::Method;
+use task::SolverKind;
 
 /// Options of `bench`.
 #[derive(Debug, Clone)]
@@ -395,7 +396,7 @@ pub fn run_bench(o: &BenchOptions) -> Result<(String, Value)> {
             threads: 1,
             record_pruned: false,
             early_exit: true,
-            solver: Sub2Backend::from(solver),
+            solver: search::solve::backend(solver),
         };
         let top_k = match o.top {
             Some(k) => k,
@@ -612,7 +613,13 @@ pub fn run_bench(o: &BenchOptions) -> Result<(String, Value)> {
             solver.name(),
             s.task.name
         );
-        let rates = solver_rates(s, out, 200, o.solver_repeat, &Sub2Backend::from(*solver))?;
+        let rates = solver_rates(
+            s,
+            out,
+            200,
+            o.solver_repeat,
+            &search::solve::backend(*solver),
+        )?;
         let _ = writeln!(
             rep,
             "\n== one refilled Sub2Solver ({}), one thread, {} searched candidates (<= 200 per layout, every pose and vertex pair); medians of {} repeats",

@@ -84,7 +84,7 @@ pub struct BenchArgs {
     pub json: Option<PathBuf>,
     /// Subproblem 2 solvers to benchmark, comma-separated (reduced, clarabel).
     #[arg(long, value_delimiter = ',', default_value = "clarabel,reduced")]
-    pub solvers: Vec<search::sub2::SolverKind>,
+    pub solvers: Vec<task::SolverKind>,
 }
 
 /// Arguments of `solve`.
@@ -113,7 +113,7 @@ pub struct SolveArgs {
     /// Subproblem 2 solver: reduced or clarabel (default: the task's
     /// search.solver, itself reduced by default).
     #[arg(long)]
-    pub solver: Option<search::sub2::SolverKind>,
+    pub solver: Option<task::SolverKind>,
     /// Run both Subproblem 2 solvers on every solve (clarabel drives the
     /// search) and report the largest disagreement.
     #[arg(long)]

@@ -7,9 +7,9 @@ use crate::table::{GraspOut, TableFile};
 use anyhow::{Context, Result};
 use model::math::Vec3;
 use model::{forward_kinematics, tip_position, GeometryDesc, HandData};
-use search::task::RasSpec;
 use std::fmt::Write;
 use std::path::Path;
+use task::RasSpec;
 
 /// Read a table.json.
 pub fn read_table(path: &Path) -> Result<TableFile> {
@@ -441,18 +441,18 @@ pub fn render_scene(
         use search::sub1::Evaluator;
         let pd = eval.pose_data(0, pose)?;
         let tv = eval.vertices();
-        match search::sub2::solve_fresh(
+        match sub2::solve_fresh(
             &pd.inst,
             &tv.acc[pose][g.binding.acc],
             &tv.force[pose][g.binding.force],
             pd.g_r_for(g.binding.force)?,
         )? {
-            search::sub2::Sub2Result::Optimal { f, .. } => Some(
+            sub2::Sub2Result::Optimal { f, .. } => Some(
                 (0..p.contacts.len())
                     .map(|c| Vec3::new(f[3 * c], f[3 * c + 1], f[3 * c + 2]))
                     .collect(),
             ),
-            search::sub2::Sub2Result::Infeasible => None,
+            sub2::Sub2Result::Infeasible => None,
         }
     } else {
         None

@@ -2,10 +2,10 @@
 //! typically a pruned one, with the offending link or link pair highlighted.
 
 use anyhow::{Context, Result};
+use candidates::planar_gen::{explain, iso_of};
+use candidates::setup::PlanarSetup;
 use model::math::Vec3;
 use model::{forward_kinematics, GeometryDesc, HandData};
-use search::planar_gen::{explain, iso_of};
-use search::setup::PlanarSetup;
 use std::fmt::Write;
 
 /// Parse `BASE:TIP,TIP:BRANCH,BRANCH` (as in pruned.csv: base_index, tips, branches).
@@ -165,7 +165,7 @@ pub fn render_candidate_svg(
         let bad = ex
             .failure
             .as_ref()
-            .is_some_and(|f| f.1 == search::candidate::PruneReason::PalmObject);
+            .is_some_and(|f| f.1 == candidates::candidate::PruneReason::PalmObject);
         let _ = writeln!(
             o,
             r##"<polygon points="{}" fill="{}" stroke="#333"><title>palm</title></polygon>"##,

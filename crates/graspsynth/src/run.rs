@@ -2,14 +2,14 @@
 
 use crate::table::{planar_table, spatial_table, table_csv, write_atomic, TableFile};
 use anyhow::{bail, Context, Result};
-use search::candidate::PruneReason;
-use search::setup::{planar_setup, PlanarSetup};
+use candidates::candidate::PruneReason;
+use candidates::setup::{planar_setup, PlanarSetup};
+use candidates::spatial_setup::{spatial_setup, SpatialSetup};
 use search::solve::{run_planar, run_spatial, Progress, RunOptions, RunOutput};
-use search::spatial_setup::{spatial_setup, SpatialSetup};
-use search::task::{Method, Task, TaskMode};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
 use std::time::Instant;
+use task::{Method, Task, TaskMode};
 
 /// Options of `solve` / `check` from the command line.
 #[derive(Debug, Clone, Default)]
@@ -29,7 +29,7 @@ pub struct RunArgs {
     /// Show a progress line on stderr.
     pub progress: bool,
     /// Override of `search.solver` (Subproblem 2 solver).
-    pub solver: Option<search::sub2::SolverKind>,
+    pub solver: Option<task::SolverKind>,
     /// Run clarabel and the reduced solver on every Subproblem 2 (clarabel's
     /// answers drive the search) and print the largest disagreement.
     pub check_solver: bool,
@@ -113,10 +113,10 @@ pub fn run_solve(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
     };
     let check = a
         .check_solver
-        .then(|| std::sync::Arc::new(search::reduced::SolverCheck::default()));
+        .then(|| std::sync::Arc::new(sub2::SolverCheck::default()));
     let solver = match &check {
-        Some(c) => search::sub2::Sub2Backend::Check(c.clone()),
-        None => a.solver.unwrap_or(sp.solver).into(),
+        Some(c) => sub2::Sub2Backend::Check(c.clone()),
+        None => search::solve::backend(a.solver.unwrap_or(sp.solver)),
     };
     let opts = RunOptions {
         method,
@@ -198,7 +198,7 @@ fn run_solve_spatial(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
         threads: a.threads.unwrap_or(sp.threads),
         record_pruned: false,
         early_exit: !a.no_early_exit,
-        solver: a.solver.unwrap_or(sp.solver).into(),
+        solver: search::solve::backend(a.solver.unwrap_or(sp.solver)),
     };
     anyhow::ensure!(opts.top_k >= 1, "--top must be >= 1");
     let dir = out_dir(a, &s.task.name);
@@ -282,14 +282,14 @@ pub fn summary(t: &TableFile) -> String {
 }
 
 /// Run options of `check`: generate and prune only (no search), records kept.
-fn check_options(a: &RunArgs, sp: &search::task::SearchSpec) -> RunOptions {
+fn check_options(a: &RunArgs, sp: &task::SearchSpec) -> RunOptions {
     RunOptions {
         method: Method::BranchAndBound,
         top_k: 0,
         threads: a.threads.unwrap_or(sp.threads),
         record_pruned: true,
         early_exit: true,
-        solver: sp.solver.into(),
+        solver: search::solve::backend(sp.solver),
     }
 }
 

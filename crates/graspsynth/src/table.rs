@@ -2,8 +2,8 @@
 //! docs/table.md) and `table.csv`, written atomically.
 
 use anyhow::{Context, Result};
-use search::candidate::{ContactKind, PruneReason};
-use search::setup::PlanarSetup;
+use candidates::candidate::{ContactKind, PruneReason};
+use candidates::setup::PlanarSetup;
 use search::solve::RunOutput;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -88,7 +88,7 @@ pub struct GraspOut {
     pub poses: Vec<PoseOut>,
     /// Spatial approach poses: how the palm pose was made.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub approach: Option<search::spatial_setup::BaseInfo>,
+    pub approach: Option<candidates::spatial_setup::BaseInfo>,
 }
 
 /// table.json.
@@ -121,7 +121,7 @@ pub struct TableFile {
     /// The grasps, best first.
     pub grasps: Vec<GraspOut>,
     /// Spatial: what each candidate-generation stage kept
-    /// (`search::spatial_gen::SpatialGenReport`).
+    /// (`candidates::spatial_gen::SpatialGenReport`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub generation: Option<serde_json::Value>,
 }
@@ -273,7 +273,7 @@ pub fn planar_table(
     }
 }
 
-fn contact_out(hand: &model::Hand, k: &search::candidate::GraspContact) -> ContactOut {
+fn contact_out(hand: &model::Hand, k: &candidates::candidate::GraspContact) -> ContactOut {
     let (kind, index) = match k.kind {
         ContactKind::Tip { point } => ("tip", Some(point)),
         ContactKind::Vertex { vertex } => ("vertex", Some(vertex)),
@@ -299,7 +299,7 @@ pub fn pose6(x: &model::math::Iso3) -> Vec<f64> {
 }
 
 /// One line per stage of a spatial generation report (the JSON of
-/// `search::spatial_gen::SpatialGenReport`).
+/// `candidates::spatial_gen::SpatialGenReport`).
 pub fn generation_summary(g: &serde_json::Value) -> String {
     let n = |v: &serde_json::Value, k: &str| v[k].as_u64().unwrap_or(0);
     let mut s = format!(
@@ -342,7 +342,7 @@ pub fn generation_summary(g: &serde_json::Value) -> String {
 /// Build the table of a spatial run (mode `spatial`: base and object poses
 /// as `[x, y, z, roll, pitch, yaw]`).
 pub fn spatial_table(
-    s: &search::spatial_setup::SpatialSetup,
+    s: &candidates::spatial_setup::SpatialSetup,
     out: &search::solve::SpatialRunOutput,
     method: &str,
     top_k: usize,
@@ -475,10 +475,10 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 /// contacts, palm and object poses), resolving finger and link names in
 /// `s.hand`: what an independent re-check or a renderer needs.
 pub fn candidate_from_grasp(
-    s: &search::spatial_setup::SpatialSetup,
+    s: &candidates::spatial_setup::SpatialSetup,
     g: &GraspOut,
-) -> Result<search::candidate::Candidate> {
-    use search::candidate::{Candidate, GraspContact, PoseGrasp};
+) -> Result<candidates::candidate::Candidate> {
+    use candidates::candidate::{Candidate, GraspContact, PoseGrasp};
     let hand = &s.hand;
     let iso = |v: &[f64], what: &str| -> Result<model::math::Iso3> {
         anyhow::ensure!(v.len() == 6, "{what}: expected 6 values, got {}", v.len());

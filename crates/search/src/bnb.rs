@@ -55,23 +55,49 @@
 //!
 //! ```
 //! use search::bnb::{branch_and_bound, exhaustive, SearchOptions};
-//! use search::synth::planar_candidate_set;
+//! use search::math::{DMat, DVec};
+//! use search::sub1::{CandidateData, CandidateSet, PoseData, TaskVertices};
+//! use sub2::{grasp_matrix_planar, object_inertia_planar, ConeKind, Sub2Instance};
 //!
-//! // 20 random planar candidates, 2 poses x 2 accelerations x 3 forces.
-//! let set = planar_candidate_set(1, 20, 2, 2, 3);
+//! // Two planar "point fingers" (two prismatic joints each, J = I) squeeze a
+//! // 0.4 kg object from both sides; candidate k holds it k mm above its
+//! // centre of mass with friction 0.3 + 0.05 k. One pose, two accelerations,
+//! // two loads; no finger gravity.
+//! let candidate = |k: usize| {
+//!     let y = 0.001 * k as f64;
+//!     let inst = Sub2Instance {
+//!         m_r: DMat::identity(4, 4) * 0.05,
+//!         j: DMat::identity(4, 4),
+//!         g: grasp_matrix_planar(&[[-0.02, y], [0.02, y]], [0.0, 0.0]),
+//!         m_b: object_inertia_planar(0.4, 1e-4),
+//!         normals: vec![DVec::from_vec(vec![1.0, 0.0]), DVec::from_vec(vec![-1.0, 0.0])],
+//!         mu: vec![0.3 + 0.05 * k as f64; 2],
+//!         cone: ConeKind::Exact,
+//!         fingers: None,
+//!     };
+//!     CandidateData { poses: vec![PoseData { inst, g_r: vec![DVec::zeros(4)] }] }
+//! };
+//! let set = CandidateSet {
+//!     vertices: TaskVertices {
+//!         acc: vec![vec![DVec::from_vec(vec![0.5, 0.5, 0.0]), DVec::from_vec(vec![-0.5, 0.5, 0.0])]],
+//!         force: vec![vec![DVec::from_vec(vec![0.0, 3.9, 0.0]), DVec::from_vec(vec![0.5, 3.9, 0.0])]],
+//!     },
+//!     candidates: (0..8).map(candidate).collect(),
+//! };
 //! let opts = SearchOptions { top_k: 3, ..SearchOptions::default() };
 //! let bb = branch_and_bound(&set, &opts)?;
 //! let ex = exhaustive(&set, &SearchOptions { early_exit: false, ..opts.clone() })?;
 //! assert_eq!(bb.table, ex.table);
+//! assert!(!bb.table.is_empty());
 //! # Ok::<(), search::Error>(())
 //! ```
 
 use crate::error::{Error, Result};
 use crate::sub1::{sub1, sub2_at, Evaluator, Sub1Options, Sub1Result, VertexIdx};
-use crate::sub2::{Sub2Backend, Sub2Solver, Sub2Value};
 use rayon::prelude::*;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
+use sub2::{Sub2Backend, Sub2Solver, Sub2Value};
 
 /// A callback told the table (best first) every time it changes, e.g. to
 /// checkpoint finished results of a long run. It must not influence the
@@ -577,8 +603,8 @@ pub fn exhaustive<E: Evaluator + ?Sized>(eval: &E, opts: &SearchOptions) -> Resu
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sets::planar_candidate_set;
     use crate::sub1::CandidateSet;
-    use crate::synth::planar_candidate_set;
     use std::sync::OnceLock;
 
     fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {

@@ -2,28 +2,17 @@
 //! matrices of Subproblem 2: an [`Evaluator`] computing, for candidate k at
 //! pose I, M_r, g_r (per gravity vertex), J, G, M_B, normals and friction.
 
-use crate::candidate::Candidate;
 use crate::math::{DMat, DVec};
 use crate::sub1::{Evaluator, PoseData, TaskVertices};
-use crate::sub2::{ConeKind, FingerStructure, Sub2Instance};
+use candidates::candidate::{Candidate, ObjectInertia};
 use dynamics::{
     contact_jacobian, grasp_matrix, gravity_map, mass_matrix, object_mass_matrix, ContactPoint,
     DynData, Mode,
 };
-use model::math::{Mat3, Vec3};
+use model::math::Vec3;
 use model::{forward_kinematics, Hand, HandData};
 use std::borrow::Cow;
-
-/// Object inertial data for M_B.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ObjectInertia {
-    /// Mass (kg).
-    pub mass: f64,
-    /// Centre of mass in the object frame (m).
-    pub com_o: Vec3,
-    /// Inertia about the centre of mass, object frame (kg m^2).
-    pub inertia_o: Mat3,
-}
+use sub2::{ConeKind, FingerStructure, Sub2Instance};
 
 /// Evaluator over a list of candidates of one task.
 #[derive(Debug)]

@@ -1,7 +1,3 @@
-//! Linear-algebra type aliases shared by the search crate.
+//! Linear-algebra type aliases of the search crate (those of Subproblem 2).
 
-/// Dense, heap-allocated `f64` matrix (column-major, nalgebra).
-pub type DMat = nalgebra::DMatrix<f64>;
-
-/// Dense, heap-allocated `f64` column vector (nalgebra).
-pub type DVec = nalgebra::DVector<f64>;
+pub use sub2::math::{DMat, DVec};

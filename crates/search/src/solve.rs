@@ -2,19 +2,20 @@
 //! and bound (or exhaustive), and the grasp table.
 
 use crate::bnb::{branch_and_bound, exhaustive, SearchOptions, SearchResult, SearchStats};
-use crate::candidate::{Candidate, GenStats, PruneReason, PruneRecord};
-use crate::eval::{GraspEvaluator, ObjectInertia};
+use crate::eval::GraspEvaluator;
 use crate::math::{DMat, DVec};
-use crate::planar_gen::{generate, PlanarHandError};
-use crate::setup::PlanarSetup;
 use crate::sub1::{Evaluator, TaskVertices, VertexIdx};
-use crate::sub2::{ConeKind, Sub2Result, Sub2Solver};
-use crate::task::Method;
+use candidates::candidate::ObjectInertia;
+use candidates::candidate::{Candidate, GenStats, PruneReason, PruneRecord};
+use candidates::planar_gen::{generate, PlanarHandError};
+use candidates::setup::PlanarSetup;
 use dynamics::Mode;
 use model::math::{Mat3, Vec3};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
+use sub2::{ConeKind, Sub2Result, Sub2Solver};
+use task::Method;
 
 /// Error of the pipeline.
 #[derive(Debug, thiserror::Error)]
@@ -45,7 +46,16 @@ pub struct RunOptions {
     pub early_exit: bool,
     /// Subproblem 2 solver of the search (the table's per-joint worst
     /// torques always use clarabel, see [`worst_torques`]).
-    pub solver: crate::sub2::Sub2Backend,
+    pub solver: sub2::Sub2Backend,
+}
+
+/// The Subproblem 2 backend of a task's solver choice (`[search] solver`,
+/// `--solver`).
+pub fn backend(kind: task::SolverKind) -> sub2::Sub2Backend {
+    match kind {
+        task::SolverKind::Reduced => sub2::Sub2Backend::Reduced,
+        task::SolverKind::Clarabel => sub2::Sub2Backend::Clarabel,
+    }
 }
 
 /// Progress counters, readable from another thread while a run goes on, and
@@ -114,10 +124,7 @@ pub struct RunOutput {
 }
 
 /// The vertex sets: RAS vertices per pose, the REFS vertices at every pose.
-fn task_vertices<A: AsRef<[f64]>>(
-    ras: &[Vec<A>],
-    refs: &[crate::task::RefsVertex],
-) -> TaskVertices {
+fn task_vertices<A: AsRef<[f64]>>(ras: &[Vec<A>], refs: &[task::RefsVertex]) -> TaskVertices {
     TaskVertices {
         acc: ras
             .iter()
@@ -179,7 +186,7 @@ pub fn kinematic_failure<E: Evaluator + ?Sized>(
             let b = pd.inst.g.transpose() * a;
             let x = svd
                 .solve(&b, tol)
-                .map_err(|e| crate::Error::Setup(e.to_string()))?;
+                .map_err(|e| crate::Error::Dimension(e.to_string()))?;
             let r = (j * x - &b).norm();
             if r > 1e-8 * b.norm().max(1e-12) && r > 1e-12 {
                 return Ok(Some((pose, ai)));
@@ -338,13 +345,13 @@ pub struct SpatialRunOutput {
     /// Candidates, search, table (as for planar runs).
     pub run: RunOutput,
     /// What each generation stage kept.
-    pub report: crate::spatial_gen::SpatialGenReport,
+    pub report: candidates::spatial_gen::SpatialGenReport,
 }
 
 /// Build the evaluator of a spatial setup over `candidates` (Mode::Spatial,
 /// exact second-order friction cones).
 pub fn spatial_evaluator<'a>(
-    s: &'a crate::spatial_setup::SpatialSetup,
+    s: &'a candidates::spatial_setup::SpatialSetup,
     candidates: &'a [Candidate],
 ) -> GraspEvaluator<'a> {
     let vertices = task_vertices(&s.ras, &s.refs);
@@ -363,7 +370,7 @@ pub fn spatial_evaluator<'a>(
 /// Run a spatial task: spatial candidate generation, kinematic test,
 /// branch and bound (or exhaustive), table. Deterministic for any thread count.
 pub fn run_spatial(
-    s: &crate::spatial_setup::SpatialSetup,
+    s: &candidates::spatial_setup::SpatialSetup,
     opts: &RunOptions,
     progress: &Progress,
 ) -> Result<SpatialRunOutput, SolveError> {
@@ -371,7 +378,7 @@ pub fn run_spatial(
         let mut timings = Timings::default();
         let t = Instant::now();
         progress.phase.store(0, Ordering::Relaxed);
-        let g = crate::spatial_gen::generate_spatial(s, opts.record_pruned);
+        let g = candidates::spatial_gen::generate_spatial(s, opts.record_pruned);
         timings.generate = t.elapsed();
         let template = spatial_evaluator(s, &[]);
         let run = search_generated(

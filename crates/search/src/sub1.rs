@@ -17,8 +17,8 @@
 
 use crate::error::{Error, Result};
 use crate::math::DVec;
-use crate::sub2::{Sub2Instance, Sub2Solver, Sub2Value};
 use std::borrow::Cow;
+use sub2::{Sub2Instance, Sub2Solver, Sub2Value};
 
 /// Index of one Subproblem 2 of a candidate: pose `I`, acceleration vertex
 /// `j`, force vertex `xi`. Ordered lexicographically (pose, acc, force).
@@ -228,11 +228,11 @@ pub fn sub2_at<E: Evaluator + ?Sized>(
     }
     let pd = eval.pose_data(candidate, v.pose)?;
     ws.set_grasp(&pd.inst)?;
-    ws.solve_value(
+    Ok(ws.solve_value(
         &tv.acc[v.pose][v.acc],
         &tv.force[v.pose][v.force],
         pd.g_r_for(v.force)?,
-    )
+    )?)
 }
 
 /// Running maximum with the lexicographic tie rule.
@@ -331,8 +331,8 @@ pub fn sub1<E: Evaluator + ?Sized>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sub2::{solve_fresh, Sub2Result};
-    use crate::synth::planar_candidate_set;
+    use crate::sets::planar_candidate_set;
+    use sub2::{solve_fresh, Sub2Result};
 
     fn all_triples(tv: &TaskVertices) -> Vec<VertexIdx> {
         let mut out = Vec::new();
@@ -497,7 +497,7 @@ mod tests {
                 Sub1Result::Infeasible { at } => {
                     assert_eq!(
                         sub2_at(&mut ws, &set, k, at).unwrap(),
-                        crate::sub2::Sub2Value::Infeasible
+                        sub2::Sub2Value::Infeasible
                     );
                     // With a bound, the candidate is still eliminated.
                     let b = sub1(

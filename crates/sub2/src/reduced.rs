@@ -5,7 +5,7 @@
 //!
 //! # Reduction (per grasp and pose, [`Reduced::new`])
 //!
-//! Subproblem 2 ([`crate::sub2`]) in `x = (q_dd [M], f [L d], t)`:
+//! Subproblem 2 ([`crate::solver`]) in `x = (q_dd [M], f [L d], t)`:
 //!
 //! ```text
 //! minimise t  s.t.  |M_r q_dd + g_r + J^T f|_inf <= t,
@@ -29,7 +29,7 @@
 //! With `z = (z_q, z_f)`: `tau = tau_p(r_dd, w_d) + T z`,
 //! `T = [M_r N_q, J^T N_f]`, and the friction rows are
 //! `s = s_p(r_dd, w_d) + S z`, `S = [0, C N_f]` (`C` = the planar 2-edge rows
-//! or the pyramid facet rows of [`crate::sub2`]). Directions of `z` that
+//! or the pyramid facet rows of [`crate::solver`]). Directions of `z` that
 //! change neither `tau` nor `s` are removed (SVD of the column-normalised
 //! `[T; S]`), leaving `k` variables (`k = 1` for the paper's planar
 //! one-contact-per-finger grasps, 5 for two contacts per finger).
@@ -39,7 +39,7 @@
 //! `sigma >= RANK_FULL * sigma_max` a regular one; anything in between
 //! (ill-conditioned `J` or `G`, e.g. a finger close to a singular
 //! configuration) makes [`Reduced::new`] refuse with a [`Fallback`] and the
-//! caller uses clarabel (counted in [`crate::sub2::Sub2Counters`]).
+//! caller uses clarabel (counted in [`crate::Sub2Counters`]).
 //!
 //! # Linear program (per vertex, [`Reduced::solve`])
 //!
@@ -134,7 +134,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::math::{DMat, DVec};
-use crate::sub2::{friction_coefs, ConeKind, Sub2Instance};
+use crate::{friction_coefs, ConeKind, Sub2Instance};
 
 /// Singular values `<= RANK_ZERO * sigma_max` are exact null directions.
 pub const RANK_ZERO: f64 = 1e-12;
@@ -2046,7 +2046,7 @@ pub fn tight_tol(rho: f64) -> f64 {
     (1e-9 * rho.abs()).max(1e-9)
 }
 
-/// Summary of a solver cross-check ([`crate::sub2::Sub2Backend::Check`]).
+/// Summary of a solver cross-check ([`crate::Sub2Backend::Check`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct CheckReport {
     /// Subproblem 2 solves compared (both solvers answered).
@@ -2191,8 +2191,8 @@ impl SolverCheck {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sub2::{solve_tight_value, PyramidPlacement, Sub2Backend, Sub2Solver, Sub2Value};
     use crate::synth::{random_planar_grasp, random_spatial_instance, SplitMix64};
+    use crate::{solve_tight_value, PyramidPlacement, Sub2Backend, Sub2Solver, Sub2Value};
     use std::f64::consts::PI;
 
     type Case = (Sub2Instance, Vec<(DVec, DVec, DVec)>);
@@ -2310,7 +2310,7 @@ mod tests {
         disagreements: Vec<String>,
         /// Solves where clarabel failed (no comparison possible).
         clarabel_failures: u64,
-        counters: crate::sub2::Sub2Counters,
+        counters: crate::Sub2Counters,
     }
 
     /// Runs `n_grasps` random grasps (4 vertices each) through both solvers.

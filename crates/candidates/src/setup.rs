@@ -3,11 +3,11 @@
 //! and REFS vertices at every pose.
 
 use crate::planar_gen::{PlanarProblem, Pose2};
-use crate::task::{BaseSpec, PoseSetSpec, RasSpec, RefsVertex, Task, TaskError, TaskMode};
 use geometry::planar::{PlanarRules, V2};
 use geometry::{planar_perimeter, PlanarOutline};
 use model::Hand;
 use std::path::PathBuf;
+use task::{BaseSpec, PoseSetSpec, RasSpec, RefsVertex, Task, TaskError, TaskMode};
 
 /// Error while setting a task up (loading its files).
 #[derive(Debug, thiserror::Error)]
@@ -62,7 +62,7 @@ pub struct PlanarSetup {
 }
 
 /// Load the hand of a task's `[hand]` (description, package path).
-pub fn load_task_hand(h: &crate::task::HandSpec) -> Result<Hand, SetupError> {
+pub fn load_task_hand(h: &task::HandSpec) -> Result<Hand, SetupError> {
     let description = match &h.description {
         Some(p) => Some(model::HandDesc::from_file(p)?),
         None => None,

@@ -417,44 +417,6 @@ pub struct Sub2Counters {
     pub reduced_fallbacks: u64,
 }
 
-/// Subproblem 2 solver choice (task `[search] solver`, `--solver`).
-#[derive(
-    Clone, Copy, Debug, PartialEq, Eq, Hash, Default, serde::Deserialize, serde::Serialize,
-)]
-#[serde(rename_all = "snake_case")]
-pub enum SolverKind {
-    /// Reduced-space dual simplex ([`crate::reduced`]) where it applies
-    /// (linear cones, well-conditioned `J` and `G`), clarabel otherwise
-    /// (default: the fastest).
-    #[default]
-    Reduced,
-    /// Clarabel on the full program always.
-    Clarabel,
-}
-
-impl SolverKind {
-    /// The name used in task files and on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            SolverKind::Reduced => "reduced",
-            SolverKind::Clarabel => "clarabel",
-        }
-    }
-}
-
-impl std::str::FromStr for SolverKind {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        match s {
-            "reduced" => Ok(SolverKind::Reduced),
-            "clarabel" => Ok(SolverKind::Clarabel),
-            _ => Err(format!(
-                "unknown solver '{s}' (expected reduced or clarabel)"
-            )),
-        }
-    }
-}
-
 /// What a [`Sub2Solver`] runs.
 #[derive(Clone, Debug, Default)]
 pub enum Sub2Backend {
@@ -475,15 +437,6 @@ impl PartialEq for Sub2Backend {
             (Sub2Backend::Reduced, Sub2Backend::Reduced) => true,
             (Sub2Backend::Check(a), Sub2Backend::Check(b)) => Arc::ptr_eq(a, b),
             _ => false,
-        }
-    }
-}
-
-impl From<SolverKind> for Sub2Backend {
-    fn from(k: SolverKind) -> Self {
-        match k {
-            SolverKind::Reduced => Sub2Backend::Reduced,
-            SolverKind::Clarabel => Sub2Backend::Clarabel,
         }
     }
 }

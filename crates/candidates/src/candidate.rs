@@ -2,7 +2,7 @@
 //! configuration and contact set at every object pose, and why others were
 //! pruned.
 
-use model::math::{Iso3, Vec3};
+use model::math::{Iso3, Mat3, Vec3};
 use serde::Serialize;
 
 /// What a contact is.
@@ -202,4 +202,15 @@ impl GenStats {
             }
         }
     }
+}
+
+/// Object inertial data for M_B.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObjectInertia {
+    /// Mass (kg).
+    pub mass: f64,
+    /// Centre of mass in the object frame (m).
+    pub com_o: Vec3,
+    /// Inertia about the centre of mass, object frame (kg m^2).
+    pub inertia_o: Mat3,
 }

@@ -2,13 +2,15 @@
 //! a new grasp of the same pattern) vs a fresh solver per solve.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use search::math::DVec;
-use search::sub2::{
+use sub2::math::DVec;
+use sub2::{
     program_size, solve_fresh, ConeKind, PyramidPlacement, Sub2Backend, Sub2Instance, Sub2Solver,
 };
-use search::synth::{random_planar_grasp, random_spatial_instance, SplitMix64};
+#[path = "../testsupport/synth.rs"]
+mod synth;
 use std::hint::black_box;
 use std::time::Instant;
+use synth::{random_planar_grasp, random_spatial_instance, SplitMix64};
 
 type Case = (Sub2Instance, DVec, DVec, DVec);
 

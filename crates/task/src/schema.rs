@@ -405,7 +405,7 @@ pub struct SearchSpec {
     pub threads: usize,
     /// Subproblem 2 solver, `"reduced"` (default) or `"clarabel"`.
     #[serde(default)]
-    pub solver: crate::sub2::SolverKind,
+    pub solver: SolverKind,
 }
 
 fn default_method() -> Method {
@@ -421,7 +421,7 @@ impl Default for SearchSpec {
             method: Method::BranchAndBound,
             top_k: 1,
             threads: 0,
-            solver: crate::sub2::SolverKind::default(),
+            solver: SolverKind::default(),
         }
     }
 }
@@ -1178,6 +1178,44 @@ fn wrench_vertices(s: &WrenchSetSpec, d: usize, key: &str) -> Result<Vec<Vec<f64
                 }
             }
             Ok(out)
+        }
+    }
+}
+
+/// Subproblem 2 solver choice (task `[search] solver`, `--solver`).
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, Default, serde::Deserialize, serde::Serialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum SolverKind {
+    /// Reduced-space dual simplex (`sub2::reduced`) where it applies
+    /// (linear cones, well-conditioned `J` and `G`), clarabel otherwise
+    /// (default: the fastest).
+    #[default]
+    Reduced,
+    /// Clarabel on the full program always.
+    Clarabel,
+}
+
+impl SolverKind {
+    /// The name used in task files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            SolverKind::Reduced => "reduced",
+            SolverKind::Clarabel => "clarabel",
+        }
+    }
+}
+
+impl std::str::FromStr for SolverKind {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "reduced" => Ok(SolverKind::Reduced),
+            "clarabel" => Ok(SolverKind::Clarabel),
+            _ => Err(format!(
+                "unknown solver '{s}' (expected reduced or clarabel)"
+            )),
         }
     }
 }

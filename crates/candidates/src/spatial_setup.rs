@@ -6,12 +6,8 @@
 //!
 //! Frames: W world (B_r is given in it), P palm, O object. Units SI.
 
-use crate::eval::ObjectInertia;
+use crate::candidate::ObjectInertia;
 use crate::setup::{load_task_hand, SetupError};
-use crate::task::{
-    BaseSpec, Directions, GenerationSpec, PoseSetSpec, RasSpec, RefsVertex, Task, TaskError,
-    TaskMode,
-};
 use geometry::{
     load_object_mesh, load_object_urdf, spatial_samples, CheckTolerances, HandShapes, MassSpec,
     ObjectModel, SampleOptions, SurfaceCandidate, UrdfObjectOptions,
@@ -19,6 +15,10 @@ use geometry::{
 use model::math::{iso_from_xyz_rpy, Iso3, Mat3, Rot3, Vec3};
 use model::Hand;
 use serde::Serialize;
+use task::{
+    BaseSpec, Directions, GenerationSpec, PoseSetSpec, RasSpec, RefsVertex, Task, TaskError,
+    TaskMode,
+};
 
 /// How a palm pose was made (for the table and the report).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]

@@ -4,13 +4,13 @@
 //! every check, one base far below the object (0, -0.155), where most are
 //! unreachable, and the full 441-base grid for the per-base average.
 
+use candidates::planar_gen::{generate, PlanarProblem};
+use candidates::setup::planar_setup;
 use criterion::{criterion_group, criterion_main, Criterion};
-use search::planar_gen::{generate, PlanarProblem};
-use search::setup::planar_setup;
-use search::task::Task;
 use std::hint::black_box;
 use std::path::PathBuf;
 use std::time::Duration;
+use task::Task;
 
 fn task_path() -> PathBuf {
     PathBuf::from(concat!(
