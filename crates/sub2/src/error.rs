@@ -6,7 +6,7 @@
 /// [`crate::Sub2Result::Infeasible`]. Errors are malformed input, and
 /// solver failures that are neither a solution nor an infeasibility
 /// certificate (iteration limit, numerical breakdown), after the fallback
-/// re-solve described in [`crate::solver`].
+/// re-solve described in [`crate::clarabel`].
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// A matrix or vector has the wrong shape, or sizes disagree.
@@ -31,6 +31,13 @@ pub enum Error {
         /// The clarabel status, formatted with `{:?}`.
         status: String,
     },
+}
+
+impl Error {
+    /// A solve without a successfully loaded grasp.
+    pub(crate) fn no_grasp() -> Error {
+        Error::InvalidOptions("Sub2Solver::solve called without a successfully loaded grasp".into())
+    }
 }
 
 /// Result alias of the Subproblem 2 crate.

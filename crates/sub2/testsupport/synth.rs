@@ -15,7 +15,7 @@ use std::f64::consts::PI;
 use sub2::math::{DMat, DVec};
 use sub2::{
     grasp_matrix_planar, grasp_matrix_spatial, object_inertia_planar, ConeKind, FingerStructure,
-    Sub2Instance,
+    PyramidPlacement, Sub2Instance,
 };
 
 /// The seeded generator of the workspace (geometry's sampler uses the same).
@@ -319,4 +319,42 @@ pub fn random_spatial_instance(
     w_d[2] += 4.0;
     let g_r = DVec::from_fn(m, |_, _| rng.range(-0.02, 0.02));
     (inst, r_dd, w_d, g_r)
+}
+
+/// The mixed test set of the `sub2` unit tests: 12 planar grasps (one and
+/// two contacts per finger alternating; `r_dd = 0` for two contacts per
+/// finger, where a finger moves rigidly with the object) and 6 spatial ones
+/// (exact cones, every third an inscribed 8-facet pyramid), seed 42.
+pub fn random_instances() -> Vec<(Sub2Instance, DVec, DVec, DVec)> {
+    let mut rng = SplitMix64::new(42);
+    let mut out = Vec::new();
+    for i in 0..12 {
+        let g = random_planar_grasp(&mut rng, 1 + i % 2);
+        let mut r_dd = DVec::from_column_slice(&[
+            rng.range(-0.5, 0.5),
+            rng.range(-0.5, 0.5),
+            rng.range(-0.5, 0.5),
+        ]);
+        if i % 2 == 1 {
+            // A finger with two contacts moves rigidly with the object:
+            // only r_dd = 0 is kinematically possible here.
+            r_dd.fill(0.0);
+        }
+        let a = rng.range(0.0, std::f64::consts::PI);
+        let w_d = DVec::from_column_slice(&[4.0 * a.cos(), 4.0 * a.sin(), 0.0]);
+        let g_r = g.gravity_torque([0.0, -9.81]);
+        out.push((g.instance(), r_dd, w_d, g_r));
+    }
+    for i in 0..6 {
+        let cone = if i % 3 == 2 {
+            ConeKind::Pyramid {
+                edges: 8,
+                placement: PyramidPlacement::Inscribed,
+            }
+        } else {
+            ConeKind::Exact
+        };
+        out.push(random_spatial_instance(&mut rng, cone));
+    }
+    out
 }

@@ -1,0 +1,409 @@
+//! The dense primal-dual interior-point method of the reduced program with
+//! exact spatial friction cones.
+//!
+//! The exact spatial second-order cone ([`SOC_SUPPORTED`]) is solved by a
+//! dense primal-dual interior-point method on the same reduced program,
+//! `min t` over `u = (z, t)` s.t. `G u + s = h`, `s in K`, where `G`, `h` are
+//! the LP rows above: the `2 M` torque rows are the nonnegative part of `K`,
+//! and each contact's three friction rows `(mu f_n, f_t1, f_t2)` one
+//! second-order cone `SOC(3)`.
+//!
+//! - Initial point: least-squares `x`, least-norm `z` (`G^T z = -e_t`), both
+//!   shifted into the cone as in CVXOPT. Always the same, so the answer is a
+//!   pure function of (grasp, vertex).
+//! - Iteration: infeasible-start Mehrotra predictor-corrector with
+//!   Nesterov-Todd scaling; the Newton system `G^T W^-2 G dx = r` is solved
+//!   through a Householder QR of `W^-1 G` (`(2 M + 3 L) x (k + 1)`, no normal
+//!   equations: their squared conditioning fails near the optimum); step
+//!   0.99 of the way to the boundary; at most [`IPM_MAX_ITER`] iterations.
+//!   No allocation (buffers in [`Reduced`]).
+//! - Polish: an interior-point method alone is limited to ~1e-8 here (a
+//!   contact sliding on its cone edge has `s` and `z` both converging to the
+//!   boundary, and `s_0 - |s_1|` ~ gap^2 is lost to cancellation, as in
+//!   clarabel). Once the residuals are below [`IPM_POLISH_AT`], the active
+//!   set is guessed (torque rows with `s_i < z_i` relative to their scales;
+//!   cones at their apex, on their boundary, or inactive) and its KKT
+//!   conditions (stationarity `e_t + sum y_i g_i + sum gamma_c grad phi_c =
+//!   0` with `phi_c = |s_c1| - s_c0`, active rows and cones met) solved by
+//!   Newton's method with a relative `POLISH_REG` static regularisation
+//!   (the optimal `z` of a min-max program is often not unique; the fixed
+//!   points are still exactly the KKT points). The result is accepted only
+//!   if verified: every row and cone primal feasible (`POLISH_FEAS` of the
+//!   rounding scale), multipliers in their dual cones (`POLISH_DUAL`),
+//!   stationarity at rounding level (`POLISH_STAT`), no solution "at
+//!   infinity" (`HUGE_SOLUTION`). The convex program's KKT conditions then
+//!   certify the optimum; `rho` = the largest torque of the polished `z`.
+//!   If no polish verifies, only a fully converged iterate (residuals below
+//!   [`IPM_TOL`] = 1e-12) is accepted.
+//! - Infeasibility: when `h . z < 0` and `|G^T z| <= IPM_CERT_TRY |h . z|`
+//!   (or the iteration stalls), the friction part `y` of `z` is tried as a
+//!   Farkas certificate (`y in K`, `S^T y = 0`, `s_p . y < 0`): projected
+//!   exactly onto `S^T y = 0` (least squares) and into the cones, it must
+//!   keep `s_p . y < -LP_INFEAS sum |s_p,i y_i|` with a residual
+//!   `|S^T y|_j <= IPM_CERT_RES |s_p . y| max_i |S_ij| / max_i |s_p,i|` (a
+//!   feasible `z` would need terms ~1e12 times the data).
+//! - Anything else (iteration limit, a point leaving the cone interior in
+//!   rounding without a verified polish or certificate) returns a
+//!   [`Fallback`] and clarabel decides.
+//!
+//! # Verification
+//!
+//! Differential tests (this module): 100,000 random linear-cone solves and
+//! 20,000 spatial second-order-cone solves against clarabel (feasibility
+//!
+//! # What is deterministic
+//!
+//! The initial point is a function of the data, no state is carried from
+//! one vertex to the next and every loop has a fixed order: the answer is a
+//! pure function of (grasp, vertex), bit-identical on every thread.
+//!
+//! Files: the iteration (this file), the cone algebra and scaling
+//! (`cone.rs`), the Newton systems (`newton.rs`), the polish (`polish.rs`),
+//! the infeasibility certificates (`certificate.rs`).
+
+mod certificate;
+mod cone;
+mod newton;
+mod polish;
+
+use super::{Fallback, ReducedValue};
+
+/// Iteration cap of the second-order-cone interior-point method.
+pub const IPM_MAX_ITER: usize = 60;
+/// Convergence of the interior-point method: primal and dual residuals and
+/// the duality gap, each relative to its rounding scale.
+pub const IPM_TOL: f64 = 1e-12;
+/// The active-set polish is tried once the interior-point residuals are
+/// below this level (and when the iteration stalls below `IPM_POLISH_STALL`).
+pub const IPM_POLISH_AT: f64 = 1e-6;
+/// See [`IPM_POLISH_AT`].
+pub const IPM_POLISH_STALL: f64 = 1e-4;
+/// Cones with `s_c0 <= POLISH_APEX * scale` are guessed at their apex, with
+/// `z_c0 <= POLISH_APEX * scale` inactive, else on their boundary.
+pub const POLISH_APEX: f64 = 1e-6;
+/// Static regularisation of the polish's KKT matrix (relative).
+const POLISH_REG: f64 = 1e-9;
+/// Newton iterations of the polish.
+const POLISH_ITER: usize = 8;
+/// Polished primal rows / cones: violation `<= POLISH_FEAS` times the
+/// rounding scale.
+pub const POLISH_FEAS: f64 = 1e-11;
+/// Polished multipliers: `>= -POLISH_DUAL` times the largest.
+pub const POLISH_DUAL: f64 = 1e-9;
+/// Polished stationarity: residual `<= POLISH_STAT` times its scale.
+pub const POLISH_STAT: f64 = 1e-11;
+/// A dual iterate is tried as an infeasibility certificate once
+/// `||G^T y||_inf <= IPM_CERT_TRY * |h . y|`.
+pub const IPM_CERT_TRY: f64 = 1e-3;
+/// A verified certificate leaves a residual `|S^T y|_j <= IPM_CERT_RES *
+/// |h . y| * max_i |S_ij| / max_i |h_i|` (a feasible point would need terms
+/// `1 / IPM_CERT_RES` times the data).
+pub const IPM_CERT_RES: f64 = 1e-12;
+/// Fraction of the step to the boundary taken.
+const IPM_STEP: f64 = 0.99;
+
+/// Dense primal-dual interior-point method for the reduced second-order
+/// cone program `min t, G u + s = h, s in K` (`K` = `nl` nonnegative rows,
+/// then `nc` second-order cones of dimension 3), with its work buffers.
+#[derive(Clone, Debug)]
+pub(super) struct Ipm {
+    nl: usize,
+    nc: usize,
+    rows: usize,
+    n: usize,
+    x: Vec<f64>,
+    dx: Vec<f64>,
+    rx: Vec<f64>,
+    bx: Vec<f64>,
+    s: Vec<f64>,
+    z: Vec<f64>,
+    lam: Vec<f64>,
+    ds: Vec<f64>,
+    dz: Vec<f64>,
+    dst: Vec<f64>,
+    dzt: Vec<f64>,
+    dsa: Vec<f64>,
+    dza: Vec<f64>,
+    rz: Vec<f64>,
+    bz: Vec<f64>,
+    bs: Vec<f64>,
+    q: Vec<f64>,
+    t1: Vec<f64>,
+    /// Linear rows: `w_i = sqrt(s_i / z_i)`.
+    w: Vec<f64>,
+    /// Cones: `W` and `W^-1` (3 x 3 row-major each).
+    wm: Vec<f64>,
+    wi: Vec<f64>,
+    /// `W^-1 G` (rows x n) and the Cholesky factor of `G^T W^-2 G`.
+    gs: Vec<f64>,
+    /// Householder QR of `gs` (reflectors and R), R's diagonal, reflector
+    /// factors, and `Q^T` work.
+    qr: Vec<f64>,
+    rdiag: Vec<f64>,
+    hbeta: Vec<f64>,
+    qt: Vec<f64>,
+    /// Certificate work (3 nc and k).
+    y: Vec<f64>,
+    e: Vec<f64>,
+    kk: Vec<f64>,
+    /// Polish: equality rows, boundary cones, KKT system and its work.
+    eq: Vec<usize>,
+    bnd: Vec<usize>,
+    kkt_cap: usize,
+    kkt: Vec<f64>,
+    ppiv: Vec<usize>,
+    ptmp: Vec<f64>,
+    pu: Vec<f64>,
+    pm: Vec<f64>,
+    pf: Vec<f64>,
+    pd: Vec<f64>,
+    /// Largest of the relative residuals and gap of the current iterate.
+    rel: f64,
+}
+
+impl Ipm {
+    pub(in crate::reduced) fn new(nl: usize, nc: usize, n: usize) -> Self {
+        let rows = nl + 3 * nc;
+        let v = |len: usize| vec![0.0; len];
+        Ipm {
+            nl,
+            nc,
+            rows,
+            n,
+            x: v(n),
+            dx: v(n),
+            rx: v(n),
+            bx: v(n),
+            s: v(rows),
+            z: v(rows),
+            lam: v(rows),
+            ds: v(rows),
+            dz: v(rows),
+            dst: v(rows),
+            dzt: v(rows),
+            dsa: v(rows),
+            dza: v(rows),
+            rz: v(rows),
+            bz: v(rows),
+            bs: v(rows),
+            q: v(rows),
+            t1: v(rows),
+            w: v(nl),
+            wm: v(9 * nc),
+            wi: v(9 * nc),
+            gs: v(rows * n),
+            qr: v(rows * n),
+            rdiag: v(n),
+            hbeta: v(n),
+            qt: v(rows),
+            y: v(3 * nc),
+            e: v(n),
+            kk: v(n * n),
+            rel: f64::INFINITY,
+            eq: Vec::with_capacity(rows),
+            bnd: Vec::with_capacity(nc),
+            kkt_cap: n + rows,
+            kkt: v((n + rows) * (n + rows)),
+            ppiv: vec![0; n + rows],
+            ptmp: v(n + rows),
+            pu: v(n),
+            pm: v(rows),
+            pf: v(n + rows),
+            pd: v(n + rows),
+        }
+    }
+
+    /// The primal point `u = (z, t)` of the last optimal solve.
+    pub(in crate::reduced) fn x(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// Solves `min x[n-1]` s.t. `g x + s = h`, `s in K` (`g` row-major rows x
+    /// n, `mag` = rounding scales of `h`). The answer is a function of the
+    /// data only (fixed initial point, no state carried over).
+    pub(in crate::reduced) fn solve(
+        &mut self,
+        g: &[f64],
+        h: &[f64],
+        mag: &[f64],
+    ) -> (ReducedValue, usize) {
+        let (n, rows, nl, nc) = (self.n, self.rows, self.nl, self.nc);
+        let deg = (nl + nc) as f64;
+        // Initial point (identity scaling): least squares x, least-norm z.
+        self.identity_scaling();
+        if !self.factor(g) {
+            return (ReducedValue::Fallback(Fallback::SingularBasis), 0);
+        }
+        self.bx.fill(0.0);
+        self.bz.copy_from_slice(h);
+        self.q.fill(0.0);
+        self.newton(); // dx = argmin |G dx - h|, dzt = G dx - h
+        self.x.copy_from_slice(&self.dx);
+        for i in 0..rows {
+            self.s[i] = -self.dzt[i];
+        }
+        self.bx.fill(0.0);
+        self.bx[n - 1] = -1.0;
+        self.bz.fill(0.0);
+        self.newton(); // G^T dz = -c, dz least norm
+        self.z.copy_from_slice(&self.dz);
+        let mut s = std::mem::take(&mut self.s);
+        self.shift_interior(&mut s);
+        self.s = s;
+        let mut z = std::mem::take(&mut self.z);
+        self.shift_interior(&mut z);
+        self.z = z;
+        let hmag = mag.iter().fold(f64::MIN_POSITIVE, |m, x| m.max(*x));
+        let mut polish_at = IPM_POLISH_AT;
+        for it in 0..IPM_MAX_ITER {
+            // Residuals and their scales.
+            let mut pres = 0.0f64;
+            let mut pscale = hmag;
+            for i in 0..rows {
+                let mut v = self.s[i] - h[i];
+                let mut sc = h[i].abs() + self.s[i].abs();
+                for j in 0..n {
+                    let p = g[i * n + j] * self.x[j];
+                    v += p;
+                    sc += p.abs();
+                }
+                self.rz[i] = v;
+                pres = pres.max(v.abs());
+                pscale = pscale.max(sc);
+            }
+            let mut dres = 0.0f64;
+            let mut dscale = 1.0f64;
+            for j in 0..n {
+                let mut v = if j == n - 1 { 1.0 } else { 0.0 };
+                let mut sc = v;
+                for i in 0..rows {
+                    let p = g[i * n + j] * self.z[i];
+                    v += p;
+                    sc += p.abs();
+                }
+                self.rx[j] = v;
+                dres = dres.max(v.abs());
+                dscale = dscale.max(sc);
+            }
+            let gap: f64 = self.s.iter().zip(&self.z).map(|(a, b)| a * b).sum();
+            let pcost = self.x[n - 1];
+            let dcost: f64 = -h.iter().zip(&self.z).map(|(a, b)| a * b).sum::<f64>();
+            self.rel = (pres / pscale)
+                .max(dres / dscale)
+                .max(gap / pcost.abs().max(dcost.abs()).max(hmag));
+            if !self.rel.is_finite()
+                || self
+                    .x
+                    .iter()
+                    .chain(&self.s)
+                    .chain(&self.z)
+                    .any(|v| !v.is_finite())
+            {
+                self.rel = f64::INFINITY;
+                return (ReducedValue::Fallback(Fallback::SingularBasis), it);
+            }
+            if self.rel <= polish_at {
+                if let Some(t) = self.polish(g, h, mag) {
+                    self.x.copy_from_slice(&self.pu[..n]);
+                    return (ReducedValue::Optimal(t), it);
+                }
+                // Next attempt after two more digits.
+                polish_at = self.rel * 1e-2;
+            }
+            if self.rel <= IPM_TOL {
+                return (self.optimal(g, h, mag), it);
+            }
+            if dcost > 0.0 {
+                // h . z < 0: a candidate certificate.
+                let hz = -dcost;
+                let mut cres = 0.0f64;
+                for j in 0..n {
+                    let v: f64 = (0..rows).map(|i| g[i * n + j] * self.z[i]).sum();
+                    cres = cres.max(v.abs());
+                }
+                if cres <= IPM_CERT_TRY * hz.abs() && self.certify(g, h) {
+                    return (ReducedValue::Infeasible, it);
+                }
+            }
+            if !self.nt_scaling() || !self.factor(g) {
+                return (self.stalled(g, h, mag, Fallback::SingularBasis), it);
+            }
+            let mu = gap / deg;
+            // Affine (predictor) direction.
+            for j in 0..n {
+                self.bx[j] = -self.rx[j];
+            }
+            for i in 0..rows {
+                self.bz[i] = -self.rz[i];
+                self.q[i] = -self.lam[i];
+            }
+            self.newton();
+            self.dsa.copy_from_slice(&self.dst);
+            self.dza.copy_from_slice(&self.dzt);
+            let a_aff = self
+                .max_step(&self.s, &self.ds)
+                .min(self.max_step(&self.z, &self.dz))
+                .min(1.0);
+            let mut gap_aff = 0.0;
+            for i in 0..rows {
+                gap_aff += (self.s[i] + a_aff * self.ds[i]) * (self.z[i] + a_aff * self.dz[i]);
+            }
+            let sigma = (gap_aff / gap).clamp(0.0, 1.0).powi(3);
+            // Combined direction: bs = -lam o lam - dsa o dza + sigma mu e.
+            for i in 0..nl {
+                self.bs[i] = -self.lam[i] * self.lam[i] - self.dsa[i] * self.dza[i] + sigma * mu;
+            }
+            for c in 0..nc {
+                let o = nl + 3 * c;
+                let (l, a, b) = (
+                    &self.lam[o..o + 3],
+                    &self.dsa[o..o + 3],
+                    &self.dza[o..o + 3],
+                );
+                let ll0 = l[0] * l[0] + l[1] * l[1] + l[2] * l[2];
+                let ab0 = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+                let v = [
+                    -ll0 - ab0 + sigma * mu,
+                    -2.0 * l[0] * l[1] - (a[0] * b[1] + b[0] * a[1]),
+                    -2.0 * l[0] * l[2] - (a[0] * b[2] + b[0] * a[2]),
+                ];
+                self.bs[o..o + 3].copy_from_slice(&v);
+            }
+            self.lam_div();
+            self.newton();
+            let a = (IPM_STEP
+                * self
+                    .max_step(&self.s, &self.ds)
+                    .min(self.max_step(&self.z, &self.dz)))
+            .min(1.0);
+            for j in 0..n {
+                self.x[j] += a * self.dx[j];
+            }
+            for i in 0..rows {
+                self.s[i] += a * self.ds[i];
+                self.z[i] += a * self.dz[i];
+            }
+        }
+        (
+            self.stalled(g, h, mag, Fallback::AmbiguousInfeasibility),
+            IPM_MAX_ITER,
+        )
+    }
+
+    /// No convergence: infeasible if the dual iterate is a verified
+    /// certificate, else `why` (clarabel decides).
+    fn stalled(&mut self, g: &[f64], h: &[f64], mag: &[f64], why: Fallback) -> ReducedValue {
+        if self.rel <= IPM_POLISH_STALL && self.rel > IPM_POLISH_AT {
+            if let Some(t) = self.polish(g, h, mag) {
+                self.x.copy_from_slice(&self.pu[..self.n]);
+                return ReducedValue::Optimal(t);
+            }
+        }
+        let hz: f64 = h.iter().zip(&self.z).map(|(a, b)| a * b).sum();
+        if hz < 0.0 && self.certify(g, h) {
+            ReducedValue::Infeasible
+        } else {
+            ReducedValue::Fallback(why)
+        }
+    }
+}

@@ -1,0 +1,284 @@
+//! Differential tests of the reduced-space backend against clarabel
+//! (random planar, pyramid and second-order-cone grasps; feasible and
+//! infeasible), and its determinism.
+
+use super::*;
+use crate::check::{tight_tol, CheckReport};
+use crate::instance::{ConeKind, PyramidPlacement, Sub2Instance};
+use crate::synth::{random_planar_grasp, random_spatial_instance, SplitMix64};
+use crate::{solve_tight_value, Sub2Backend, Sub2Solver, Sub2Value};
+use std::f64::consts::PI;
+
+type Case = (Sub2Instance, Vec<(DVec, DVec, DVec)>);
+
+/// A random grasp with `nv` random vertices: planar (one or two contacts
+/// per finger, random friction, occasionally a stretched or nearly
+/// stretched finger, occasionally a single contact) or spatial pyramid.
+fn random_case(rng: &mut SplitMix64, nv: usize) -> Case {
+    let kind = rng.uniform();
+    if kind < 0.15 {
+        let placement = if rng.uniform() < 0.5 {
+            PyramidPlacement::Inscribed
+        } else {
+            PyramidPlacement::Circumscribed
+        };
+        let edges = 3 + (rng.next_u64() % 8) as usize;
+        let (mut inst, ..) = random_spatial_instance(rng, ConeKind::Pyramid { edges, placement });
+        inst.mu.iter_mut().for_each(|m| *m = rng.range(0.2, 1.0));
+        let verts = (0..nv)
+            .map(|_| {
+                let r_dd = DVec::from_fn(6, |_, _| rng.range(-0.5, 0.5));
+                let mut w_d = DVec::from_fn(6, |i, _| {
+                    if i < 3 {
+                        rng.range(-1.5, 1.5)
+                    } else {
+                        rng.range(-0.03, 0.03)
+                    }
+                });
+                w_d[2] += 4.0;
+                let g_r = DVec::from_fn(inst.n_joints(), |_, _| rng.range(-0.02, 0.02));
+                (r_dd, w_d, g_r)
+            })
+            .collect();
+        return (inst, verts);
+    }
+    let cpf = if rng.uniform() < 0.7 { 1 } else { 2 };
+    let mut g = random_planar_grasp(rng, cpf);
+    g.mu = rng.range(0.1, 0.9);
+    let sing = rng.uniform();
+    if sing < 0.03 {
+        g.q[0][1] = 0.0; // stretched: J rank-deficient
+    } else if sing < 0.05 {
+        g.q[0][1] = 1e-9; // nearly stretched: ill-conditioned
+    } else if sing < 0.07 {
+        g.q[1][1] = PI; // folded back
+    }
+    let mut inst = g.instance();
+    if cpf == 1 && rng.uniform() < 0.05 {
+        // Tip of finger 1 only (G of rank 2: wrench residual path).
+        inst.j = inst.j.rows(2, 2).into_owned();
+        inst.j.columns_mut(0, 2).fill(0.0);
+        inst.g = inst.g.columns(2, 2).into_owned();
+        inst.normals.remove(0);
+        inst.mu.remove(0);
+        if let Some(fs) = &mut inst.fingers {
+            fs.contact_finger.remove(0);
+        }
+    }
+    let verts = (0..nv)
+        .map(|_| {
+            let mut r_dd = DVec::from_fn(3, |_, _| rng.range(-0.5, 0.5));
+            if cpf == 2 && rng.uniform() < 0.8 {
+                r_dd.fill(0.0);
+            }
+            if rng.uniform() < 0.1 {
+                r_dd.fill(0.0);
+            }
+            let a = rng.range(0.0, 2.0 * PI);
+            let mag = rng.range(0.0, 8.0);
+            let w_d = DVec::from_vec(vec![mag * a.cos(), mag * a.sin(), rng.range(-0.1, 0.1)]);
+            let gd = rng.range(0.0, 2.0 * PI);
+            let g_r = g.gravity_torque([9.81 * gd.cos(), 9.81 * gd.sin()]);
+            (r_dd, w_d, g_r)
+        })
+        .collect();
+    (inst, verts)
+}
+
+/// A random spatial grasp with exact second-order friction cones and
+/// `nv` random vertices (random friction; feasible and infeasible).
+fn random_soc_case(rng: &mut SplitMix64, nv: usize) -> Case {
+    let (mut inst, ..) = random_spatial_instance(rng, ConeKind::Exact);
+    inst.mu.iter_mut().for_each(|m| *m = rng.range(0.1, 1.0));
+    let verts = (0..nv)
+        .map(|_| {
+            let r_dd = DVec::from_fn(6, |_, _| rng.range(-0.5, 0.5));
+            let mut w_d = DVec::from_fn(6, |i, _| {
+                if i < 3 {
+                    rng.range(-2.0, 2.0)
+                } else {
+                    rng.range(-0.04, 0.04)
+                }
+            });
+            w_d[2] += 4.0;
+            let g_r = DVec::from_fn(inst.n_joints(), |_, _| rng.range(-0.02, 0.02));
+            (r_dd, w_d, g_r)
+        })
+        .collect();
+    (inst, verts)
+}
+
+/// Outcome of a differential run.
+#[derive(Debug, Default)]
+struct Diff {
+    /// Reduced vs tuned clarabel, on the solves within `agree_tol` or
+    /// agreeing on feasibility.
+    rep: CheckReport,
+    /// Solves outside `agree_tol` of the tuned clarabel but within
+    /// `max(1e-9 |rho|, 1e-9)` of a 1e-12-tolerance clarabel solve.
+    tight_ok: u64,
+    /// Largest `|diff| / agree_tol` against tuned clarabel among those.
+    tight_ok_worst_ratio: f64,
+    /// Real disagreements (also outside the tight tolerance).
+    disagreements: Vec<String>,
+    /// Solves where clarabel failed (no comparison possible).
+    clarabel_failures: u64,
+    counters: crate::Sub2Counters,
+}
+
+/// Runs `n_grasps` random grasps (4 vertices each) through both solvers.
+fn differential(seed: u64, n_grasps: usize) -> Diff {
+    differential_with(seed, n_grasps, random_case)
+}
+
+/// Like [`differential`] with another case generator.
+fn differential_with(seed: u64, n_grasps: usize, gen: fn(&mut SplitMix64, usize) -> Case) -> Diff {
+    let mut rng = SplitMix64::new(seed);
+    let mut clar = Sub2Solver::new();
+    let mut red = Sub2Solver::with_backend(Sub2Backend::Reduced);
+    let mut out = Diff::default();
+    for _ in 0..n_grasps {
+        let (inst, verts) = gen(&mut rng, 4);
+        clar.set_grasp(&inst).unwrap();
+        red.set_grasp(&inst).unwrap();
+        for (r, w, g) in &verts {
+            // Clarabel fails (InsufficientProgress) on a few nearly
+            // stretched fingers, which the reduced solver declines too.
+            let (Ok(v), Ok(c)) = (red.solve_value(r, w, g), clar.solve_value(r, w, g)) else {
+                out.clarabel_failures += 1;
+                continue;
+            };
+            let rv = match v {
+                Sub2Value::Optimal { rho, .. } => ReducedValue::Optimal(rho),
+                Sub2Value::Infeasible => ReducedValue::Infeasible,
+            };
+            let mut one = CheckReport::default();
+            one.record(rv, c.rho());
+            if one.agrees() {
+                out.rep.record(rv, c.rho());
+                continue;
+            }
+            // Outside the tolerance of the tuned (1e-8) clarabel: judge
+            // against a 1e-12 clarabel solve instead.
+            let t = solve_tight_value(&inst, r, w, g).unwrap();
+            let ok = match (v.rho(), t) {
+                (Some(a), Some(b)) => (a - b).abs() <= tight_tol(b),
+                (None, None) => true,
+                _ => false,
+            };
+            if ok {
+                out.tight_ok += 1;
+                out.tight_ok_worst_ratio = out.tight_ok_worst_ratio.max(one.max_tol_ratio);
+            } else {
+                out.disagreements.push(format!(
+                    "{inst:?}\n{r} {w} {g}\nreduced {v:?} clarabel {c:?} tight {t:?}"
+                ));
+            }
+        }
+    }
+    out.counters = red.counters();
+    out
+}
+
+fn check_diff(d: &Diff, n: u64) {
+    eprintln!("{d:#?}");
+    assert!(d.disagreements.is_empty(), "{:#?}", d.disagreements);
+    assert!(d.rep.agrees(), "{:?}", d.rep);
+    assert_eq!(d.rep.compared + d.tight_ok + d.clarabel_failures, n);
+    assert!(d.clarabel_failures * 1000 < n, "{d:?}");
+    assert!(
+        d.rep.both_feasible > n / 2 && d.rep.both_infeasible > n / 20,
+        "{:?}",
+        d.rep
+    );
+    let c = d.counters;
+    assert!(
+        c.reduced_declined > 0 && c.reduced_solves > n * 9 / 10,
+        "{c:?}"
+    );
+}
+
+/// 100,000 solves (25,000 grasps x 4 vertices): planar one and two
+/// contacts per finger, stretched, folded and nearly stretched fingers,
+/// single contacts, spatial pyramids (3-10 facets, inscribed and
+/// circumscribed); feasible and infeasible. ~8 s in the dev profile,
+/// ~5 s with `cargo test --release -p graspsynth-search --lib
+/// differential_100k -- --nocapture` (which prints the statistics).
+#[test]
+fn differential_100k_solves() {
+    check_diff(&differential(7, 25_000), 100_000);
+}
+
+/// 20,000 spatial solves with exact second-order cones (5,000 grasps x
+/// 4 vertices, random friction 0.1-1, feasible and infeasible) against
+/// clarabel: the interior-point path with its polish and certificates.
+/// ~2 s in the dev profile.
+#[test]
+fn differential_soc_20k_solves() {
+    let d = differential_with(11, 5_000, random_soc_case);
+    eprintln!("{d:#?}");
+    let n = 20_000;
+    assert!(d.disagreements.is_empty(), "{:#?}", d.disagreements);
+    assert!(d.rep.agrees(), "{:?}", d.rep);
+    assert_eq!(d.rep.compared + d.tight_ok + d.clarabel_failures, n);
+    assert_eq!(d.clarabel_failures, 0);
+    assert!(
+        d.rep.both_feasible > n / 2 && d.rep.both_infeasible > n / 20,
+        "{:?}",
+        d.rep
+    );
+    let c = d.counters;
+    assert_eq!(c.reduced_grasps, 5_000, "{c:?}");
+    assert!(c.reduced_solves > n * 99 / 100, "{c:?}");
+}
+
+/// Accuracy against a 1e-12 clarabel solve: the reduced value is at
+/// least as close as the tuned clarabel's on the vast majority of
+/// feasible spatial SOC solves.
+#[test]
+fn soc_at_least_as_accurate_as_clarabel() {
+    let mut rng = SplitMix64::new(23);
+    let mut clar = Sub2Solver::new();
+    let (mut n, mut closer, mut red_err, mut clar_err) = (0u32, 0u32, 0.0f64, 0.0f64);
+    for _ in 0..400 {
+        let (inst, verts) = random_soc_case(&mut rng, 4);
+        let mut red = Reduced::new(&inst).unwrap();
+        clar.set_grasp(&inst).unwrap();
+        // Determinism: the same vertex gives bit-identical answers
+        // whatever was solved before (and on a fresh reduction).
+        let (r0, w0, g0) = &verts[0];
+        let first = red.solve(r0.as_slice(), w0.as_slice(), g0.as_slice());
+        for (r, w, g) in verts.iter().rev() {
+            red.solve(r.as_slice(), w.as_slice(), g.as_slice());
+        }
+        let again = red.solve(r0.as_slice(), w0.as_slice(), g0.as_slice());
+        let fresh = Reduced::new(&inst)
+            .unwrap()
+            .solve(r0.as_slice(), w0.as_slice(), g0.as_slice());
+        assert_eq!(format!("{first:?}"), format!("{again:?}"));
+        assert_eq!(format!("{first:?}"), format!("{fresh:?}"));
+        if let (ReducedValue::Optimal(a), ReducedValue::Optimal(b)) = (first, again) {
+            assert_eq!(a.to_bits(), b.to_bits());
+        }
+        for (r, w, g) in &verts {
+            let ReducedValue::Optimal(a) = red.solve(r.as_slice(), w.as_slice(), g.as_slice())
+            else {
+                continue;
+            };
+            let Some(c) = clar.solve_value(r, w, g).unwrap().rho() else {
+                continue;
+            };
+            let t = solve_tight_value(&inst, r, w, g).unwrap().unwrap();
+            let (er, ec) = ((a - t).abs(), (c - t).abs());
+            n += 1;
+            closer += (er <= ec.max(1e-12 * t.abs())) as u32;
+            red_err = red_err.max(er / t.abs().max(1e-9));
+            clar_err = clar_err.max(ec / t.abs().max(1e-9));
+        }
+    }
+    eprintln!(
+        "{n} feasible: reduced at least as close to tight as clarabel in {closer}; largest relative error vs tight: reduced {red_err:e}, clarabel {clar_err:e}"
+    );
+    assert!(n > 1000);
+    assert!(closer as f64 >= 0.95 * n as f64, "{closer} of {n}");
+}
