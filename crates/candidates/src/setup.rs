@@ -21,6 +21,9 @@ pub enum SetupError {
     /// The object.
     #[error(transparent)]
     Geometry(#[from] geometry::GeometryError),
+    /// An input file cannot be read for hashing.
+    #[error(transparent)]
+    Hash(#[from] task::fingerprint::HashError),
     /// The hand does not fit the planar generator.
     #[error("{path}: {message}")]
     Unsupported {
@@ -59,6 +62,53 @@ pub struct PlanarSetup {
     pub refs: Vec<RefsVertex>,
     /// Friction coefficient.
     pub mu: f64,
+}
+
+/// Every file a run of `task` reads, hashed, the task file first: the task,
+/// the files it names (`hand.urdf`, `hand.description` or the description
+/// found beside the URDF, `object.mesh` / `object.urdf`), the hand's
+/// collision meshes (`hand.mesh`, each once) and an object URDF's meshes
+/// (`object.urdf.mesh`). Roles are those dotted names; `given` is the value
+/// as written (task key, URDF URI, or the task path as given). What
+/// [`task::fingerprint()`] hashes.
+pub fn input_files(task: &Task, hand: &Hand) -> Result<Vec<task::InputFile>, SetupError> {
+    use task::InputFile;
+    let mut out = vec![InputFile::read(
+        "task",
+        &task.path.display().to_string(),
+        &task.path,
+    )?];
+    let push = |out: &mut Vec<InputFile>, f: InputFile| {
+        if !out.iter().any(|o| o.path == f.path) {
+            out.push(f);
+        }
+    };
+    for g in &task.paths {
+        push(&mut out, InputFile::read(&g.key, &g.given, &g.resolved)?);
+        if g.key == "hand.urdf" && task.file.hand.description.is_none() {
+            let side = g.resolved.with_extension("toml");
+            if side.is_file() {
+                let given = std::path::Path::new(&g.given).with_extension("toml");
+                push(
+                    &mut out,
+                    InputFile::read("hand.description", &given.display().to_string(), &side)?,
+                );
+            }
+        }
+        if g.key == "object.urdf" {
+            for (uri, file) in geometry::object_urdf_files(&g.resolved)? {
+                push(&mut out, InputFile::read("object.urdf.mesh", &uri, &file)?);
+            }
+        }
+    }
+    for l in &hand.links {
+        for c in &l.collisions {
+            if let model::GeometryDesc::Mesh { path, uri, .. } = &c.geometry {
+                push(&mut out, InputFile::read("hand.mesh", uri, path)?);
+            }
+        }
+    }
+    Ok(out)
 }
 
 /// Load the hand of a task's `[hand]` (description, package path).

@@ -47,6 +47,8 @@ use serde::Serialize;
 /// Stage counts of one finger (summed over bases).
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
 pub struct FingerStage {
+    /// The finger's name (from the hand description or URDF).
+    pub finger: String,
     /// (base, contact point) pairs tried.
     pub targets: u64,
     /// Rejected by the reach sphere before IK.
@@ -260,7 +262,14 @@ pub fn generate_spatial(s: &SpatialSetup, record_pruned: bool) -> SpatialGenerat
     let mut report = SpatialGenReport {
         bases: s.bases.len() as u64,
         points: s.points.len() as u64,
-        fingers: vec![FingerStage::default(); nf],
+        fingers: hand
+            .fingers
+            .iter()
+            .map(|f| FingerStage {
+                finger: f.name.clone(),
+                ..FingerStage::default()
+            })
+            .collect(),
         ..Default::default()
     };
     let mut stats = GenStats {

@@ -268,6 +268,41 @@ fn urdf_geometry_mesh(
     Ok(m)
 }
 
+/// The mesh files an object URDF names (collision and visual elements, in
+/// that order, each once): the URI as written and the resolved path. What a
+/// table records as the object's input files (with their hashes).
+pub fn object_urdf_files(path: &Path) -> Result<Vec<(String, PathBuf)>, GeometryError> {
+    let text = std::fs::read_to_string(path).map_err(|source| GeometryError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let robot = urdf_rs::read_from_string(&text).map_err(|e| GeometryError::Parse {
+        path: path.to_path_buf(),
+        format: "URDF",
+        message: e.to_string(),
+    })?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut out: Vec<(String, PathBuf)> = Vec::new();
+    for link in &robot.links {
+        let geoms = link
+            .collision
+            .iter()
+            .map(|c| &c.geometry)
+            .chain(link.visual.iter().map(|v| &v.geometry));
+        for g in geoms {
+            if let urdf_rs::Geometry::Mesh { filename, .. } = g {
+                let file =
+                    model::resolve::resolve_uri(filename, dir, &model::PackagePaths::default())
+                        .map_err(|e| urdf_err(path, format!("link '{}'", link.name), e))?;
+                if !out.iter().any(|(_, p)| *p == file) {
+                    out.push((filename.clone(), file));
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
 /// Load an object from a URDF with exactly one link (as the YCB files):
 /// collision elements (meshes with origin offset and scale, boxes, spheres)
 /// become the pieces, the `<inertial>` mass is the mass (overridable). The

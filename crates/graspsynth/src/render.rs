@@ -18,11 +18,11 @@ pub fn read_table(path: &Path) -> Result<TableFile> {
     let t: TableFile = serde_json::from_str(&text)
         .with_context(|| format!("{}: not a graspsynth table", path.display()))?;
     anyhow::ensure!(
-        t.format == crate::table::TABLE_FORMAT,
-        "{}: format '{}' is not {}",
+        crate::table::TABLE_FORMATS_READ.contains(&t.format.as_str()),
+        "{}: format '{}' is not one of {}",
         path.display(),
         t.format,
-        crate::table::TABLE_FORMAT
+        crate::table::TABLE_FORMATS_READ.join(", ")
     );
     Ok(t)
 }
@@ -54,8 +54,8 @@ pub fn render_svg(table: &TableFile, rank: usize) -> Result<String> {
         "--svg draws planar grasps; this table is {}",
         table.mode
     );
-    let s = load_setup(Path::new(&table.task))
-        .with_context(|| format!("re-loading the task {}", table.task))?;
+    let s = load_setup(&table.task_file())
+        .with_context(|| format!("re-loading the task {}", table.task_file().display()))?;
     let hand = &s.hand;
     let mut data = HandData::new(hand);
     let base = [g.base[0], g.base[1], g.base[2]];
@@ -399,8 +399,8 @@ pub fn render_scene(
         .poses
         .get(pose)
         .with_context(|| format!("the grasp has no pose {pose} (it has {})", g.poses.len()))?;
-    let s = crate::run::load_spatial_setup(Path::new(&table.task))
-        .with_context(|| format!("re-loading the task {}", table.task))?;
+    let s = crate::run::load_spatial_setup(&table.task_file())
+        .with_context(|| format!("re-loading the task {}", table.task_file().display()))?;
     let hand = &s.hand;
     let cand = crate::table::candidate_from_grasp(&s, g)?;
     let x_wp = cand.X_WP;

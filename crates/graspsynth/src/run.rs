@@ -1,6 +1,8 @@
 //! `solve` and `check`.
 
-use crate::table::{planar_table, spatial_table, table_csv, write_atomic, TableFile};
+use crate::table::{
+    planar_table, set_provenance, spatial_table, table_csv, write_atomic, TableFile,
+};
 use anyhow::{bail, Context, Result};
 use candidates::candidate::PruneReason;
 use candidates::setup::{planar_setup, PlanarSetup};
@@ -133,13 +135,14 @@ pub fn run_solve(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
     if let Some(c) = &check {
         crate::emit(&format!("{}\n", c.report()));
     }
-    let table = planar_table(
+    let mut table = planar_table(
         &s,
         &out,
         method_name(method),
         opts.top_k,
         t0.elapsed().as_secs_f64(),
     );
+    set_provenance(&mut table, &s.task, &s.hand)?;
     write_table(&dir, &table)?;
     Ok((table, dir))
 }
@@ -204,13 +207,14 @@ fn run_solve_spatial(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
     let dir = out_dir(a, &s.task.name);
     let progress = checkpointing(&dir);
     let out = with_progress(a.progress, &progress, || run_spatial(&s, &opts, &progress))?;
-    let table = spatial_table(
+    let mut table = spatial_table(
         &s,
         &out,
         method_name(method),
         opts.top_k,
         t0.elapsed().as_secs_f64(),
     );
+    set_provenance(&mut table, &s.task, &s.hand)?;
     write_table(&dir, &table)?;
     Ok((table, dir))
 }

@@ -1,4 +1,4 @@
-//! The grasp table files: `table.json` (format `graspsynth.table/1`, see
+//! The grasp table files: `table.json` (format `graspsynth.table/2`, see
 //! docs/table.md) and `table.csv`, written atomically.
 
 use anyhow::{Context, Result};
@@ -9,8 +9,97 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// Format tag of table.json.
-pub const TABLE_FORMAT: &str = "graspsynth.table/1";
+/// Format tag of table.json. `/2` added the provenance (tool, absolute
+/// task path, input files with SHA-256, fingerprint), `warnings`, the
+/// object's mass properties, `mu`, the vertex lists, the conventions and
+/// the optional per-grasp `sub2_values` to `/1`.
+pub const TABLE_FORMAT: &str = "graspsynth.table/2";
+
+/// Formats `render` and `view` read (`/1` tables name the task relative to
+/// the directory `solve` ran in).
+pub const TABLE_FORMATS_READ: [&str; 2] = ["graspsynth.table/1", TABLE_FORMAT];
+
+/// The roll/pitch/yaw convention of every spatial pose in a table (and of
+/// `base`/`object`/`poses` values in task files).
+pub const RPY_CONVENTION: &str = "[x, y, z, roll, pitch, yaw] (m, rad): R = Rz(yaw) Ry(pitch) Rx(roll), rotations about the fixed axes x, then y, then z (the URDF convention); the pose maps the body frame into W";
+
+/// The program that wrote a table.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+pub struct ToolOut {
+    /// `graspsynth`.
+    pub name: String,
+    /// Its version (Cargo package version).
+    pub version: String,
+}
+
+impl ToolOut {
+    /// This program.
+    pub fn this() -> Self {
+        Self {
+            name: "graspsynth".into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+        }
+    }
+}
+
+/// The object's mass properties as the search used them.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+pub struct ObjectOut {
+    /// Object name (URDF robot name, file stem or task name).
+    pub name: String,
+    /// Mass (kg).
+    pub mass: f64,
+    /// Where the mass came from.
+    pub mass_source: String,
+    /// Centre of mass C in the object frame O (m): planar [x, y], spatial [x, y, z].
+    pub com: Vec<f64>,
+    /// Where the centre of mass came from.
+    pub com_source: String,
+    /// Rotational inertia about C (kg m^2): spatial the 3x3 matrix expressed
+    /// in O (rows), planar `[[izz]]`.
+    pub inertia: Vec<Vec<f64>>,
+    /// Where the inertia came from and how pieces are combined.
+    pub inertia_source: String,
+    /// The convention of `inertia`.
+    pub inertia_convention: String,
+    /// Number of collision pieces (spatial; planar 1).
+    pub pieces: usize,
+}
+
+/// The vertex sets of the search.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+pub struct VerticesOut {
+    /// `acc[I][j]`: RAS vertex r_dd at pose I (D values, m/s^2 and rad/s^2, W).
+    pub acc: Vec<Vec<Vec<f64>>>,
+    /// `force[I][xi]`: REFS vertex w_d at pose I (D values, N and N m, W).
+    pub force: Vec<Vec<Vec<f64>>>,
+    /// `finger_gravity[xi]`: the gravity acting on the fingers with force
+    /// vertex xi (m/s^2, W): `-w_g / m` of its gravitational part, or the
+    /// task's `gravity`.
+    pub finger_gravity: Vec<[f64; 3]>,
+}
+
+/// Conventions of a table's numbers.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+pub struct ConventionsOut {
+    /// Spatial poses (`base`, `poses[].object`).
+    pub rpy: String,
+    /// Planar poses.
+    pub planar_pose: String,
+    /// Frames and units.
+    pub frames: String,
+}
+
+impl ConventionsOut {
+    /// The conventions of this program.
+    pub fn this() -> Self {
+        Self {
+            rpy: RPY_CONVENTION.into(),
+            planar_pose: "[x, y, theta] (m, rad): theta about z, counter-clockwise".into(),
+            frames: "W world (S_B, RAS, REFS and gravity are given in it), P palm (base), O object; SI units (m, kg, s, N, N m, rad)".into(),
+        }
+    }
+}
 
 /// A contact in the table.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -89,15 +178,36 @@ pub struct GraspOut {
     /// Spatial approach poses: how the palm pose was made.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub approach: Option<candidates::spatial_setup::BaseInfo>,
+    /// `solve --detail`: the Subproblem 2 value (N m) at every vertex
+    /// triple, `sub2_values[I][j][xi]` (pose, acceleration vertex, force
+    /// vertex); `null` where Subproblem 2 is infeasible. Its maximum is rho.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sub2_values: Option<Vec<Vec<Vec<Option<f64>>>>>,
 }
 
 /// table.json.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct TableFile {
-    /// `graspsynth.table/1`.
+    /// [`TABLE_FORMAT`].
     pub format: String,
-    /// Task file path.
+    /// The program and version that wrote the table.
+    #[serde(default)]
+    pub tool: ToolOut,
+    /// Task file path as given on the command line (relative to the
+    /// directory `solve` ran in).
     pub task: String,
+    /// Absolute path of the task file (what `render` and `view` re-load).
+    #[serde(default)]
+    pub task_path: String,
+    /// Fingerprint of the task and its input files ([`task::fingerprint()`]).
+    #[serde(default)]
+    pub fingerprint: String,
+    /// Every file the run read, with its SHA-256 (the task first).
+    #[serde(default)]
+    pub inputs: Vec<task::InputFile>,
+    /// Everything the run warned about (also printed on stderr).
+    #[serde(default)]
+    pub warnings: Vec<String>,
     /// Task name.
     pub task_name: String,
     /// `planar` or `spatial`.
@@ -124,6 +234,66 @@ pub struct TableFile {
     /// (`candidates::spatial_gen::SpatialGenReport`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub generation: Option<serde_json::Value>,
+    /// The object's mass properties.
+    #[serde(default)]
+    pub object: ObjectOut,
+    /// Friction coefficient of every contact.
+    #[serde(default)]
+    pub mu: f64,
+    /// The RAS and REFS vertices per pose and the finger gravity per force vertex.
+    #[serde(default)]
+    pub vertices: VerticesOut,
+    /// Conventions of the poses and frames.
+    #[serde(default)]
+    pub conventions: ConventionsOut,
+}
+
+impl TableFile {
+    /// The task file to re-load: the absolute path if the table has one
+    /// (format 2), else the path as given.
+    pub fn task_file(&self) -> std::path::PathBuf {
+        if self.task_path.is_empty() {
+            std::path::PathBuf::from(&self.task)
+        } else {
+            std::path::PathBuf::from(&self.task_path)
+        }
+    }
+}
+
+/// The inputs, fingerprint and absolute task path of a run, and the
+/// warnings of its hand and object loaders.
+pub fn set_provenance(t: &mut TableFile, task: &task::Task, hand: &model::Hand) -> Result<()> {
+    let inputs = candidates::setup::input_files(task, hand)?;
+    t.fingerprint = task::fingerprint(&inputs);
+    t.task_path = inputs[0].path.display().to_string();
+    t.inputs = inputs;
+    Ok(())
+}
+
+/// The vertex lists of a run.
+fn vertices_out(v: &search::sub1::TaskVertices, refs: &[task::RefsVertex]) -> VerticesOut {
+    let l = |x: &Vec<Vec<nalgebra::DVector<f64>>>| {
+        x.iter()
+            .map(|p| p.iter().map(|a| a.iter().copied().collect()).collect())
+            .collect()
+    };
+    VerticesOut {
+        acc: l(&v.acc),
+        force: l(&v.force),
+        finger_gravity: refs.iter().map(|r| r.gravity).collect(),
+    }
+}
+
+/// Where a task's mass came from.
+fn mass_source(task: &task::Task) -> String {
+    let o = &task.file.object;
+    if o.mass.is_some() {
+        "object.mass (task)".into()
+    } else if o.weight.is_some() {
+        "object.weight (task) divided by |gravity|".into()
+    } else {
+        "the object URDF's <inertial> mass".into()
+    }
 }
 
 fn a3(v: &model::math::Vec3) -> [f64; 3] {
@@ -218,6 +388,7 @@ pub fn planar_table(
                 },
                 worst_torque: row.worst_torque.clone(),
                 approach: None,
+                sub2_values: None,
                 poses: c
                     .poses
                     .iter()
@@ -255,9 +426,15 @@ pub fn planar_table(
             }
         })
         .collect();
+    let o = &s.task.file.object;
     TableFile {
         format: TABLE_FORMAT.into(),
+        tool: ToolOut::this(),
         task: s.task.path.display().to_string(),
+        task_path: String::new(),
+        fingerprint: String::new(),
+        inputs: Vec::new(),
+        warnings: hand.warnings.clone(),
         task_name: s.task.name.clone(),
         mode: "planar".into(),
         method: method.into(),
@@ -270,6 +447,28 @@ pub fn planar_table(
         timings_s: timings,
         grasps,
         generation: None,
+        object: ObjectOut {
+            name: s.task.name.clone(),
+            mass: s.mass.mass,
+            mass_source: mass_source(&s.task),
+            com: vec![s.mass.com.x, s.mass.com.y],
+            com_source: if o.com.is_some() {
+                "object.com (task)".into()
+            } else {
+                "the outline's area centroid".into()
+            },
+            inertia: vec![vec![s.mass.izz]],
+            inertia_source: if o.inertia_zz.is_some() {
+                "object.inertia_zz (task)".into()
+            } else {
+                "the outline at uniform density, about the centre of mass".into()
+            },
+            inertia_convention: "izz about the centre of mass, axis z of W (kg m^2)".into(),
+            pieces: 1,
+        },
+        mu: s.mu,
+        vertices: vertices_out(&out.vertices, &s.refs),
+        conventions: ConventionsOut::this(),
     }
 }
 
@@ -310,8 +509,12 @@ pub fn generation_summary(g: &serde_json::Value) -> String {
     );
     if let Some(fs) = g["fingers"].as_array() {
         for (i, f) in fs.iter().enumerate() {
+            let name = f["finger"]
+                .as_str()
+                .map(|n| format!("'{n}'"))
+                .unwrap_or_else(|| i.to_string());
             s += &format!(
-                "\n  finger {i}: {} targets, {} out of reach, {} no IK, {} IK solutions, {} bad approach, {} finger/object at B_r, later poses: {} unreachable {} finger/object {} contact set; {} thinned, {} kept ({} with link contacts)",
+                "\n  finger {name}: {} targets, {} out of reach, {} no IK, {} IK solutions, {} bad approach, {} finger/object at B_r, later poses: {} unreachable {} finger/object {} contact set; {} thinned, {} kept ({} with link contacts)",
                 n(f, "targets"),
                 n(f, "out_of_reach"),
                 n(f, "no_ik"),
@@ -381,6 +584,7 @@ pub fn spatial_table(
                 },
                 worst_torque: row.worst_torque.clone(),
                 approach: s.base_info.get(c.base_index).copied(),
+                sub2_values: None,
                 poses: c
                     .poses
                     .iter()
@@ -395,9 +599,18 @@ pub fn spatial_table(
             }
         })
         .collect();
+    let o = &s.task.file.object;
+    let i = &s.inertia.inertia_o;
+    let mut warnings = hand.warnings.clone();
+    warnings.extend(s.object.warnings.iter().cloned());
     TableFile {
         format: TABLE_FORMAT.into(),
+        tool: ToolOut::this(),
         task: s.task.path.display().to_string(),
+        task_path: String::new(),
+        fingerprint: String::new(),
+        inputs: Vec::new(),
+        warnings,
         task_name: s.task.name.clone(),
         mode: "spatial".into(),
         method: method.into(),
@@ -410,6 +623,28 @@ pub fn spatial_table(
         timings_s: timings,
         grasps,
         generation: serde_json::to_value(&out.report).ok(),
+        object: ObjectOut {
+            name: s.object.name.clone(),
+            mass: s.inertia.mass,
+            mass_source: mass_source(&s.task),
+            com: a3(&s.inertia.com_o).to_vec(),
+            com_source: if o.com.is_some() {
+                "object.com (task)".into()
+            } else {
+                "the collision pieces at uniform density".into()
+            },
+            inertia: (0..3).map(|r| (0..3).map(|c| i[(r, c)]).collect()).collect(),
+            inertia_source: if o.inertia.is_some() {
+                "object.inertia (task)".into()
+            } else {
+                "the collision pieces at uniform density, scaled to the mass and shifted to the centre of mass (parallel axes); several pieces are summed, so the volume where pieces overlap counts twice".into()
+            },
+            inertia_convention: "3x3 inertia about the centre of mass, expressed in the object frame O (kg m^2), rows of the matrix".into(),
+            pieces: s.object.pieces.len(),
+        },
+        mu: s.mu,
+        vertices: vertices_out(&run.vertices, &s.refs),
+        conventions: ConventionsOut::this(),
     }
 }
 

@@ -8,12 +8,16 @@
 //! reads a file, checks every value and resolves paths relative to the task
 //! file, and every error names the file and the dotted key
 //! ([`TaskError`]). It may not load hands, meshes or solve anything (it
-//! depends only on serde and toml); turning a task into a problem is the
+//! depends only on serde, toml and sha2; [`fingerprint`] hashes the input
+//! files); turning a task into a problem is the
 //! `candidates` crate's job. The format is documented key by key in
 //! `docs/tasks.md`.
 
 #![warn(missing_docs)]
 
+pub mod fingerprint;
 mod schema;
+
+pub use fingerprint::{fingerprint, InputFile};
 
 pub use schema::*;

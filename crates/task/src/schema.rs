@@ -548,6 +548,22 @@ pub struct Task {
     pub object_mass: f64,
     /// REFS vertices (all sums w_g,i + w_o,j).
     pub refs: Vec<RefsVertex>,
+    /// Every file path the task names (`hand.urdf`, `hand.description`,
+    /// `object.mesh`, `object.urdf`): the key, the value as written and the
+    /// path it resolves to (relative to the task file's directory).
+    pub paths: Vec<GivenPath>,
+}
+
+/// A file path named in a task.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GivenPath {
+    /// Dotted key, e.g. `hand.urdf`.
+    pub key: String,
+    /// The value as written in the task.
+    pub given: String,
+    /// Resolved against the task file's directory (absolute if the task
+    /// path is).
+    pub resolved: PathBuf,
 }
 
 fn check_len(key: &str, v: &[f64], n: usize) -> Result<(), TaskError> {
@@ -588,6 +604,24 @@ impl Task {
                 dir.join(p)
             }
         };
+        let mut paths = Vec::new();
+        let mut note = |key: &str, p: &Path| {
+            paths.push(GivenPath {
+                key: key.into(),
+                given: p.display().to_string(),
+                resolved: rel(p),
+            })
+        };
+        note("hand.urdf", &file.hand.urdf);
+        if let Some(p) = &file.hand.description {
+            note("hand.description", p);
+        }
+        if let Some(p) = &file.object.mesh {
+            note("object.mesh", p);
+        }
+        if let Some(p) = &file.object.urdf {
+            note("object.urdf", p);
+        }
         file.hand.urdf = rel(&file.hand.urdf);
         file.hand.description = file.hand.description.as_deref().map(rel);
         file.hand.package_path = file.hand.package_path.iter().map(|p| rel(p)).collect();
@@ -925,6 +959,7 @@ impl Task {
             file,
             object_mass,
             refs,
+            paths,
         })
     }
 
