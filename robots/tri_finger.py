@@ -41,7 +41,7 @@ def main():
     for i, name in enumerate(["f1", "f2", "f3"]):
         phi = math.pi / 2 + 2 * math.pi * i / 3
         x, y = R_MOUNT * math.cos(phi), R_MOUNT * math.sin(phi)
-        for ln, (m, l, r) in zip(["base", "prox", "dist"], [BASE, PROX, DIST]):
+        for ln, (l, m, r) in zip(["base", "prox", "dist"], [BASE, PROX, DIST]):
             ia, iz = rod(m, l, r)
             w(f'  <link name="{name}_{ln}">')
             w(f'    <inertial><origin xyz="0 0 {l / 2:.6g}"/><mass value="{m}"/>')

@@ -7,19 +7,19 @@
     <collision><origin xyz="0 0 -0.01"/><geometry><box size="0.09 0.09 0.02"/></geometry></collision>
   </link>
   <link name="f1_base">
-    <inertial><origin xyz="0 0 0.0075"/><mass value="0.012"/>
-      <inertia ixx="4.68e-07" ixy="0" ixz="0" iyy="4.68e-07" iyz="0" izz="4.86e-07"/></inertial>
-    <collision><origin xyz="0 0 0.0075"/><geometry><cylinder radius="0.009" length="0.015"/></geometry></collision>
+    <inertial><origin xyz="0 0 0.006"/><mass value="0.015"/>
+      <inertia ixx="4.8375e-07" ixy="0" ixz="0" iyy="4.8375e-07" iyz="0" izz="6.075e-07"/></inertial>
+    <collision><origin xyz="0 0 0.006"/><geometry><cylinder radius="0.009" length="0.012"/></geometry></collision>
   </link>
   <link name="f1_prox">
-    <inertial><origin xyz="0 0 0.02"/><mass value="0.045"/>
-      <inertia ixx="6.72e-06" ixy="0" ixz="0" iyy="6.72e-06" iyz="0" izz="1.44e-06"/></inertial>
-    <collision><origin xyz="0 0 0.021"/><geometry><capsule radius="0.008" length="0.038"/></geometry></collision>
+    <inertial><origin xyz="0 0 0.0225"/><mass value="0.04"/>
+      <inertia ixx="7.39e-06" ixy="0" ixz="0" iyy="7.39e-06" iyz="0" izz="1.28e-06"/></inertial>
+    <collision><origin xyz="0 0 0.0235"/><geometry><capsule radius="0.008" length="0.043"/></geometry></collision>
   </link>
   <link name="f1_dist">
-    <inertial><origin xyz="0 0 0.0125"/><mass value="0.035"/>
-      <inertia ixx="2.38292e-06" ixy="0" ixz="0" iyy="2.38292e-06" iyz="0" izz="1.12e-06"/></inertial>
-    <collision><origin xyz="0 0 0.0085"/><geometry><capsule radius="0.008" length="0.013"/></geometry></collision>
+    <inertial><origin xyz="0 0 0.0175"/><mass value="0.025"/>
+      <inertia ixx="2.95208e-06" ixy="0" ixz="0" iyy="2.95208e-06" iyz="0" izz="8e-07"/></inertial>
+    <collision><origin xyz="0 0 0.0135"/><geometry><capsule radius="0.008" length="0.023"/></geometry></collision>
   </link>
   <link name="f1_tip">
     <inertial><origin xyz="0 0 0"/><mass value="0.005"/>
@@ -46,19 +46,19 @@
     <origin xyz="0 0 0.035"/>
   </joint>
   <link name="f2_base">
-    <inertial><origin xyz="0 0 0.0075"/><mass value="0.012"/>
-      <inertia ixx="4.68e-07" ixy="0" ixz="0" iyy="4.68e-07" iyz="0" izz="4.86e-07"/></inertial>
-    <collision><origin xyz="0 0 0.0075"/><geometry><cylinder radius="0.009" length="0.015"/></geometry></collision>
+    <inertial><origin xyz="0 0 0.006"/><mass value="0.015"/>
+      <inertia ixx="4.8375e-07" ixy="0" ixz="0" iyy="4.8375e-07" iyz="0" izz="6.075e-07"/></inertial>
+    <collision><origin xyz="0 0 0.006"/><geometry><cylinder radius="0.009" length="0.012"/></geometry></collision>
   </link>
   <link name="f2_prox">
-    <inertial><origin xyz="0 0 0.02"/><mass value="0.045"/>
-      <inertia ixx="6.72e-06" ixy="0" ixz="0" iyy="6.72e-06" iyz="0" izz="1.44e-06"/></inertial>
-    <collision><origin xyz="0 0 0.021"/><geometry><capsule radius="0.008" length="0.038"/></geometry></collision>
+    <inertial><origin xyz="0 0 0.0225"/><mass value="0.04"/>
+      <inertia ixx="7.39e-06" ixy="0" ixz="0" iyy="7.39e-06" iyz="0" izz="1.28e-06"/></inertial>
+    <collision><origin xyz="0 0 0.0235"/><geometry><capsule radius="0.008" length="0.043"/></geometry></collision>
   </link>
   <link name="f2_dist">
-    <inertial><origin xyz="0 0 0.0125"/><mass value="0.035"/>
-      <inertia ixx="2.38292e-06" ixy="0" ixz="0" iyy="2.38292e-06" iyz="0" izz="1.12e-06"/></inertial>
-    <collision><origin xyz="0 0 0.0085"/><geometry><capsule radius="0.008" length="0.013"/></geometry></collision>
+    <inertial><origin xyz="0 0 0.0175"/><mass value="0.025"/>
+      <inertia ixx="2.95208e-06" ixy="0" ixz="0" iyy="2.95208e-06" iyz="0" izz="8e-07"/></inertial>
+    <collision><origin xyz="0 0 0.0135"/><geometry><capsule radius="0.008" length="0.023"/></geometry></collision>
   </link>
   <link name="f2_tip">
     <inertial><origin xyz="0 0 0"/><mass value="0.005"/>
@@ -85,19 +85,19 @@
     <origin xyz="0 0 0.035"/>
   </joint>
   <link name="f3_base">
-    <inertial><origin xyz="0 0 0.0075"/><mass value="0.012"/>
-      <inertia ixx="4.68e-07" ixy="0" ixz="0" iyy="4.68e-07" iyz="0" izz="4.86e-07"/></inertial>
-    <collision><origin xyz="0 0 0.0075"/><geometry><cylinder radius="0.009" length="0.015"/></geometry></collision>
+    <inertial><origin xyz="0 0 0.006"/><mass value="0.015"/>
+      <inertia ixx="4.8375e-07" ixy="0" ixz="0" iyy="4.8375e-07" iyz="0" izz="6.075e-07"/></inertial>
+    <collision><origin xyz="0 0 0.006"/><geometry><cylinder radius="0.009" length="0.012"/></geometry></collision>
   </link>
   <link name="f3_prox">
-    <inertial><origin xyz="0 0 0.02"/><mass value="0.045"/>
-      <inertia ixx="6.72e-06" ixy="0" ixz="0" iyy="6.72e-06" iyz="0" izz="1.44e-06"/></inertial>
-    <collision><origin xyz="0 0 0.021"/><geometry><capsule radius="0.008" length="0.038"/></geometry></collision>
+    <inertial><origin xyz="0 0 0.0225"/><mass value="0.04"/>
+      <inertia ixx="7.39e-06" ixy="0" ixz="0" iyy="7.39e-06" iyz="0" izz="1.28e-06"/></inertial>
+    <collision><origin xyz="0 0 0.0235"/><geometry><capsule radius="0.008" length="0.043"/></geometry></collision>
   </link>
   <link name="f3_dist">
-    <inertial><origin xyz="0 0 0.0125"/><mass value="0.035"/>
-      <inertia ixx="2.38292e-06" ixy="0" ixz="0" iyy="2.38292e-06" iyz="0" izz="1.12e-06"/></inertial>
-    <collision><origin xyz="0 0 0.0085"/><geometry><capsule radius="0.008" length="0.013"/></geometry></collision>
+    <inertial><origin xyz="0 0 0.0175"/><mass value="0.025"/>
+      <inertia ixx="2.95208e-06" ixy="0" ixz="0" iyy="2.95208e-06" iyz="0" izz="8e-07"/></inertial>
+    <collision><origin xyz="0 0 0.0135"/><geometry><capsule radius="0.008" length="0.023"/></geometry></collision>
   </link>
   <link name="f3_tip">
     <inertial><origin xyz="0 0 0"/><mass value="0.005"/>

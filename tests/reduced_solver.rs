@@ -229,8 +229,10 @@ fn spatial_soc_same_answers_on_every_triple_of_real_grasps() {
         }
     });
     eprintln!("{n} triples, {infeasible} infeasible, {judged} judged by a tight solve; {cr:?}");
+    // (17,920 triples since issue 11's stricter tip rule and the corrected
+    // tri_finger geometry; 23,000+ before.)
     assert!(
-        n > 20_000 && infeasible > 100,
+        n > 15_000 && infeasible > 100,
         "{n} triples, {infeasible} infeasible"
     );
     // The interior-point path answers nearly all of them itself.
