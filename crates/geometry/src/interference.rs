@@ -14,11 +14,14 @@
 //!   touching point, normal = the object's outward surface normal there.
 //!   `d < -contact`: interference.
 //! - The finger's tip body (the tip link and links fixed to it), when the
-//!   finger has a tip contact: per object piece, a contact point within
-//!   `tip_radius + tip_zone` of the tip contact point (and no deeper than
-//!   that) is the tip contact itself; penetration beyond `contact` elsewhere
-//!   is interference; touching elsewhere within `contact` is ignored (no
-//!   second contact on the body).
+//!   finger has a tip contact: its tip ball (centre = the tip point from the
+//!   forward kinematics, radius `tip_radius`) may not penetrate any object
+//!   piece deeper than `contact` (it touches the object at its contact,
+//!   within the IK tolerance). A collision shape of the tip body penetrating
+//!   a piece deeper than `contact` is interference unless its deepest point
+//!   lies inside the tip ball grown by `contact` (that overlap is the tip
+//!   contact itself, and the ball's own check bounds its depth); touching
+//!   within `contact` is ignored (no second contact on the body).
 //! - Palm group (links on no finger) vs object: penetration deeper than
 //!   `contact` is interference; touching is allowed and is not a contact.
 //! - Finger vs finger: links of different fingers penetrating deeper than
@@ -40,7 +43,7 @@ use crate::object::{ObjectModel, Piece};
 use model::math::{Iso3, Rot3};
 use model::{GeometryDesc, Hand, HandData, JointKind};
 use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
-use parry3d_f64::shape::{ConvexPolyhedron, SharedShape};
+use parry3d_f64::shape::{Ball, ConvexPolyhedron, Shape, SharedShape};
 use std::collections::HashMap;
 use std::path::PathBuf;
 
@@ -97,18 +100,14 @@ pub struct CheckTolerances {
     /// Contact tolerance (m): signed distance within `±contact` is touching;
     /// deeper penetration is interference.
     pub contact: f64,
-    /// Radius (m) beyond the tip radius around the tip contact point inside
-    /// which the tip body's contact with the object is the tip contact.
-    pub tip_zone: f64,
 }
 
 impl Default for CheckTolerances {
-    /// `joint_limit = 1e-9`, `contact = 1e-3 m`, `tip_zone = 5e-3 m`.
+    /// `joint_limit = 1e-9`, `contact = 1e-3 m`.
     fn default() -> Self {
         Self {
             joint_limit: 1e-9,
             contact: 1e-3,
-            tip_zone: 5e-3,
         }
     }
 }
@@ -498,11 +497,12 @@ impl HandShapes {
             }
             let body = self.body[s.link];
             let finger = &hand.fingers[f];
-            // Tip zone (in O) when this is the finger's tip body with a tip contact.
-            let zone = match tips.get(f) {
-                Some(Some(t)) if self.body[finger.tip_link] == body => Some((
-                    X_WO.inverse_transform_point(&P3::from(t.p_W)),
-                    finger.tip_radius + tol.tip_zone,
+            // Tip ball (centre in O, radius) when this is the finger's tip
+            // body with a tip contact.
+            let ball = match tips.get(f) {
+                Some(Some(_)) if self.body[finger.tip_link] == body => Some((
+                    X_OP * (data.X_PL[finger.tip_link] * P3::from(finger.p_LT)),
+                    finger.tip_radius,
                 )),
                 _ => None,
             };
@@ -511,20 +511,22 @@ impl HandShapes {
                     continue;
                 }
                 let Some(b) =
-                    piece_contact(piece, &scratch.X_OS[k], &s.shape, tol.contact, k as u32)
+                    piece_contact(piece, &scratch.X_OS[k], &*s.shape, tol.contact, k as u32)
                 else {
                     continue;
                 };
-                match zone {
-                    Some((p_tip, r)) => {
-                        let in_zone = (b.p_O - p_tip).norm() <= r && -b.dist <= r;
-                        if !in_zone && b.dist < -tol.contact {
-                            return Err(PruneReason::FingerObject {
-                                finger: f,
-                                link: s.link,
-                            });
+                match ball {
+                    Some((c_O, r)) => {
+                        if b.dist < -tol.contact {
+                            let x_O = scratch.X_OS[k] * b.p_S;
+                            if (x_O - c_O).norm() > r + tol.contact {
+                                return Err(PruneReason::FingerObject {
+                                    finger: f,
+                                    link: s.link,
+                                });
+                            }
                         }
-                        // In the zone: the tip contact itself. Touching elsewhere: ignored.
+                        // Within the ball: the tip contact. Touching elsewhere: ignored.
                     }
                     None => {
                         if b.dist < -tol.contact {
@@ -536,6 +538,32 @@ impl HandShapes {
                         if scratch.best[body].is_none_or(|o| b.dist < o.dist) {
                             scratch.best[body] = Some(b);
                         }
+                    }
+                }
+            }
+        }
+        // 2b. Tip balls of fingers with a tip contact vs every object piece.
+        for (f, finger) in hand.fingers.iter().enumerate() {
+            if !matches!(tips.get(f), Some(Some(_))) || finger.tip_radius <= 0.0 {
+                continue;
+            }
+            let c_O = X_OP * (data.X_PL[finger.tip_link] * P3::from(finger.p_LT));
+            let x_ob = Iso3::translation(c_O.x, c_O.y, c_O.z);
+            let ball = Ball::new(finger.tip_radius);
+            let ball_box = ball.aabb(&x_ob);
+            if !ball_box.intersects(&obj_box) {
+                continue;
+            }
+            for piece in &object.pieces {
+                if !ball_box.intersects(&piece.aabb.loosened(tol.contact)) {
+                    continue;
+                }
+                if let Some(b) = piece_contact(piece, &x_ob, &ball, tol.contact, 0) {
+                    if b.dist < -tol.contact {
+                        return Err(PruneReason::FingerObject {
+                            finger: f,
+                            link: finger.tip_link,
+                        });
                     }
                 }
             }
@@ -587,7 +615,7 @@ impl HandShapes {
                 if !scratch.aabb_O[k].intersects(&piece.aabb) {
                     continue;
                 }
-                if let Some(b) = piece_contact(piece, &scratch.X_OS[k], &s.shape, 0.0, k as u32) {
+                if let Some(b) = piece_contact(piece, &scratch.X_OS[k], &*s.shape, 0.0, k as u32) {
                     if b.dist < -tol.contact {
                         return Err(PruneReason::PalmObject { link: s.link });
                     }
@@ -605,12 +633,12 @@ impl HandShapes {
 fn piece_contact(
     piece: &Piece,
     X_OS: &Iso3,
-    shape: &SharedShape,
+    shape: &dyn Shape,
     prediction: f64,
     k: u32,
 ) -> Option<Best> {
     let id = Iso3::identity();
-    match parry3d_f64::query::contact(X_OS, &**shape, &id, &*piece.shape, prediction) {
+    match parry3d_f64::query::contact(X_OS, shape, &id, &*piece.shape, prediction) {
         Ok(Some(c)) => Some(Best {
             dist: c.dist,
             shape: k,

@@ -131,7 +131,7 @@ fn box_link_distance_contact_and_penetration() {
 }
 
 #[test]
-fn ball_tip_distance_and_tip_zone() {
+fn ball_tip_distance_and_tip_ball_rule() {
     let mut r = Rig::new();
     let q = [0.0; 4];
     let tip = r.hand.link_index("f1_tip").unwrap();
@@ -145,13 +145,23 @@ fn ball_tip_distance_and_tip_zone() {
     assert_relative_eq!(c[0].distance, 0.0004, epsilon = 1e-9);
     assert_relative_eq!(c[0].n_W, V3::new(0.0, 0.0, -1.0), epsilon = 1e-9);
     assert_relative_eq!(c[0].p_L, V3::new(0.0, 0.0, 0.008), epsilon = 1e-9);
-    // With the tip contact at the touching point: no extra contact, even 2 mm deep.
+    // With the tip contact at the touching point: no extra contact while the
+    // ball is within the tolerance (1 mm) of the surface ...
     let t = TipContact {
         p_W: V3::new(0.05, 0.0, 0.078),
         n_W: V3::new(0.0, 0.0, -1.0),
     };
     assert_eq!(r.check(&q, at(0.0), &[Some(t), None]).unwrap(), vec![]);
-    assert_eq!(r.check(&q, at(-0.002), &[Some(t), None]).unwrap(), vec![]);
+    assert_eq!(r.check(&q, at(-0.0009), &[Some(t), None]).unwrap(), vec![]);
+    // ... but the tip ball itself 2 mm deep at its own contact is interference
+    // (issue 11: the tip zone no longer excuses penetration).
+    assert_eq!(
+        r.check(&q, at(-0.002), &[Some(t), None]),
+        Err(PruneReason::FingerObject {
+            finger: 0,
+            link: tip
+        })
+    );
     assert_relative_eq!(
         tip_error(&r.hand, &r.data, &Iso3::identity(), 0, &t),
         0.0,
@@ -262,4 +272,69 @@ fn r1_urdf_links_are_segments() {
     let (lo, hi) = if a.x < b.x { (a, b) } else { (b, a) };
     assert_relative_eq!(lo.coords, V3::zeros(), epsilon = 1e-12);
     assert_relative_eq!(hi.coords, V3::new(0.05, 0.0, 0.0), epsilon = 1e-12);
+}
+
+/// Two 0.04 m cubes (two object pieces) centred at `a` and `b`.
+fn two_cubes(a: V3, b: V3) -> ObjectModel {
+    let mut rep = MeshReport::default();
+    let one = TriMeshData::cuboid(V3::repeat(0.04));
+    let mut m = TriMeshData {
+        vertices: vec![],
+        triangles: vec![],
+    };
+    for c in [a, b] {
+        let off = m.vertices.len() as u32;
+        m.vertices.extend(one.vertices.iter().map(|p| p + c));
+        m.triangles.extend(
+            one.triangles
+                .iter()
+                .map(|t| [t[0] + off, t[1] + off, t[2] + off]),
+        );
+    }
+    let m = m.repaired(&mut rep);
+    ObjectModel::from_mesh(
+        "two cubes",
+        Path::new("<two cubes>"),
+        m,
+        rep,
+        None,
+        &MassSpec::default(),
+        None,
+    )
+    .unwrap()
+}
+
+#[test]
+fn tip_ball_overlapping_a_second_piece_is_interference() {
+    // The case of tasks/spatial_mug.toml's old rank 1 (issue 11): the tip
+    // ball touches its contact piece exactly but overlaps a second piece.
+    let mut r = Rig::new();
+    let q = [0.0; 4];
+    let tip = r.hand.link_index("f1_tip").unwrap();
+    // Ball centre (0.05, 0, 0.07), r = 0.008. Piece A: bottom face at z = 0.078
+    // (touching the ball's top). Piece B (z in [0.037, 0.077]): its -y face at
+    // y = 0.008 - o, overlapping the ball by o (m) sideways.
+    let t = TipContact {
+        p_W: V3::new(0.05, 0.0, 0.078),
+        n_W: V3::new(0.0, 0.0, -1.0),
+    };
+    let a = V3::new(0.05, 0.0, 0.078 + 0.02);
+    for (o, bad) in [(-0.001, false), (0.0008, false), (0.0037, true)] {
+        let b = V3::new(0.05, 0.008 - o + 0.02, 0.057);
+        r.object = two_cubes(a, b);
+        assert_eq!(r.object.pieces.len(), 2);
+        let res = r.check(&q, V3::zeros(), &[Some(t), None]);
+        if bad {
+            assert_eq!(
+                res,
+                Err(PruneReason::FingerObject {
+                    finger: 0,
+                    link: tip
+                }),
+                "overlap {o}"
+            );
+        } else {
+            assert!(res.is_ok(), "overlap {o}: {res:?}");
+        }
+    }
 }
