@@ -267,3 +267,157 @@ fn allegro_three_fingers_on_the_ycb_mug() {
     recheck(&table);
     let _ = std::fs::remove_dir_all(dir);
 }
+
+/// Re-check a grasp of a fixture (a table row written before issue 11) with
+/// today's interference rules: returns the first (pose, prune reason).
+fn first_interference(fixture: &str, task: &Path) -> Option<(usize, geometry::PruneReason)> {
+    let text = std::fs::read_to_string(root().join("tests/data").join(fixture)).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let g: graspsynth::table::GraspOut = serde_json::from_value(v["grasp"].clone()).unwrap();
+    let s = load_spatial_setup(task).unwrap();
+    let cand = candidate_from_grasp(&s, &g).unwrap();
+    let mut data = HandData::new(&s.hand);
+    let mut scratch = CheckScratch::new(&s.shapes);
+    for (pi, pg) in cand.poses.iter().enumerate() {
+        forward_kinematics(&s.hand, &mut data, &pg.q);
+        let mut tips: Vec<Option<TipContact>> = vec![None; s.hand.fingers.len()];
+        for c in &pg.contacts {
+            if let candidates::candidate::ContactKind::Tip { .. } = c.kind {
+                tips[c.finger] = Some(TipContact {
+                    p_W: c.p_W,
+                    n_W: -c.n_W,
+                });
+            }
+        }
+        if let Err(e) = s.shapes.check(
+            &s.hand,
+            &data,
+            &cand.X_WP,
+            &s.object,
+            &pg.X_WO,
+            &tips,
+            &s.tol,
+            &mut scratch,
+        ) {
+            return Some((pi, e));
+        }
+    }
+    None
+}
+
+#[test]
+fn issue11_penetrating_grasps_of_the_old_rules_are_pruned() {
+    // tasks/spatial_mug.toml's old rank 1: finger f2's tip ball touches its
+    // contact but overlaps a second handle piece by 3.7 mm at every pose.
+    let (pose, e) = first_interference(
+        "issue11_spatial_mug_rank1.json",
+        &root().join("tasks/spatial_mug.toml"),
+    )
+    .expect("the old rank 1 of spatial_mug must be interference now");
+    let hand = load_spatial_setup(&root().join("tasks/spatial_mug.toml"))
+        .unwrap()
+        .hand;
+    assert_eq!(pose, 0, "{e:?}");
+    assert_eq!(
+        e,
+        geometry::PruneReason::FingerObject {
+            finger: 1,
+            link: hand.link_index("f2_tip").unwrap()
+        }
+    );
+    // tasks/allegro_mug.toml's old rank 1: the thumb's tip link enters the
+    // mug 1.21 mm (outside its tip ball) at a z-perturbed pose (the 3 mm
+    // move of the mug along -z relative to the palm).
+    let Some(data) = model::testutil::shared_data() else {
+        return;
+    };
+    let text = std::fs::read_to_string(root().join("tasks/allegro_mug.toml"))
+        .unwrap()
+        .replace(
+            "../../shared/data",
+            &data.canonicalize().unwrap().display().to_string(),
+        )
+        .replace("\"../robots/", &format!("\"{}/robots/", root().display()));
+    let dir = std::env::temp_dir().join(format!("graspsynth_issue11_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let task = dir.join("allegro_mug.toml");
+    std::fs::write(&task, text).unwrap();
+    let (pose, e) = first_interference("issue11_allegro_mug_rank1.json", &task)
+        .expect("the old rank 1 of allegro_mug must be interference now");
+    let s = load_spatial_setup(&task).unwrap();
+    let z = s.poses[pose].translation.vector - s.poses[0].translation.vector;
+    assert!(
+        z.z.abs() > 0.0 && z.x.abs() < 1e-12 && z.y.abs() < 1e-12,
+        "pose {pose}: {z:?}, {e:?}"
+    );
+    match e {
+        geometry::PruneReason::FingerObject { finger, .. } => {
+            assert_eq!(s.hand.fingers[finger].name, "thumb")
+        }
+        e => panic!("{e:?}"),
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn effort_limits_prune_exactly_the_grasps_above_the_limit_and_the_ratio_objective_scales() {
+    use candidates::candidate::PruneReason;
+    use search::solve::DistinctMode;
+    let p = Progress::default();
+    let all = |s: &SpatialSetup, effort_limits: bool, objective, method| {
+        run_spatial(
+            s,
+            &RunOptions {
+                early_exit: false,
+                distinct: DistinctMode::Candidates,
+                effort_limits,
+                objective,
+                ..run_options(method, 100_000, 2)
+            },
+            &p,
+        )
+        .unwrap()
+        .run
+    };
+    let mut s = small_setup();
+    s.gen.max_candidates = 48; // keep the four full evaluations short
+    let free = all(&s, false, task::Objective::Torque, Method::Exhaustive);
+    let rhos: Vec<f64> = free.table.iter().map(|r| r.rho).collect();
+    assert!(rhos.len() >= 6, "{} feasible", rhos.len());
+    // Every joint's effort at the median rho: exactly the grasps above it
+    // need more than some joint's limit (all limits equal, so the effort
+    // ratio is rho / effort).
+    let e = rhos[rhos.len() / 2];
+    for j in s.hand.joints.iter_mut() {
+        j.effort = e;
+    }
+    let above = rhos.iter().filter(|&&r| r > e * (1.0 + 1e-9)).count();
+    assert!(above > 0);
+    for method in [Method::Exhaustive, Method::BranchAndBound] {
+        let lim = all(&s, true, task::Objective::Torque, method);
+        let kept: Vec<f64> = lim.table.iter().map(|r| r.rho).collect();
+        assert_eq!(kept, rhos[..rhos.len() - above], "{method:?}");
+        if method == Method::Exhaustive {
+            assert_eq!(lim.gen.total(PruneReason::EffortLimit), above as u64);
+        }
+    }
+    // The effort-ratio objective: rho / effort for every candidate, same order.
+    let ratio = all(&s, false, task::Objective::EffortRatio, Method::Exhaustive);
+    assert_eq!(ratio.table.len(), free.table.len());
+    for (a, b) in ratio.table.iter().zip(&free.table) {
+        assert_eq!(a.candidate, b.candidate);
+        assert!(
+            (a.rho - b.rho / e).abs() <= 1e-7 * a.rho,
+            "{} vs {}",
+            a.rho,
+            b.rho / e
+        );
+        // Worst torques are reported in N m.
+        let wa = a.worst_torque.iter().cloned().fold(0.0, f64::max);
+        assert!(
+            (wa - b.rho).abs() <= 1e-6 * b.rho.max(1e-3),
+            "{wa} vs {}",
+            b.rho
+        );
+    }
+}

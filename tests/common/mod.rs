@@ -55,5 +55,8 @@ pub fn run_options(method: Method, top_k: usize, threads: usize) -> RunOptions {
         record_pruned: false,
         early_exit: true,
         solver: Default::default(),
+        distinct: Default::default(),
+        objective: Default::default(),
+        effort_limits: true,
     }
 }

@@ -85,6 +85,55 @@ impl Candidate {
     }
 }
 
+/// Group candidates that are one grasp (issue 11, `search.distinct =
+/// "contacts"`): same base pose and the same contacts at the reference pose
+/// (pose 0) — same fingers and links in the same order, same tip candidate
+/// points and vertices, and each surface contact's object point within
+/// `tol` (m) of the group's first member's. Returns a group id per
+/// candidate; ids are numbered in order of first appearance, so the result
+/// is deterministic. Candidates without poses are each their own group.
+pub fn grasp_groups(cands: &[Candidate], tol: f64) -> Vec<u32> {
+    use std::collections::HashMap;
+    type Key = (usize, Vec<(usize, usize, u8, usize)>);
+    // Per discrete key: (group id, surface object points of its first member).
+    let mut seen: HashMap<Key, Vec<(u32, Vec<Vec3>)>> = HashMap::new();
+    let mut next = 0u32;
+    let mut out = Vec::with_capacity(cands.len());
+    for c in cands {
+        let Some(p) = c.poses.first() else {
+            out.push(next);
+            next += 1;
+            continue;
+        };
+        let mut key = Vec::with_capacity(p.contacts.len());
+        let mut surf = Vec::new();
+        for k in &p.contacts {
+            let (kind, idx) = match k.kind {
+                ContactKind::Tip { point } => (0, point),
+                ContactKind::Vertex { vertex } => (1, vertex),
+                ContactKind::Surface => {
+                    surf.push(k.p_O);
+                    (2, 0)
+                }
+            };
+            key.push((k.finger, k.link, kind, idx));
+        }
+        let list = seen.entry((c.base_index, key)).or_default();
+        let hit = list
+            .iter()
+            .find(|(_, ps)| ps.iter().zip(&surf).all(|(a, b)| (a - b).norm() <= tol));
+        match hit {
+            Some((g, _)) => out.push(*g),
+            None => {
+                list.push((next, surf));
+                out.push(next);
+                next += 1;
+            }
+        }
+    }
+    out
+}
+
 /// Why a candidate was pruned before Subproblem 2 (or by its kinematic test).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -105,11 +154,17 @@ pub enum PruneReason {
     KinematicallyInfeasible,
     /// Subproblem 2 infeasible for some vertex (forces cannot be balanced within friction).
     StaticallyInfeasible,
+    /// Some pose and vertex pair needs more than a joint's URDF effort
+    /// limit, even with the best force distribution (`search.effort_limits`).
+    EffortLimit,
 }
 
 impl PruneReason {
+    /// Number of reasons.
+    pub const COUNT: usize = 9;
+
     /// All reasons, in report order.
-    pub const ALL: [PruneReason; 8] = [
+    pub const ALL: [PruneReason; PruneReason::COUNT] = [
         PruneReason::PalmObject,
         PruneReason::Unreachable,
         PruneReason::JointLimit,
@@ -118,6 +173,7 @@ impl PruneReason {
         PruneReason::FingerFinger,
         PruneReason::KinematicallyInfeasible,
         PruneReason::StaticallyInfeasible,
+        PruneReason::EffortLimit,
     ];
 
     /// snake_case name (as in reports and CSV).
@@ -131,6 +187,7 @@ impl PruneReason {
             PruneReason::FingerFinger => "finger_finger",
             PruneReason::KinematicallyInfeasible => "kinematically_infeasible",
             PruneReason::StaticallyInfeasible => "statically_infeasible",
+            PruneReason::EffortLimit => "effort_limit",
         }
     }
 }
@@ -163,7 +220,7 @@ pub struct GenStats {
     pub kept: u64,
     /// Pruned count per reason per pose stage: `pruned[pose][reason]` with
     /// reasons in [`PruneReason::ALL`] order.
-    pub pruned: Vec<[u64; 8]>,
+    pub pruned: Vec<[u64; PruneReason::COUNT]>,
 }
 
 impl GenStats {
@@ -183,7 +240,7 @@ impl GenStats {
             .position(|x| *x == r)
             .expect("reason");
         if self.pruned.len() <= pose {
-            self.pruned.resize(pose + 1, [0; 8]);
+            self.pruned.resize(pose + 1, [0; PruneReason::COUNT]);
         }
         self.pruned[pose][i] += n;
     }
@@ -194,10 +251,10 @@ impl GenStats {
         self.considered += o.considered;
         self.kept += o.kept;
         if self.pruned.len() < o.pruned.len() {
-            self.pruned.resize(o.pruned.len(), [0; 8]);
+            self.pruned.resize(o.pruned.len(), [0; PruneReason::COUNT]);
         }
         for (a, b) in self.pruned.iter_mut().zip(&o.pruned) {
-            for k in 0..8 {
+            for k in 0..PruneReason::COUNT {
                 a[k] += b[k];
             }
         }
@@ -213,4 +270,63 @@ pub struct ObjectInertia {
     pub com_o: Vec3,
     /// Inertia about the centre of mass, object frame (kg m^2).
     pub inertia_o: Mat3,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cand(base: usize, tips: &[usize], surf: &[(usize, f64)], branch: u8) -> Candidate {
+        let mut contacts: Vec<GraspContact> = tips
+            .iter()
+            .enumerate()
+            .map(|(f, &p)| GraspContact {
+                finger: f,
+                link: 10 + f,
+                kind: ContactKind::Tip { point: p },
+                p_L: Vec3::zeros(),
+                p_W: Vec3::zeros(),
+                n_W: Vec3::z(),
+                p_O: Vec3::new(p as f64, 0.0, 0.0),
+            })
+            .collect();
+        for &(link, x) in surf {
+            contacts.push(GraspContact {
+                finger: 0,
+                link,
+                kind: ContactKind::Surface,
+                p_L: Vec3::zeros(),
+                p_W: Vec3::zeros(),
+                n_W: Vec3::z(),
+                p_O: Vec3::new(x, 0.0, 0.0),
+            });
+        }
+        Candidate {
+            base_index: base,
+            X_WP: Iso3::identity(),
+            tips: tips.to_vec(),
+            branches: vec![branch; tips.len()],
+            poses: vec![PoseGrasp {
+                q: vec![],
+                contacts,
+                X_WO: Iso3::identity(),
+            }],
+        }
+    }
+
+    #[test]
+    fn groups_join_branches_with_the_same_contacts_only() {
+        let cs = vec![
+            cand(0, &[1, 2], &[], 0),           // 0: group 0
+            cand(0, &[1, 2], &[], 1),           // other branch: group 0
+            cand(1, &[1, 2], &[], 0),           // other base: group 1
+            cand(0, &[2, 1], &[], 0),           // tips swapped: group 2
+            cand(0, &[1, 2], &[(3, 0.010)], 0), // with a link contact: group 3
+            cand(0, &[1, 2], &[(3, 0.013)], 1), // same link, 3 mm away: group 3
+            cand(0, &[1, 2], &[(3, 0.017)], 2), // 7 mm from group 3's: group 4
+            cand(0, &[1, 2], &[(4, 0.010)], 3), // other link: group 5
+        ];
+        assert_eq!(grasp_groups(&cs, 0.005), vec![0, 0, 1, 2, 3, 3, 4, 5]);
+        assert_eq!(grasp_groups(&cs, 0.0), vec![0, 0, 1, 2, 3, 4, 5, 6]);
+    }
 }

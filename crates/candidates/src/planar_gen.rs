@@ -155,7 +155,7 @@ pub fn generate(
         )
         .collect();
     let mut out = Generated::default();
-    out.stats.pruned = vec![[0; 8]; p.poses.len()];
+    out.stats.pruned = vec![[0; PruneReason::COUNT]; p.poses.len()];
     for g in per_base {
         out.stats.merge(&g.stats);
         out.candidates.extend(g.candidates);
@@ -426,7 +426,7 @@ fn generate_base(
     }
     let mut out = Generated::default();
     out.stats.bases = 1;
-    out.stats.pruned = vec![[0; 8]; np];
+    out.stats.pruned = vec![[0; PruneReason::COUNT]; np];
     if options.iter().any(|o| o.is_empty()) {
         return out;
     }

@@ -274,7 +274,7 @@ pub fn generate_spatial(s: &SpatialSetup, record_pruned: bool) -> SpatialGenerat
     };
     let mut stats = GenStats {
         bases: s.bases.len(),
-        pruned: vec![[0; 8]; np],
+        pruned: vec![[0; PruneReason::COUNT]; np],
         ..Default::default()
     };
     let mut pruned = Vec::new();

@@ -397,6 +397,9 @@ pub fn run_bench(o: &BenchOptions) -> Result<(String, Value)> {
             record_pruned: false,
             early_exit: true,
             solver: search::solve::backend(solver),
+            distinct: Default::default(),
+            objective: Default::default(),
+            effort_limits: true,
         };
         let top_k = match o.top {
             Some(k) => k,

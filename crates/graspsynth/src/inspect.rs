@@ -130,8 +130,79 @@ pub fn inspect(hand: &Hand, q: &[f64], g: Vec3) -> Result<InspectReport> {
         fingers,
         mass_matrix: rows(&m),
         gravity_torque: gr.iter().copied().collect(),
-        warnings: hand.warnings.clone(),
+        warnings: hand
+            .warnings
+            .iter()
+            .cloned()
+            .chain(data_warnings(hand))
+            .chain(q_warnings(hand, q))
+            .collect(),
     })
+}
+
+/// Values of `q` outside their joint's limits, one message each.
+pub fn q_warnings(hand: &Hand, q: &[f64]) -> Vec<String> {
+    q.iter()
+        .enumerate()
+        .filter(|&(i, &v)| !(v >= hand.q_lower[i] - 1e-12 && v <= hand.q_upper[i] + 1e-12))
+        .map(|(i, &v)| {
+            format!(
+                "q '{}' = {v} is outside its limits [{}, {}]",
+                hand.q_names[i], hand.q_lower[i], hand.q_upper[i]
+            )
+        })
+        .collect()
+}
+
+/// Implausible data visible in the model: a centre of mass far outside its
+/// link's collision geometry (farther than 5 mm and half the geometry's
+/// bounding-box diagonal from that box), and placeholder joint limits (every
+/// coordinate with the same limits, e.g. 0..pi).
+pub fn data_warnings(hand: &Hand) -> Vec<String> {
+    let mut out = Vec::new();
+    use parry3d_f64::bounding_volume::BoundingVolume;
+    use parry3d_f64::query::PointQuery;
+    match geometry::HandShapes::new(hand) {
+        Ok(shapes) => {
+            for (l, link) in hand.links.iter().enumerate() {
+                if !link.has_inertial || link.inertial.mass <= 0.0 {
+                    continue;
+                }
+                let mut bb = parry3d_f64::bounding_volume::Aabb::new_invalid();
+                for s in &shapes.shapes[shapes.link_range[l].clone()] {
+                    bb.merge(&s.local_aabb.transform_by(&s.X_LS));
+                }
+                if shapes.link_range[l].is_empty() {
+                    continue;
+                }
+                let c = nalgebra::Point3::from(link.inertial.p_LC);
+                let d = bb.distance_to_local_point(&c, true);
+                let diag = (bb.maxs - bb.mins).norm();
+                if d > 0.005 && d > 0.5 * diag {
+                    out.push(format!(
+                        "link '{}': centre of mass ({:.4}, {:.4}, {:.4}) m is {:.4} m outside the bounding box of its collision geometry (diagonal {:.4} m)",
+                        link.name, c.x, c.y, c.z, d, diag
+                    ));
+                }
+            }
+        }
+        Err(e) => out.push(format!("collision geometry not checked: {e}")),
+    }
+    let n = hand.nq();
+    if n >= 2 {
+        let (lo, hi) = (hand.q_lower[0], hand.q_upper[0]);
+        if hand.q_lower.iter().all(|&v| v == lo) && hand.q_upper.iter().all(|&v| v == hi) {
+            out.push(format!(
+                "all {n} coordinates have the same limits [{lo}, {hi}]{}: placeholder values? The search trusts them",
+                if lo == 0.0 && (hi - std::f64::consts::PI).abs() < 1e-3 {
+                    " (0..pi)"
+                } else {
+                    ""
+                }
+            ));
+        }
+    }
+    out
 }
 
 /// Human-readable rendering of a report.

@@ -2,6 +2,7 @@
 //! end-to-end tests can call them.
 
 pub mod bench;
+pub mod describe;
 /// Print to stdout; a closed pipe (`graspsynth ... | head`) ends the
 /// program quietly instead of panicking.
 macro_rules! out {
@@ -49,6 +50,8 @@ pub enum Command {
     Check(CheckArgs),
     /// Draw a grasp of a table (planar: SVG; spatial: an OBJ+MTL scene).
     Render(RenderArgs),
+    /// Print a starting hand description (TOML) estimated from a URDF.
+    Describe(DescribeArgs),
     /// Benchmark the paper cases: branch and bound vs exhaustive, 1 thread vs all (BENCHMARKS.md).
     Bench(BenchArgs),
 }
@@ -137,8 +140,17 @@ pub struct CheckArgs {
 #[derive(Debug, clap::Args)]
 #[command(group(clap::ArgGroup::new("output").required(true).args(["svg", "scene"])))]
 pub struct RenderArgs {
-    /// A table.json written by `solve` (with --candidate: the task file).
+    /// A table.json written by `solve` (with --candidate: the task file; a
+    /// `.urdf`: the bare hand, see --hand and --q).
     pub table: PathBuf,
+    /// Bare hand (`render HAND.urdf --scene OUT.obj`): its hand description
+    /// (default: `<urdf stem>.toml` next to it, else every leaf chain).
+    #[arg(long)]
+    pub hand: Option<PathBuf>,
+    /// Bare hand: joint values `name=value,...` (rad or m; others 0 clamped
+    /// into their limits).
+    #[arg(long)]
+    pub q: Option<String>,
     /// Draw one candidate of a planar task as the generator checks it, at the
     /// pose where it fails, offending link(s) highlighted:
     /// `BASE:TIPS:BRANCHES` as in pruned.csv, e.g. `25:1,0:1,0`.
@@ -161,6 +173,16 @@ pub struct RenderArgs {
 }
 
 /// Arguments of `inspect`.
+/// `describe HAND.urdf`.
+#[derive(Debug, clap::Args)]
+pub struct DescribeArgs {
+    /// The hand's URDF.
+    pub urdf: PathBuf,
+    /// Extra directories searched for `package://` URIs.
+    #[arg(long = "package-path")]
+    pub package_path: Vec<PathBuf>,
+}
+
 #[derive(Debug, clap::Args)]
 pub struct InspectArgs {
     /// Hand URDF.
@@ -267,7 +289,35 @@ pub fn run(cli: Cli) -> Result<()> {
             out!("{report}");
             outln!("wrote {}", path.display());
         }
+        Command::Describe(a) => {
+            out!("{}", describe::describe(&a.urdf, &a.package_path)?);
+        }
         Command::Render(a) => {
+            if a.table.extension().is_some_and(|e| e == "urdf") {
+                let path = a
+                    .scene
+                    .as_ref()
+                    .context("render HAND.urdf draws a 3D scene: give --scene OUT.obj")?;
+                let hand = load_hand_cli(&a.table, a.hand.as_deref(), &[])?;
+                let base = inspect::default_q(&hand);
+                let q = match &a.q {
+                    Some(t) => model::parse_q_assignments(&hand, t, &base)?,
+                    None => base,
+                };
+                for w in inspect::q_warnings(&hand, &q) {
+                    eprintln!("warning: {w}");
+                }
+                let mtl = path.with_extension("mtl");
+                let mtl_name = mtl
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| "scene.mtl".into());
+                let (obj, mtl_text) = render::render_hand_scene(&hand, &q, &mtl_name)?;
+                table::write_atomic(path, obj.as_bytes())?;
+                table::write_atomic(&mtl, mtl_text.as_bytes())?;
+                outln!("wrote {} and {}", path.display(), mtl.display());
+                return Ok(());
+            }
             if let Some(c) = &a.candidate {
                 let path = a
                     .svg

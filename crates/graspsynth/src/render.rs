@@ -326,6 +326,12 @@ fn shape_trimesh(shape: &parry3d_f64::shape::SharedShape) -> Option<TriList> {
     }
 }
 
+/// Vertices of a parry shape's triangulation in its own frame (empty for
+/// shapes without one), e.g. to estimate a tip from a link's geometry.
+pub(crate) fn shape_points(shape: &parry3d_f64::shape::SharedShape) -> Vec<nalgebra::Point3<f64>> {
+    shape_trimesh(shape).map(|(v, _)| v).unwrap_or_default()
+}
+
 fn box_tris() -> Vec<[u32; 3]> {
     vec![
         [0, 2, 1],
@@ -414,23 +420,7 @@ pub fn render_scene(
         ),
         nv: 0,
     };
-    for (k, ls) in s.shapes.shapes.iter().enumerate() {
-        let Some((v, t)) = shape_trimesh(&ls.shape) else {
-            continue;
-        };
-        let x = x_wp * data.X_PL[ls.link] * ls.X_LS;
-        let link = &hand.links[ls.link];
-        let (name, mat) = match s.shapes.finger[ls.link] {
-            Some(f) => (
-                format!("{}_{}_{k}", hand.fingers[f].name, link.name),
-                format!("finger{}", f % 5),
-            ),
-            None => (format!("palm_{}_{k}", link.name), "palm".to_string()),
-        };
-        w.group(&name, &mat);
-        let vw: Vec<Vec3> = v.iter().map(|q| (x * q).coords).collect();
-        w.mesh(&vw, &t);
-    }
+    hand_groups(&mut w, hand, &s.shapes, &data, &x_wp);
     w.group("object", "object");
     let surf = &s.object.surface.mesh;
     let vw: Vec<Vec3> = surf.vertices.iter().map(|q| (x_wo * q).coords).collect();
@@ -478,6 +468,11 @@ pub fn render_scene(
             w.mesh(&v, &t);
         }
     }
+    Ok((w.obj, materials()))
+}
+
+/// The MTL text of every scene.
+fn materials() -> String {
     let mut mtl = String::from("# graspsynth scene materials\n");
     let mats = [
         ("palm", [0.55, 0.55, 0.55], 1.0),
@@ -489,6 +484,7 @@ pub fn render_scene(
         ("object", [0.45, 0.62, 0.85], 0.6),
         ("contact", [0.05, 0.05, 0.05], 1.0),
         ("force", [0.9, 0.49, 0.13], 1.0),
+        ("tip", [0.95, 0.85, 0.1], 0.5),
     ];
     for (name, kd, alpha) in mats {
         let _ = writeln!(
@@ -497,5 +493,66 @@ pub fn render_scene(
             kd[0], kd[1], kd[2]
         );
     }
-    Ok((w.obj, mtl))
+    mtl
+}
+
+/// Append the hand's collision shapes at the last forward kinematics in
+/// `data` (palm at `x_wp`) to `w`: groups `palm_<link>_<k>` and
+/// `<finger>_<link>_<k>`.
+fn hand_groups(
+    w: &mut ObjWriter,
+    hand: &model::Hand,
+    shapes: &geometry::HandShapes,
+    data: &HandData,
+    x_wp: &model::math::Iso3,
+) {
+    for (k, ls) in shapes.shapes.iter().enumerate() {
+        let Some((v, t)) = shape_trimesh(&ls.shape) else {
+            continue;
+        };
+        let x = x_wp * data.X_PL[ls.link] * ls.X_LS;
+        let link = &hand.links[ls.link];
+        let (name, mat) = match shapes.finger[ls.link] {
+            Some(f) => (
+                format!("{}_{}_{k}", hand.fingers[f].name, link.name),
+                format!("finger{}", f % 5),
+            ),
+            None => (format!("palm_{}_{k}", link.name), "palm".to_string()),
+        };
+        w.group(&name, &mat);
+        let vw: Vec<Vec3> = v.iter().map(|q| (x * q).coords).collect();
+        w.mesh(&vw, &t);
+    }
+}
+
+/// The bare hand at configuration `q` (palm frame = W) as an OBJ scene: its
+/// collision shapes and each finger's tip ball (group `tip_<finger>`, a
+/// translucent sphere of the description's tip radius at the tip point; a
+/// 1 mm marker for radius 0). Returns the OBJ text (referring to
+/// `mtl_name`) and the MTL text.
+pub fn render_hand_scene(
+    hand: &model::Hand,
+    q: &[f64],
+    mtl_name: &str,
+) -> Result<(String, String)> {
+    let shapes = geometry::HandShapes::new(hand)?;
+    let mut data = HandData::new(hand);
+    forward_kinematics(hand, &mut data, q);
+    let mut w = ObjWriter {
+        obj: format!(
+            "# graspsynth hand scene: '{}' at q = {:?} (palm frame)\nmtllib {}\n",
+            hand.name, q, mtl_name
+        ),
+        nv: 0,
+    };
+    hand_groups(&mut w, hand, &shapes, &data, &model::math::Iso3::identity());
+    for (f, fi) in hand.fingers.iter().enumerate() {
+        let c = model::tip_position(hand, &data, f);
+        let ball = parry3d_f64::shape::Ball::new(fi.tip_radius.max(1e-3));
+        let (v, t) = ball.to_trimesh(10, 16);
+        let vw: Vec<Vec3> = v.iter().map(|p| p.coords + c).collect();
+        w.group(&format!("tip_{}", fi.name), "tip");
+        w.mesh(&vw, &t);
+    }
+    Ok((w.obj, materials()))
 }

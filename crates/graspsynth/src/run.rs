@@ -7,7 +7,7 @@ use anyhow::{bail, Context, Result};
 use candidates::candidate::PruneReason;
 use candidates::setup::{planar_setup, PlanarSetup};
 use candidates::spatial_setup::{spatial_setup, SpatialSetup};
-use search::solve::{run_planar, run_spatial, Progress, RunOptions, RunOutput};
+use search::solve::{run_planar, run_spatial, DistinctMode, Progress, RunOptions, RunOutput};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
 use std::time::Instant;
@@ -127,6 +127,9 @@ pub fn run_solve(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
         record_pruned: false,
         early_exit: !a.no_early_exit,
         solver,
+        distinct: DistinctMode::of(sp.distinct, 0.005),
+        objective: sp.objective,
+        effort_limits: sp.effort_limits,
     };
     anyhow::ensure!(opts.top_k >= 1, "--top must be >= 1");
     let dir = out_dir(a, &s.task.name);
@@ -202,6 +205,9 @@ fn run_solve_spatial(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
         record_pruned: false,
         early_exit: !a.no_early_exit,
         solver: search::solve::backend(a.solver.unwrap_or(sp.solver)),
+        distinct: DistinctMode::of(sp.distinct, s.gen.link_contact_drift),
+        objective: sp.objective,
+        effort_limits: sp.effort_limits,
     };
     anyhow::ensure!(opts.top_k >= 1, "--top must be >= 1");
     let dir = out_dir(a, &s.task.name);
@@ -270,13 +276,18 @@ pub fn summary(t: &TableFile) -> String {
         };
         let _ = writeln!(
             s,
-            "#{:<3} rho = {:.6} N m  {}  tips {:?}  contacts/finger {:?}{}  binding pose {} acc {} force {}",
+            "#{:<3} rho = {:.6} N m  {}  tips {:?}  contacts/finger {:?}{}{}  binding pose {} acc {} force {}",
             g.rank,
             g.rho,
             base,
             g.tips,
             g.contacts_per_finger,
             if g.enveloping { " (enveloping)" } else { "" },
+            if g.same_grasp > 1 {
+                format!(" ({} candidates)", g.same_grasp)
+            } else {
+                String::new()
+            },
             g.binding.pose,
             g.binding.acc,
             g.binding.force
@@ -294,6 +305,9 @@ fn check_options(a: &RunArgs, sp: &task::SearchSpec) -> RunOptions {
         record_pruned: true,
         early_exit: true,
         solver: search::solve::backend(sp.solver),
+        distinct: DistinctMode::of(sp.distinct, 0.005),
+        objective: sp.objective,
+        effort_limits: sp.effort_limits,
     }
 }
 

@@ -173,6 +173,11 @@ pub struct GraspOut {
     pub binding: BindingOut,
     /// Largest |tau_k| per joint over all poses and vertices (N m).
     pub worst_torque: Vec<f64>,
+    /// Searched candidates that are this same grasp (same base and contacts,
+    /// other IK branches or redundancy; `search.distinct = "contacts"`); the
+    /// row shows the best of them. 1 when rows are candidates.
+    #[serde(default = "one")]
+    pub same_grasp: usize,
     /// The grasp at every pose.
     pub poses: Vec<PoseOut>,
     /// Spatial approach poses: how the palm pose was made.
@@ -296,6 +301,10 @@ fn mass_source(task: &task::Task) -> String {
     }
 }
 
+fn one() -> usize {
+    1
+}
+
 fn a3(v: &model::math::Vec3) -> [f64; 3] {
     [v.x, v.y, v.z]
 }
@@ -387,6 +396,7 @@ pub fn planar_table(
                         .collect(),
                 },
                 worst_torque: row.worst_torque.clone(),
+                same_grasp: row.same_grasp,
                 approach: None,
                 sub2_values: None,
                 poses: c
@@ -583,6 +593,7 @@ pub fn spatial_table(
                         .collect(),
                 },
                 worst_torque: row.worst_torque.clone(),
+                same_grasp: row.same_grasp,
                 approach: s.base_info.get(c.base_index).copied(),
                 sub2_values: None,
                 poses: c

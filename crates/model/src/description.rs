@@ -1,5 +1,6 @@
 //! The hand description: a small TOML file next to the URDF naming the palm
-//! and the fingers.
+//! and the fingers (user documentation: docs/hand.md; `graspsynth describe`
+//! writes a starting one).
 //!
 //! ```toml
 //! palm = "base_link"            # optional; default: the URDF root link

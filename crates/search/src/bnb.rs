@@ -141,6 +141,12 @@ pub struct SearchOptions {
     pub solver: Sub2Backend,
     /// Told the table whenever it changes (checkpoints); default none.
     pub on_table: TableObserver,
+    /// Distinct grasps: `groups[k]` is candidate k's grasp (see
+    /// `candidates::candidate::grasp_groups`). The table then holds the K
+    /// best groups, each shown by its best candidate by `(rho, index)`; the
+    /// bound is the K-th best group's rho, so the search stays exact for
+    /// the distinct table. `None`: every candidate is its own group.
+    pub groups: Option<std::sync::Arc<Vec<u32>>>,
 }
 
 impl Default for SearchOptions {
@@ -152,6 +158,7 @@ impl Default for SearchOptions {
             early_exit: true,
             solver: Sub2Backend::default(),
             on_table: TableObserver::default(),
+            groups: None,
         }
     }
 }
@@ -160,6 +167,18 @@ impl SearchOptions {
     /// Pruning / early-exit threshold for a bound (N m).
     pub fn threshold(&self, bound: f64) -> f64 {
         bound + self.tol_abs + self.tol_rel * bound.abs()
+    }
+
+    /// Checks the options against a search over `n` candidates.
+    fn validate_for(&self, n: usize) -> Result<()> {
+        self.validate()?;
+        match &self.groups {
+            Some(g) if g.len() != n => Err(Error::InvalidOptions(format!(
+                "{} group ids for {n} candidates",
+                g.len()
+            ))),
+            _ => Ok(()),
+        }
     }
 
     /// Checks the options.
@@ -207,6 +226,9 @@ pub enum Fate {
     Sub1Infeasible,
     /// Eliminated: Subproblem 1 exited early above the bound.
     Sub1Exceeded,
+    /// Eliminated: feasible, but not admitted by [`Evaluator::admit`] (e.g.
+    /// joint effort limits).
+    Inadmissible,
 }
 
 /// Counters and timings of a search. Counters are deterministic; times are
@@ -235,6 +257,8 @@ pub struct SearchStats {
     pub pruned_sub1_infeasible: usize,
     /// Eliminated by Subproblem 1's early exit.
     pub pruned_early_exit: usize,
+    /// Feasible but not admitted by [`Evaluator::admit`] (effort limits).
+    pub pruned_inadmissible: usize,
     /// Wall time of steps 2-3.
     pub time_first: Duration,
     /// Wall time of the probe sweeps.
@@ -282,19 +306,21 @@ impl SearchResult {
     }
 }
 
-/// The top-K table.
+/// The top-K table (of distinct groups when `groups` is set).
 struct Table {
     k: usize,
     entries: Vec<Ranked>,
     observer: TableObserver,
+    groups: Option<std::sync::Arc<Vec<u32>>>,
 }
 
 impl Table {
-    fn new(k: usize, observer: TableObserver) -> Self {
+    fn new(opts: &SearchOptions) -> Self {
         Table {
-            k,
-            entries: Vec::with_capacity(k + 1),
-            observer,
+            k: opts.top_k,
+            entries: Vec::with_capacity(opts.top_k + 1),
+            observer: opts.on_table.clone(),
+            groups: opts.groups.clone(),
         }
     }
 
@@ -302,8 +328,22 @@ impl Table {
         a.rho < b.rho || (a.rho == b.rho && a.candidate < b.candidate)
     }
 
-    /// Inserts if it ranks within the top K; returns whether it did.
+    /// Inserts if it ranks within the top K (and, with groups, beats the
+    /// entry of its own group, which it replaces); returns whether it did.
     fn insert(&mut self, r: Ranked) -> bool {
+        if let Some(g) = &self.groups {
+            let gr = g.get(r.candidate).copied();
+            if let Some(pos) = self
+                .entries
+                .iter()
+                .position(|e| g.get(e.candidate).copied() == gr)
+            {
+                if !Self::key_less(&r, &self.entries[pos]) {
+                    return false;
+                }
+                self.entries.remove(pos);
+            }
+        }
         if self.entries.len() == self.k {
             match self.entries.last() {
                 Some(last) if Self::key_less(&r, last) => {}
@@ -379,7 +419,7 @@ pub fn branch_and_bound<E: Evaluator + ?Sized>(
     eval: &E,
     opts: &SearchOptions,
 ) -> Result<SearchResult> {
-    opts.validate()?;
+    opts.validate_for(eval.n_candidates())?;
     eval.vertices().validate()?;
     let t_total = Instant::now();
     let n = eval.n_candidates();
@@ -392,7 +432,7 @@ pub fn branch_and_bound<E: Evaluator + ?Sized>(
     let mut last_probe = vec![f64::INFINITY; n];
     let mut known: Vec<Vec<(VertexIdx, f64)>> = vec![Vec::new(); n];
     let mut swept: Vec<VertexIdx> = Vec::new();
-    let mut table = Table::new(opts.top_k, opts.on_table.clone());
+    let mut table = Table::new(opts);
     let pool = SolverPool {
         backend: opts.solver.clone(),
         ..SolverPool::default()
@@ -406,6 +446,10 @@ pub fn branch_and_bound<E: Evaluator + ?Sized>(
         let out = sub1(&mut ws, eval, k, &Sub1Options::default())?;
         st.sub2_first += out.solves;
         match out.result {
+            Sub1Result::Feasible { rho, argmax } if !eval.admit(k, rho, argmax)? => {
+                *fk = Fate::Inadmissible;
+                st.pruned_inadmissible += 1;
+            }
             Sub1Result::Feasible { rho, argmax } => {
                 *fk = Fate::Evaluated;
                 st.evaluated += 1;
@@ -492,6 +536,10 @@ pub fn branch_and_bound<E: Evaluator + ?Sized>(
         let out = sub1(&mut ws, eval, k, &sopts)?;
         st.sub2_sub1 += out.solves;
         match out.result {
+            Sub1Result::Feasible { rho, argmax } if !eval.admit(k, rho, argmax)? => {
+                fate[k] = Fate::Inadmissible;
+                st.pruned_inadmissible += 1;
+            }
             Sub1Result::Feasible { rho, argmax } => {
                 fate[k] = Fate::Evaluated;
                 st.evaluated += 1;
@@ -531,7 +579,7 @@ pub fn branch_and_bound<E: Evaluator + ?Sized>(
 /// current top-K bound (`opts.threshold`), for comparisons with
 /// [`branch_and_bound`]. Both return the same table.
 pub fn exhaustive<E: Evaluator + ?Sized>(eval: &E, opts: &SearchOptions) -> Result<SearchResult> {
-    opts.validate()?;
+    opts.validate_for(eval.n_candidates())?;
     eval.vertices().validate()?;
     let t_total = Instant::now();
     let n = eval.n_candidates();
@@ -540,27 +588,34 @@ pub fn exhaustive<E: Evaluator + ?Sized>(eval: &E, opts: &SearchOptions) -> Resu
         ..SearchStats::default()
     };
     let mut fate = vec![Fate::Live; n];
-    let mut table = Table::new(opts.top_k, opts.on_table.clone());
-    let mut record = |k: usize, res: Sub1Result, st: &mut SearchStats, table: &mut Table| match res
-    {
-        Sub1Result::Feasible { rho, argmax } => {
-            fate[k] = Fate::Evaluated;
-            st.evaluated += 1;
-            table.insert(Ranked {
-                candidate: k,
-                rho,
-                argmax,
-            });
-        }
-        Sub1Result::Infeasible { .. } => {
-            fate[k] = Fate::Sub1Infeasible;
-            st.pruned_sub1_infeasible += 1;
-        }
-        Sub1Result::Exceeded { .. } => {
-            fate[k] = Fate::Sub1Exceeded;
-            st.pruned_early_exit += 1;
-        }
-    };
+    let mut table = Table::new(opts);
+    let mut record =
+        |k: usize, res: Sub1Result, st: &mut SearchStats, table: &mut Table| -> Result<()> {
+            match res {
+                Sub1Result::Feasible { rho, argmax } if !eval.admit(k, rho, argmax)? => {
+                    fate[k] = Fate::Inadmissible;
+                    st.pruned_inadmissible += 1;
+                }
+                Sub1Result::Feasible { rho, argmax } => {
+                    fate[k] = Fate::Evaluated;
+                    st.evaluated += 1;
+                    table.insert(Ranked {
+                        candidate: k,
+                        rho,
+                        argmax,
+                    });
+                }
+                Sub1Result::Infeasible { .. } => {
+                    fate[k] = Fate::Sub1Infeasible;
+                    st.pruned_sub1_infeasible += 1;
+                }
+                Sub1Result::Exceeded { .. } => {
+                    fate[k] = Fate::Sub1Exceeded;
+                    st.pruned_early_exit += 1;
+                }
+            }
+            Ok(())
+        };
     let t = Instant::now();
     if opts.early_exit {
         let mut ws = Sub2Solver::with_backend(opts.solver.clone());
@@ -571,7 +626,7 @@ pub fn exhaustive<E: Evaluator + ?Sized>(eval: &E, opts: &SearchOptions) -> Resu
             };
             let out = sub1(&mut ws, eval, k, &sopts)?;
             st.sub2_sub1 += out.solves;
-            record(k, out.result, &mut st, &mut table);
+            record(k, out.result, &mut st, &mut table)?;
         }
     } else {
         let pool = SolverPool {
@@ -588,7 +643,7 @@ pub fn exhaustive<E: Evaluator + ?Sized>(eval: &E, opts: &SearchOptions) -> Resu
         for (k, out) in outs.into_iter().enumerate() {
             let out = out?;
             st.sub2_sub1 += out.solves;
-            record(k, out.result, &mut st, &mut table);
+            record(k, out.result, &mut st, &mut table)?;
         }
     }
     st.time_sub1 = t.elapsed();
@@ -706,6 +761,60 @@ mod tests {
                 st.evaluated, st.pruned_probe_infeasible, st.pruned_probe_bound, st.pruned_sub1_infeasible, st.pruned_early_exit
             );
         }
+    }
+
+    #[test]
+    fn distinct_table_equals_the_distinct_top_k_of_the_full_exhaustive_list() {
+        // Groups of 1-4 candidates (interleaved, as IK branches of one grasp
+        // would be after thinning). Reference, computed independently of the
+        // search's table: every candidate fully evaluated (K = all), sorted
+        // by (rho, index), the first candidate of each group kept.
+        let set = set200();
+        let n = set.candidates.len();
+        let all = exhaustive(
+            set,
+            &SearchOptions {
+                early_exit: false,
+                ..opts(n)
+            },
+        )
+        .unwrap();
+        let mut groups: Vec<u32> = (0..n).map(|k| ((k * 7919) % 61) as u32).collect();
+        // The plain ranks 1 and 2 are one grasp.
+        groups[all.table[1].candidate] = groups[all.table[0].candidate];
+        let mut want: Vec<Ranked> = Vec::new();
+        for r in &all.table {
+            if !want
+                .iter()
+                .any(|w| groups[w.candidate] == groups[r.candidate])
+            {
+                want.push(*r);
+            }
+        }
+        assert!(want.len() > 10, "{} feasible groups", want.len());
+        let g = Some(std::sync::Arc::new(groups.clone()));
+        for k in [1, 3, 8] {
+            let o = SearchOptions {
+                groups: g.clone(),
+                ..opts(k)
+            };
+            let bb = in_pool(2, || branch_and_bound(set, &o)).unwrap();
+            let ex = exhaustive(set, &o).unwrap();
+            assert_eq!(bb.table, want[..k], "branch and bound, K = {k}");
+            assert_eq!(ex.table, want[..k], "exhaustive, K = {k}");
+            assert_eq!(bb.table[0], all.table[0]);
+            if k > 1 {
+                assert_ne!(bb.table[1].candidate, all.table[1].candidate);
+            }
+        }
+        let bad = SearchOptions {
+            groups: Some(std::sync::Arc::new(vec![0; 3])),
+            ..opts(1)
+        };
+        assert!(matches!(
+            branch_and_bound(set, &bad),
+            Err(Error::InvalidOptions(_))
+        ));
     }
 
     #[test]

@@ -33,6 +33,12 @@ pub struct GraspEvaluator<'a> {
     pub mode: Mode,
     /// Spatial friction cone model.
     pub cone: ConeKind,
+    /// Per-coordinate torque weights `w_i` (1 / N m), e.g. `1 / effort_i`:
+    /// the program's torques become `w_i tau_i` (objective
+    /// `max_i |tau_i| / effort_i`). Applied exactly by a change of variables
+    /// `q_dd = W q'_dd`: `M_r -> W M_r W`, `J -> J W`, `g_r -> W g_r`
+    /// (W = diag(w)), so Subproblem 2 itself is unchanged. `None`: N m.
+    pub joint_weights: Option<Vec<f64>>,
 }
 
 impl GraspEvaluator<'_> {
@@ -98,6 +104,17 @@ impl GraspEvaluator<'_> {
             joints: hand.fingers.iter().map(|f| f.q_range.len()).collect(),
             contact_finger: pg.contacts.iter().map(|c| c.finger).collect(),
         });
+        let mut g_r = g_r;
+        if let Some(w) = &self.joint_weights {
+            for (i, &wi) in w.iter().enumerate() {
+                m_r.row_mut(i).scale_mut(wi);
+                m_r.column_mut(i).scale_mut(wi);
+                j.column_mut(i).scale_mut(wi);
+                for g in g_r.iter_mut() {
+                    g[i] *= wi;
+                }
+            }
+        }
         PoseData {
             inst: Sub2Instance {
                 m_r,

@@ -29,6 +29,34 @@ pub enum SolveError {
     /// Thread pool.
     #[error("cannot start the thread pool: {0}")]
     Pool(String),
+    /// `search.objective = "effort_ratio"` on a hand with a finger joint
+    /// without an effort limit.
+    #[error("{0}")]
+    Effort(String),
+}
+
+/// Per-coordinate weights `1 / effort` (1 / N m or 1 / N) of a hand's
+/// coordinates; a joint with no effort limit (URDF `effort` 0 or missing)
+/// gets weight 0 (it never binds), or an error when `strict`
+/// (the `effort_ratio` objective needs every limit).
+pub fn effort_weights(hand: &model::Hand, strict: bool) -> Result<Vec<f64>, SolveError> {
+    hand.q_joint
+        .iter()
+        .zip(&hand.q_names)
+        .map(|(&j, name)| {
+            let e = hand.joints[j].effort;
+            if e.is_finite() && e > 0.0 {
+                Ok(1.0 / e)
+            } else if strict {
+                Err(SolveError::Effort(format!(
+                    "{}: joint '{name}' has no effort limit (effort = {e}); search.objective = \"effort_ratio\" needs one on every finger joint",
+                    hand.source.display()
+                )))
+            } else {
+                Ok(0.0)
+            }
+        })
+        .collect()
 }
 
 /// Options of a run (the task's `[search]`, possibly overridden).
@@ -47,6 +75,45 @@ pub struct RunOptions {
     /// Subproblem 2 solver of the search (the table's per-joint worst
     /// torques always use clarabel, see [`worst_torques`]).
     pub solver: sub2::Sub2Backend,
+    /// What a table row is (`search.distinct`).
+    pub distinct: DistinctMode,
+    /// What rho measures (`search.objective`).
+    pub objective: task::Objective,
+    /// Prune grasps exceeding a joint's URDF effort (`search.effort_limits`).
+    pub effort_limits: bool,
+}
+
+/// What a table row is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum DistinctMode {
+    /// One row per distinct grasp: same base and contacts (surface contacts'
+    /// object points within `tol`, m) = one grasp, shown by its best
+    /// candidate ([`candidates::candidate::grasp_groups`]).
+    Contacts {
+        /// Object-point tolerance of surface (link) contacts (m).
+        tol: f64,
+    },
+    /// One row per candidate.
+    Candidates,
+}
+
+impl DistinctMode {
+    /// The mode of a task's `search.distinct`, with the object-point
+    /// tolerance `tol` (m) of surface contacts.
+    pub fn of(d: task::Distinct, tol: f64) -> Self {
+        match d {
+            task::Distinct::Contacts => DistinctMode::Contacts { tol },
+            task::Distinct::Candidates => DistinctMode::Candidates,
+        }
+    }
+}
+
+impl Default for DistinctMode {
+    /// Distinct grasps with a 5 mm tolerance (the default
+    /// `generation.link_contact_drift`).
+    fn default() -> Self {
+        DistinctMode::Contacts { tol: 0.005 }
+    }
 }
 
 /// The Subproblem 2 backend of a task's solver choice (`[search] solver`,
@@ -87,6 +154,9 @@ pub struct TableRow {
     /// Per joint: the largest |tau_k| over every pose and vertex pair, at the
     /// Subproblem 2 optima (N m).
     pub worst_torque: Vec<f64>,
+    /// Searched candidates that are this same grasp (IK branches or
+    /// redundancy; 1 with `DistinctMode::Candidates`).
+    pub same_grasp: usize,
 }
 
 /// Timings of a run.
@@ -164,6 +234,7 @@ pub fn planar_evaluator<'a>(s: &'a PlanarSetup, candidates: &'a [Candidate]) -> 
         mu: s.mu,
         mode: Mode::Planar,
         cone: ConeKind::Exact,
+        joint_weights: None,
     }
 }
 
@@ -315,10 +386,51 @@ pub fn worst_torques<E: Evaluator + ?Sized>(eval: &E, k: usize) -> crate::Result
     Ok(worst)
 }
 
-/// An evaluator that counts pose loads for progress display.
+/// The effort-limit test of the search (`search.effort_limits`).
+struct EffortCheck<'a> {
+    /// Evaluator with `1 / effort` joint weights, or `None` when the
+    /// search's own objective is the effort ratio (then `rho <= 1` is the test).
+    scaled: Option<GraspEvaluator<'a>>,
+    /// Subproblem 2 backend of the extra solves.
+    backend: sub2::Sub2Backend,
+    /// (candidate, pose, ratio) of the candidates not admitted.
+    failed: std::sync::Mutex<Vec<(usize, usize, f64)>>,
+}
+
+/// Slack of the effort test: a ratio up to `1 + EFFORT_SLACK` is within the limits.
+const EFFORT_SLACK: f64 = 1e-9;
+
+impl EffortCheck<'_> {
+    /// `None` if candidate k is within every joint's effort at every pose and
+    /// vertex pair, else the first (pose, ratio) found above it.
+    fn exceeds(
+        &self,
+        k: usize,
+        rho: f64,
+        argmax: VertexIdx,
+    ) -> crate::Result<Option<(usize, f64)>> {
+        let Some(eval) = &self.scaled else {
+            return Ok((rho > 1.0 + EFFORT_SLACK).then_some((argmax.pose, rho)));
+        };
+        let mut ws = Sub2Solver::with_backend(self.backend.clone());
+        let o = crate::sub1::Sub1Options {
+            bound: Some(1.0 + EFFORT_SLACK),
+            ..Default::default()
+        };
+        Ok(match crate::sub1::sub1(&mut ws, eval, k, &o)?.result {
+            crate::sub1::Sub1Result::Feasible { .. } => None,
+            crate::sub1::Sub1Result::Exceeded { at, value } => Some((at.pose, value)),
+            crate::sub1::Sub1Result::Infeasible { at } => Some((at.pose, f64::INFINITY)),
+        })
+    }
+}
+
+/// An evaluator that counts pose loads for progress display and applies the
+/// effort limits.
 struct CountingEval<'a> {
     inner: GraspEvaluator<'a>,
     progress: &'a Progress,
+    effort: Option<EffortCheck<'a>>,
 }
 
 impl Evaluator for CountingEval<'_> {
@@ -335,6 +447,21 @@ impl Evaluator for CountingEval<'_> {
     ) -> crate::Result<std::borrow::Cow<'_, crate::sub1::PoseData>> {
         self.progress.pose_loads.fetch_add(1, Ordering::Relaxed);
         self.inner.pose_data(candidate, pose)
+    }
+    fn admit(&self, candidate: usize, rho: f64, argmax: VertexIdx) -> crate::Result<bool> {
+        let Some(e) = &self.effort else {
+            return Ok(true);
+        };
+        match e.exceeds(candidate, rho, argmax)? {
+            None => Ok(true),
+            Some((pose, ratio)) => {
+                e.failed
+                    .lock()
+                    .unwrap_or_else(|p| p.into_inner())
+                    .push((candidate, pose, ratio));
+                Ok(false)
+            }
+        }
     }
 }
 
@@ -364,6 +491,7 @@ pub fn spatial_evaluator<'a>(
         mu: s.mu,
         mode: Mode::Spatial,
         cone: ConeKind::Exact,
+        joint_weights: None,
     }
 }
 
@@ -408,6 +536,7 @@ fn with_candidates<'a>(t: &GraspEvaluator<'a>, candidates: &'a [Candidate]) -> G
         mu: t.mu,
         mode: t.mode,
         cone: t.cone,
+        joint_weights: t.joint_weights.clone(),
     }
 }
 
@@ -422,7 +551,32 @@ fn search_generated(
     progress: &Progress,
     mut timings: Timings,
 ) -> Result<RunOutput, SolveError> {
-    let make_eval = |c| with_candidates(template, c);
+    let make_eval = |c| GraspEvaluator {
+        joint_weights: None,
+        ..with_candidates(template, c)
+    };
+    let ratio = opts.objective == task::Objective::EffortRatio;
+    let weights = if ratio || opts.effort_limits {
+        let w = effort_weights(template.hand, ratio)?;
+        // Joints without a limit get a weight far below every limited one
+        // (the change of variables needs W invertible); no limit at all: no test.
+        let min = w
+            .iter()
+            .copied()
+            .filter(|&x| x > 0.0)
+            .fold(f64::INFINITY, f64::min);
+        min.is_finite().then(|| {
+            w.iter()
+                .map(|&x| if x > 0.0 { x } else { 1e-6 * min })
+                .collect::<Vec<f64>>()
+        })
+    } else {
+        None
+    };
+    let search_eval = |c| GraspEvaluator {
+        joint_weights: if ratio { weights.clone() } else { None },
+        ..with_candidates(template, c)
+    };
     progress.phase.store(1, Ordering::Relaxed);
     let t = Instant::now();
     let kin: Vec<Option<(usize, usize)>> = {
@@ -455,9 +609,18 @@ fn search_generated(
     }
     timings.kinematic = t.elapsed();
     let kept: Vec<Candidate> = searched.iter().map(|&k| candidates[k].clone()).collect();
+    let effort = (opts.effort_limits && weights.is_some()).then(|| EffortCheck {
+        scaled: (!ratio).then(|| GraspEvaluator {
+            joint_weights: weights.clone(),
+            ..with_candidates(template, &kept)
+        }),
+        backend: opts.solver.clone(),
+        failed: Default::default(),
+    });
     let eval = CountingEval {
-        inner: make_eval(&kept),
+        inner: search_eval(&kept),
         progress,
+        effort,
     };
     let vertices = eval.inner.vertices.clone();
     if opts.top_k == 0 || kept.is_empty() {
@@ -475,11 +638,18 @@ fn search_generated(
     }
     progress.phase.store(2, Ordering::Relaxed);
     let t = Instant::now();
+    let groups = match opts.distinct {
+        DistinctMode::Contacts { tol } => Some(std::sync::Arc::new(
+            candidates::candidate::grasp_groups(&kept, tol),
+        )),
+        DistinctMode::Candidates => None,
+    };
     let so = SearchOptions {
         top_k: opts.top_k.max(1),
         early_exit: opts.early_exit,
         solver: opts.solver.clone(),
         on_table: checkpoint_observer(progress, &kept),
+        groups: groups.clone(),
         ..SearchOptions::default()
     };
     let res: SearchResult = match opts.method {
@@ -487,6 +657,24 @@ fn search_generated(
         Method::Exhaustive => exhaustive(&eval, &so)?,
     };
     timings.search = t.elapsed();
+    if let Some(e) = &eval.effort {
+        let mut failed = std::mem::take(&mut *e.failed.lock().unwrap_or_else(|p| p.into_inner()));
+        failed.sort_by_key(|f| f.0);
+        for (k, pose, r) in failed {
+            gen.add(pose, PruneReason::EffortLimit, 1);
+            if opts.record_pruned {
+                let c = &kept[k];
+                pruned.push(PruneRecord {
+                    base_index: c.base_index,
+                    tips: c.tips.clone(),
+                    branches: c.branches.clone(),
+                    reason: PruneReason::EffortLimit,
+                    pose,
+                    detail: format!("max |tau_i| / effort_i >= {r:.6} > 1"),
+                });
+            }
+        }
+    }
     progress.phase.store(3, Ordering::Relaxed);
     let t = Instant::now();
     let table = res
@@ -494,13 +682,22 @@ fn search_generated(
         .par_iter()
         .enumerate()
         .map(|(r, e)| {
-            let worst = worst_torques(&eval, e.candidate)?;
+            let mut worst = worst_torques(&eval, e.candidate)?;
+            if let (true, Some(w)) = (ratio, &weights) {
+                // Back to N m from the weighted torques.
+                for (t, wi) in worst.iter_mut().zip(w) {
+                    *t /= wi;
+                }
+            }
             Ok(TableRow {
                 rank: r + 1,
                 candidate: searched[e.candidate],
                 rho: e.rho,
                 binding: e.argmax,
                 worst_torque: worst,
+                same_grasp: groups
+                    .as_ref()
+                    .map_or(1, |g| g.iter().filter(|&&x| x == g[e.candidate]).count()),
             })
         })
         .collect::<crate::Result<Vec<_>>>()?;

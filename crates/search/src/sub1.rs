@@ -127,6 +127,16 @@ pub trait Evaluator: Sync {
     /// Candidate `candidate`'s data at pose `pose`. Must be a pure function of
     /// its arguments (the search's determinism relies on it).
     fn pose_data(&self, candidate: usize, pose: usize) -> Result<Cow<'_, PoseData>>;
+
+    /// Whether a candidate whose Subproblem 1 is feasible (value `rho`,
+    /// binding triple `argmax`) may enter the table — e.g. the hand's joint
+    /// effort limits. A candidate not admitted is eliminated and never sets
+    /// the bound, so the branch and bound stays exact over the admitted
+    /// candidates. Must be a pure function of the candidate. Default: all.
+    fn admit(&self, candidate: usize, rho: f64, argmax: VertexIdx) -> Result<bool> {
+        let _ = (candidate, rho, argmax);
+        Ok(true)
+    }
 }
 
 /// One candidate's precomputed data, all poses.

@@ -406,6 +406,43 @@ pub struct SearchSpec {
     /// Subproblem 2 solver, `"reduced"` (default) or `"clarabel"`.
     #[serde(default)]
     pub solver: SolverKind,
+    /// What a table row is: `"contacts"` (default, one row per distinct
+    /// grasp) or `"candidates"` (one row per candidate, IK branches apart).
+    #[serde(default)]
+    pub distinct: Distinct,
+    /// What rho measures: `"torque"` (default, the paper's worst-case peak
+    /// joint torque, N m) or `"effort_ratio"` (max_i |tau_i| / effort_i,
+    /// dimensionless; every finger coordinate needs a URDF effort > 0).
+    #[serde(default)]
+    pub objective: Objective,
+    /// Grasps needing more than a joint's URDF `effort` at some pose and
+    /// vertex pair (under the best force distribution) are infeasible for
+    /// the hand (default true; joints with effort 0 have no limit).
+    #[serde(default = "yes")]
+    pub effort_limits: bool,
+}
+
+/// `search.objective`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Objective {
+    /// The paper's worst-case peak joint torque (N m).
+    #[default]
+    Torque,
+    /// The worst-case peak of |tau_i| / effort_i (dimensionless).
+    EffortRatio,
+}
+
+/// `search.distinct`: what makes two table rows different grasps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Distinct {
+    /// Candidates with the same palm pose and the same contacts (object
+    /// points and links) are one grasp, shown by its best candidate.
+    #[default]
+    Contacts,
+    /// Every candidate is its own row (IK branches and redundancy apart).
+    Candidates,
 }
 
 fn default_method() -> Method {
@@ -422,6 +459,9 @@ impl Default for SearchSpec {
             top_k: 1,
             threads: 0,
             solver: SolverKind::default(),
+            distinct: Distinct::default(),
+            objective: Objective::default(),
+            effort_limits: true,
         }
     }
 }
