@@ -265,7 +265,7 @@ pub fn describe(urdf: &Path, package_path: &[std::path::PathBuf]) -> Result<Stri
         .q_joint
         .iter()
         .map(|&j| &hand.joints[j])
-        .filter(|j| !(j.effort > 0.0))
+        .filter(|j| j.effort.is_nan() || j.effort <= 0.0)
         .map(|j| j.name.as_str())
         .collect();
     if !no_effort.is_empty() {
