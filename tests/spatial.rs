@@ -3,7 +3,7 @@
 //! third-party Allegro hand on the YCB mug from ../shared/data.
 
 use candidates::spatial_setup::{spatial_setup, SpatialSetup};
-use common::{root, run_options};
+use common::{root, run_options, tmpdir};
 use geometry::{tip_error, CheckScratch, TipContact};
 use graspsynth::run::{load_spatial_setup, run_solve, RunArgs};
 use graspsynth::table::{candidate_from_grasp, TableFile};
@@ -420,4 +420,68 @@ fn effort_limits_prune_exactly_the_grasps_above_the_limit_and_the_ratio_objectiv
             b.rho
         );
     }
+}
+
+/// The dense four-finger yardstick (tasks/allegro_mug_dense.toml) cut down
+/// to two palm poses and 60 contact points: branch and bound gives the
+/// exhaustive table (same candidates, same rho bit for bit, same binding
+/// triples), with generation progress reported to the end.
+#[test]
+fn dense_allegro_reduced_bnb_equals_exhaustive() {
+    let Some(data) = model::testutil::shared_data() else {
+        return;
+    };
+    let text = std::fs::read_to_string(root().join("tasks/allegro_mug_dense.toml"))
+        .unwrap()
+        .replace(
+            "../../shared/data",
+            &data.canonicalize().unwrap().display().to_string(),
+        )
+        .replace("\"../robots/", &format!("\"{}/robots/", root().display()))
+        .replace(
+            "directions = 60",
+            "directions = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0]]",
+        )
+        .replace("standoff = [0.06, 0.0675, 0.075]", "standoff = [0.07]")
+        .replace("count = 200", "count = 60")
+        .replace("max_options_per_finger = 6", "max_options_per_finger = 3")
+        .replace("max_candidates = 20000", "max_candidates = 200");
+    assert!(
+        text.contains("directions = [[0.0, -1.0"),
+        "edit did not apply"
+    );
+    let dir = tmpdir("dense_reduced");
+    let path = dir.join("allegro_mug_dense_reduced.toml");
+    std::fs::write(&path, &text).unwrap();
+    let t = Task::from_file(&path).unwrap();
+    let s = spatial_setup(&t).unwrap();
+    assert_eq!(s.hand.fingers.len(), 4);
+    let p = Progress::default();
+    let bnb = run_spatial(&s, &run_options(Method::BranchAndBound, 5, 2), &p).unwrap();
+    let w = p.work.snapshot();
+    assert_eq!(w.label, "table: worst torques per row");
+    assert_eq!(w.done, w.total);
+    let exh = run_spatial(
+        &s,
+        &RunOptions {
+            early_exit: false,
+            ..run_options(Method::Exhaustive, 5, 2)
+        },
+        &Progress::default(),
+    )
+    .unwrap();
+    assert!(
+        bnb.run.searched.len() >= 5,
+        "too few candidates: {}",
+        bnb.run.searched.len()
+    );
+    let key = |r: &search::solve::TableRow| (r.candidate, r.rho.to_bits(), r.binding);
+    let a: Vec<_> = bnb.run.table.iter().map(key).collect();
+    let b: Vec<_> = exh.run.table.iter().map(key).collect();
+    assert_eq!(a, b);
+    assert!(!a.is_empty());
+    let st = bnb.run.search.as_ref().unwrap();
+    let ex = exh.run.search.as_ref().unwrap();
+    assert!(st.sub2_total() < ex.sub2_total());
+    let _ = std::fs::remove_dir_all(dir);
 }

@@ -16,6 +16,7 @@
 //!   seeds, finger/object and finger/finger interference and link contacts
 //!   by parry (through `geometry::interference`).
 //! - [`candidate`]: the candidate set type, pruning reasons and counts.
+//! - [`progress`]: the work counter long phases update for a progress display.
 //!
 //! It may not name Subproblem 2, dynamics or the search: the `search` crate
 //! evaluates the candidates this crate produces. Units are SI.
@@ -24,6 +25,7 @@
 
 pub mod candidate;
 pub mod planar_gen;
+pub mod progress;
 pub mod setup;
 pub mod spatial_gen;
 pub mod spatial_setup;

@@ -34,11 +34,12 @@
 use crate::candidate::{
     Candidate, ContactKind, GenStats, GraspContact, PoseGrasp, PruneReason, PruneRecord,
 };
+use crate::progress::WorkCounter;
 use crate::spatial_setup::SpatialSetup;
 use geometry::interference::CheckScratch;
 use geometry::{HandShapes, LinkContact, PruneReason as GeoPrune, TipContact};
 use model::ik::{dls_seeds, dls_solutions, dls_tip_ik, DlsOptions, DlsOutcome};
-use model::math::{DMat, Iso3};
+use model::math::{DMat, Iso3, Vec3};
 use model::{forward_kinematics, tip_position, Hand, HandData};
 use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
 use rayon::prelude::*;
@@ -117,6 +118,26 @@ pub struct SpatialGenReport {
     pub kept: u64,
 }
 
+/// Work done by the spatial generator (for benchmarks; not part of tables).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct GenWork {
+    /// Damped-least-squares IK runs (one per seed at B_r, one per later pose).
+    pub ik_solves: u64,
+    /// Interference checks of a configuration against the object
+    /// ([`HandShapes::check`] calls: palm, per finger option and pose, whole hand).
+    pub interference_checks: u64,
+    /// Finger/finger shape-pair contact queries (parry) of the combination stage.
+    pub pair_queries: u64,
+}
+
+impl GenWork {
+    fn merge(&mut self, o: &GenWork) {
+        self.ik_solves += o.ik_solves;
+        self.interference_checks += o.interference_checks;
+        self.pair_queries += o.pair_queries;
+    }
+}
+
 /// Output of [`generate_spatial`].
 #[derive(Debug, Clone, Default)]
 pub struct SpatialGenerated {
@@ -128,6 +149,8 @@ pub struct SpatialGenerated {
     pub report: SpatialGenReport,
     /// Pruned combinations (only when asked for).
     pub pruned: Vec<PruneRecord>,
+    /// Work counts.
+    pub work: GenWork,
 }
 
 /// One finger's option: a contact point and an IK branch, held at every pose.
@@ -209,6 +232,8 @@ struct Prep {
     finger_shapes: Vec<HandShapes>,
     palm_shapes: HandShapes,
     reach: Vec<(usize, f64)>,
+    /// Centre of each finger's reach sphere in P (its first moving joint; fixed in P).
+    reach_centre: Vec<Vec3>,
     last_joint: Vec<usize>,
     seeds: Vec<Vec<Vec<f64>>>,
     ik: DlsOptions,
@@ -217,12 +242,31 @@ struct Prep {
 
 /// Generate the spatial candidates of `s` (see the module docs).
 pub fn generate_spatial(s: &SpatialSetup, record_pruned: bool) -> SpatialGenerated {
+    generate_spatial_with(s, record_pruned, &WorkCounter::default())
+}
+
+/// [`generate_spatial`], reporting progress to `work`: stage
+/// "generation: palm poses x fingers" (one item per palm pose and finger,
+/// plus one per palm pose for its combinations), then "generation:
+/// whole-hand check" (one item per kept combination).
+pub fn generate_spatial_with(
+    s: &SpatialSetup,
+    record_pruned: bool,
+    work: &WorkCounter,
+) -> SpatialGenerated {
     let hand = &s.hand;
     let nf = hand.fingers.len();
+    let reach_sph: Vec<(usize, f64)> = (0..nf).map(|f| reach(hand, f)).collect();
+    let reach_centre = {
+        let mut d = HandData::new(hand);
+        forward_kinematics(hand, &mut d, &hand.q_mid());
+        reach_sph.iter().map(|&(j0, _)| d.p_PJ[j0]).collect()
+    };
     let prep = Prep {
         finger_shapes: (0..nf).map(|f| subset(&s.shapes, Some(f))).collect(),
         palm_shapes: subset(&s.shapes, None),
-        reach: (0..nf).map(|f| reach(hand, f)).collect(),
+        reach: reach_sph,
+        reach_centre,
         last_joint: (0..nf)
             .map(|f| {
                 *hand.fingers[f]
@@ -241,6 +285,10 @@ pub fn generate_spatial(s: &SpatialSetup, record_pruned: bool) -> SpatialGenerat
         },
         cos_approach: s.gen.approach_angle.cos(),
     };
+    work.start(
+        "generation: palm poses x fingers",
+        (s.bases.len() * (nf + 1)) as u64,
+    );
     let per_base: Vec<BaseOut> = s
         .bases
         .par_iter()
@@ -254,7 +302,13 @@ pub fn generate_spatial(s: &SpatialSetup, record_pruned: bool) -> SpatialGenerat
                 palm_scratch: CheckScratch::new(&prep.palm_shapes),
                 full_scratch: CheckScratch::new(&s.shapes),
             },
-            |sc, (bi, x_wp)| generate_base(s, &prep, bi, x_wp, sc, record_pruned),
+            |sc, (bi, x_wp)| {
+                let b = generate_base(s, &prep, bi, x_wp, sc, record_pruned, work);
+                // Items skipped by an early return (palm / object, a finger
+                // without options) count as done.
+                work.add(b.units_left);
+                b
+            },
         )
         .collect();
     // Merge, then thin, then build candidates with the final check.
@@ -278,8 +332,10 @@ pub fn generate_spatial(s: &SpatialSetup, record_pruned: bool) -> SpatialGenerat
         ..Default::default()
     };
     let mut pruned = Vec::new();
+    let mut work_done = GenWork::default();
     let mut survivors: Vec<(usize, usize)> = Vec::new(); // (base, index in base's list)
     for (bi, b) in per_base.iter().enumerate() {
+        work_done.merge(&b.work);
         if b.palm_fail {
             report.bases_palm_object += 1;
         }
@@ -305,6 +361,7 @@ pub fn generate_spatial(s: &SpatialSetup, record_pruned: bool) -> SpatialGenerat
         survivors = (0..max).map(|i| survivors[i * n / max]).collect();
     }
     report.thinned = report.survivors - survivors.len() as u64;
+    work.start("generation: whole-hand check", survivors.len() as u64);
     let built: Vec<Result<Candidate, (PruneRecord, usize)>> = survivors
         .par_iter()
         .map_init(
@@ -316,7 +373,11 @@ pub fn generate_spatial(s: &SpatialSetup, record_pruned: bool) -> SpatialGenerat
                 palm_scratch: CheckScratch::new(&prep.palm_shapes),
                 full_scratch: CheckScratch::new(&s.shapes),
             },
-            |sc, &(bi, k)| build_candidate(s, &per_base[bi], bi, k, sc),
+            |sc, &(bi, k)| {
+                let c = build_candidate(s, &per_base[bi], bi, k, sc);
+                work.add(1);
+                c
+            },
         )
         .collect();
     let mut candidates = Vec::with_capacity(built.len());
@@ -334,11 +395,15 @@ pub fn generate_spatial(s: &SpatialSetup, record_pruned: bool) -> SpatialGenerat
     }
     report.kept = candidates.len() as u64;
     stats.kept = candidates.len() as u64;
+    // One whole-hand check per pose of every built candidate (fewer for a
+    // rejected one; they are counted in full).
+    work_done.interference_checks += (survivors.len() * np) as u64;
     SpatialGenerated {
         candidates,
         stats,
         report,
         pruned,
+        work: work_done,
     }
 }
 
@@ -353,6 +418,10 @@ struct BaseOut {
     /// Surviving combinations: option index per finger.
     combos: Vec<Vec<usize>>,
     pruned: Vec<PruneRecord>,
+    /// Progress items of this base not reported yet (see [`generate_spatial_with`]).
+    units_left: u64,
+    /// Work counts.
+    work: GenWork,
 }
 
 /// Contact candidate `point` at object pose `x_wo`: point and outward normal in W.
@@ -372,6 +441,7 @@ fn generate_base(
     x_wp: &Iso3,
     sc: &mut Scratch,
     record: bool,
+    work: &WorkCounter,
 ) -> BaseOut {
     let hand = &s.hand;
     let nf = hand.fingers.len();
@@ -385,12 +455,15 @@ fn generate_base(
         ff_pruned: vec![0; np],
         combos: Vec::new(),
         pruned: Vec::new(),
+        units_left: nf as u64 + 1,
+        work: GenWork::default(),
     };
     // 1. Palm group against the object at every pose.
     let q_mid = hand.q_mid();
     forward_kinematics(hand, &mut sc.data, &q_mid);
     let none: Vec<Option<TipContact>> = vec![None; nf];
     for x_wo in &s.poses {
+        out.work.interference_checks += 1;
         if let Err(GeoPrune::PalmObject { .. }) = prep.palm_shapes.check(
             hand,
             &sc.data,
@@ -409,7 +482,8 @@ fn generate_base(
     for f in 0..nf {
         let fi = &hand.fingers[f];
         let range = fi.q_range.clone();
-        let (j0, r_max) = prep.reach[f];
+        let (_, r_max) = prep.reach[f];
+        let centre = prep.reach_centre[f];
         let st = &mut out.fingers[f];
         let mut opts: Vec<FingerOpt> = Vec::new();
         for point in 0..s.points.len() {
@@ -419,11 +493,11 @@ fn generate_base(
             let target = x_pw.transform_point(&centre_w.into()).coords;
             // Reach sphere about the first moving joint (fixed in P).
             sc.q.copy_from_slice(&q_mid);
-            forward_kinematics(hand, &mut sc.data, &sc.q);
-            if (target - sc.data.p_PJ[j0]).norm() > r_max {
+            if (target - centre).norm() > r_max {
                 st.out_of_reach += 1;
                 continue;
             }
+            out.work.ik_solves += prep.seeds[f].len() as u64;
             let sols = dls_solutions(
                 hand,
                 &mut sc.data,
@@ -454,6 +528,7 @@ fn generate_base(
                     sc.q.copy_from_slice(&q_mid);
                     sc.q[range.clone()].copy_from_slice(&prev);
                     if pi > 0 {
+                        out.work.ik_solves += 1;
                         let c = geometry::tip_center(&tip.p_W, &tip.n_W, fi.tip_radius);
                         let t = x_pw.transform_point(&c.into()).coords;
                         match dls_tip_ik(
@@ -486,6 +561,7 @@ fn generate_base(
                     }
                     let mut tips: Vec<Option<TipContact>> = vec![None; nf];
                     tips[f] = Some(tip);
+                    out.work.interference_checks += 1;
                     let res = prep.finger_shapes[f].check(
                         hand,
                         &sc.data,
@@ -541,12 +617,15 @@ fn generate_base(
         st.kept += opts.len() as u64;
         st.with_link_contacts += opts.iter().filter(|o| !o.links[0].is_empty()).count() as u64;
         out.options[f] = opts;
+        work.add(1);
+        out.units_left -= 1;
     }
     if out.options.iter().any(|o| o.is_empty()) {
         return out;
     }
     // 3. Pairwise finger/finger compatibility: first colliding pose or None.
     let mut pair: Vec<Vec<Vec<Option<usize>>>> = vec![Vec::new(); nf * nf];
+    let mut pq = 0u64;
     for f in 0..nf {
         for g in f + 1..nf {
             let m: Vec<Vec<Option<usize>>> = out.options[f]
@@ -554,13 +633,14 @@ fn generate_base(
                 .map(|a| {
                     out.options[g]
                         .iter()
-                        .map(|b| first_collision(s, a, b))
+                        .map(|b| first_collision(s, a, b, &mut pq))
                         .collect()
                 })
                 .collect();
             pair[f * nf + g] = m;
         }
     }
+    out.work.pair_queries += pq;
     // Enumerate combinations (odometer over fingers).
     let sizes: Vec<usize> = out.options.iter().map(|o| o.len()).collect();
     let mut idx = vec![0usize; nf];
@@ -615,6 +695,8 @@ fn generate_base(
         }
         break;
     }
+    work.add(1);
+    out.units_left -= 1;
     out
 }
 
@@ -638,13 +720,19 @@ fn same_contacts(
 
 /// First pose at which options `a` and `b` (of two fingers) interpenetrate
 /// deeper than the contact tolerance (the test of `HandShapes::check`).
-fn first_collision(s: &SpatialSetup, a: &FingerOpt, b: &FingerOpt) -> Option<usize> {
+fn first_collision(
+    s: &SpatialSetup,
+    a: &FingerOpt,
+    b: &FingerOpt,
+    queries: &mut u64,
+) -> Option<usize> {
     for (pi, (sa, sb)) in a.shapes.iter().zip(&b.shapes).enumerate() {
         for (ka, xa, ba) in sa {
             for (kb, xb, bb) in sb {
                 if !ba.intersects(bb) {
                     continue;
                 }
+                *queries += 1;
                 let (sha, shb) = (&s.shapes.shapes[*ka].shape, &s.shapes.shapes[*kb].shape);
                 if let Ok(Some(c)) = parry3d_f64::query::contact(xa, &**sha, xb, &**shb, 0.0) {
                     if c.dist < -s.tol.contact {

@@ -363,6 +363,18 @@ fn solver_rates(
 /// Run the benchmark; returns the printed report and the figures as JSON.
 pub fn run_bench(o: &BenchOptions) -> Result<(String, Value)> {
     ensure!(!o.tasks.is_empty(), "no task given");
+    let mut planar_tasks = Vec::new();
+    let mut spatial_tasks = Vec::new();
+    for p in &o.tasks {
+        match task::Task::from_file(p)?.file.mode {
+            task::TaskMode::Spatial => spatial_tasks.push(p.clone()),
+            task::TaskMode::Planar => planar_tasks.push(p.clone()),
+        }
+    }
+    let o = &BenchOptions {
+        tasks: planar_tasks,
+        ..o.clone()
+    };
     let (cpu, mhz, cores) = machine();
     let all = if o.threads == 0 { cores } else { o.threads };
     let mut thread_counts = vec![1];
@@ -689,6 +701,12 @@ pub fn run_bench(o: &BenchOptions) -> Result<(String, Value)> {
             "(solve only: update_b + solve on the loaded grasp; Sub1 path: + one pose_data and one set_grasp per pose, amortised over its vertex pairs; probe path: pose_data + set_grasp + one solve)"
         );
     }
+    let mut spatial_json = Vec::new();
+    for path in &spatial_tasks {
+        let (text, js) = spatial_bench(path, o, all)?;
+        rep.push_str(&text);
+        spatial_json.push(js);
+    }
     let load_after = load_average();
     let _ = writeln!(
         rep,
@@ -705,6 +723,164 @@ pub fn run_bench(o: &BenchOptions) -> Result<(String, Value)> {
         "skip_full": o.skip_full,
         "cases": cases_json,
         "single_solver": solver_json,
+        "spatial": spatial_json,
+    });
+    Ok((rep, js))
+}
+
+/// Peak resident set size of this process since the last
+/// [`reset_peak_rss`] (VmHWM, bytes), if /proc tells.
+pub fn peak_rss() -> Option<u64> {
+    let st = std::fs::read_to_string("/proc/self/status").ok()?;
+    let l = st.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = l.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// Reset the peak RSS counter (Linux >= 4.0: `5` to /proc/self/clear_refs).
+/// Returns whether it could.
+pub fn reset_peak_rss() -> bool {
+    std::fs::write("/proc/self/clear_refs", "5").is_ok()
+}
+
+/// One spatial task, branch and bound on `threads` threads (the task's
+/// table size unless `--top`), `o.repeat` runs: median wall time per stage,
+/// IK runs, interference checks and finger-pair queries of the generation,
+/// Subproblem 2 solves and solves per second of the search, peak RSS.
+fn spatial_bench(
+    path: &std::path::Path,
+    o: &BenchOptions,
+    threads: usize,
+) -> Result<(String, Value)> {
+    let mut rep = String::new();
+    let mut f: [Vec<f64>; 7] = Default::default();
+    let mut rss: Vec<u64> = Vec::new();
+    let mut last = None;
+    let mut rss_reset = true;
+    for r in 0..o.repeat.max(1) {
+        rss_reset &= reset_peak_rss();
+        let t = Instant::now();
+        let s = crate::run::load_spatial_setup(path)?;
+        let load = t.elapsed().as_secs_f64();
+        let sp = &s.task.file.search;
+        let opts = RunOptions {
+            method: Method::BranchAndBound,
+            top_k: o.top.unwrap_or(sp.top_k),
+            threads,
+            record_pruned: false,
+            early_exit: true,
+            solver: search::solve::backend(sp.solver),
+        };
+        ensure!(opts.top_k >= 1, "--top must be >= 1");
+        let out = search::solve::run_spatial(&s, &opts, &Progress::default())?;
+        let total = t.elapsed().as_secs_f64();
+        rss.push(peak_rss().unwrap_or(0));
+        let st = out.run.search.clone().unwrap_or_default();
+        let tm = &out.run.timings;
+        for (v, x) in f.iter_mut().zip([
+            load,
+            tm.generate.as_secs_f64(),
+            tm.kinematic.as_secs_f64(),
+            tm.search.as_secs_f64(),
+            st.time_probe.as_secs_f64(),
+            tm.table.as_secs_f64(),
+            total,
+        ]) {
+            v.push(x);
+        }
+        eprintln!(
+            "  {} branch_and_bound {threads} thread(s) run {}/{}: {:.3} s, {} solves",
+            s.task.name,
+            r + 1,
+            o.repeat.max(1),
+            total,
+            st.sub2_total()
+        );
+        last = Some((s, out, opts.top_k));
+    }
+    let (s, out, top_k) = last.expect("at least one run");
+    let [load, generate, kinematic, search, probe, table, total] = f.map(median);
+    let st = out.run.search.clone().unwrap_or_default();
+    let w = out.work;
+    let solves = st.sub2_total();
+    let peak = rss.iter().copied().max().unwrap_or(0);
+    let _ = writeln!(
+        rep,
+        "\n== {} ({}), spatial, branch and bound, {threads} thread(s), top {top_k}: {} palm poses, {} contact points, {} fingers, {} object poses; {} candidates kept by the geometric checks, {} searched",
+        s.task.name,
+        path.display(),
+        s.bases.len(),
+        s.points.len(),
+        s.hand.fingers.len(),
+        s.poses.len(),
+        out.run.candidates.len(),
+        out.run.searched.len()
+    );
+    let _ = writeln!(
+        rep,
+        "{:>7} {:>8} {:>9} {:>8} {:>7} {:>7} {:>8} {:>10} {:>12} {:>11} {:>11} {:>10} {:>9}",
+        "load",
+        "generate",
+        "kinematic",
+        "search",
+        "(probe)",
+        "table",
+        "total",
+        "IK runs",
+        "interference",
+        "pair query",
+        "sub2 solves",
+        "solves/s",
+        "peak RSS"
+    );
+    let _ = writeln!(
+        rep,
+        "{:>7.3} {:>8.3} {:>9.3} {:>8.3} {:>7.3} {:>7.3} {:>8.3} {:>10} {:>12} {:>11} {:>11} {:>10.0} {:>8.0}M",
+        load,
+        generate,
+        kinematic,
+        search,
+        probe,
+        table,
+        total,
+        w.ik_solves,
+        w.interference_checks,
+        w.pair_queries,
+        solves,
+        solves as f64 / search.max(1e-12),
+        peak as f64 / (1024.0 * 1024.0)
+    );
+    let _ = writeln!(
+        rep,
+        "(IK runs: damped least squares from one seed at B_r or from the previous pose; interference: HandShapes::check calls; pair query: finger/finger shape pairs given to parry; peak RSS: VmHWM of this process{})",
+        if rss_reset { ", reset before each run" } else { ", NOT reset between runs (cumulative)" }
+    );
+    let js = json!({
+        "task": s.task.name,
+        "path": path.display().to_string(),
+        "method": "branch_and_bound",
+        "threads": threads,
+        "runs": o.repeat.max(1),
+        "top_k": top_k,
+        "palm_poses": s.bases.len(),
+        "contact_points": s.points.len(),
+        "fingers": s.hand.fingers.len(),
+        "object_poses": s.poses.len(),
+        "candidates_kept_geometric": out.run.candidates.len(),
+        "candidates_searched": out.run.searched.len(),
+        "seconds": {
+            "load": load, "generate": generate, "kinematic": kinematic, "search": search,
+            "search_probe_sweeps": probe, "table": table, "total": total,
+        },
+        "ik_runs": w.ik_solves,
+        "interference_checks": w.interference_checks,
+        "finger_pair_queries": w.pair_queries,
+        "sub2_solves": solves,
+        "sub2_solves_per_s": solves as f64 / search.max(1e-12),
+        "probe_sweeps": st.probe_sweeps,
+        "peak_rss_bytes": peak,
+        "peak_rss_reset_per_run": rss_reset,
+        "best": out.run.table.first().map(|r| json!({"candidate": r.candidate, "rho": r.rho})),
     });
     Ok((rep, js))
 }

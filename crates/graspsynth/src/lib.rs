@@ -52,14 +52,14 @@ pub enum Command {
     Render(RenderArgs),
     /// Print a starting hand description (TOML) estimated from a URDF.
     Describe(DescribeArgs),
-    /// Benchmark the paper cases: branch and bound vs exhaustive, 1 thread vs all (BENCHMARKS.md).
+    /// Benchmark tasks: planar ones with branch and bound vs exhaustive, 1 thread vs all; spatial ones per stage (IK runs, interference queries, solves, peak RSS) (BENCHMARKS.md).
     Bench(BenchArgs),
 }
 
 /// Arguments of `bench`.
 #[derive(Debug, clap::Args)]
 pub struct BenchArgs {
-    /// Task files (default: tasks/paper_case1.toml tasks/paper_case2.toml).
+    /// Task files, planar or spatial (default: tasks/paper_case1.toml tasks/paper_case2.toml).
     pub tasks: Vec<PathBuf>,
     /// Runs per measurement (the median is reported).
     #[arg(long, default_value_t = 3)]

@@ -65,34 +65,115 @@ fn task_mode(task: &Path) -> Result<TaskMode> {
     Ok(Task::from_file(task)?.file.mode)
 }
 
+/// Seconds between two progress lines when stderr is not a terminal.
+const LOG_EVERY_S: f64 = 5.0;
+
+/// `h:mm:ss` or `m:ss` of `s` seconds.
+fn clock(s: f64) -> String {
+    if !s.is_finite() {
+        return "?".into();
+    }
+    let t = s.round() as u64;
+    if t >= 3600 {
+        format!("{}:{:02}:{:02}", t / 3600, t / 60 % 60, t % 60)
+    } else {
+        format!("{}:{:02}", t / 60, t % 60)
+    }
+}
+
+/// One progress line (non-terminal output): stage, done / total, rate and
+/// ETA from the stage's own start.
+fn progress_line(run_s: f64, w: &candidates::progress::WorkSnapshot, stage_s: f64) -> String {
+    if w.total == 0 {
+        return format!("[{}] {}", clock(run_s), w.label);
+    }
+    let rate = w.done as f64 / stage_s.max(1e-9);
+    let eta = if w.done == 0 {
+        f64::NAN
+    } else {
+        (w.total - w.done) as f64 / rate
+    };
+    format!(
+        "[{}] {}: {}/{} ({:.1} %), {:.1}/s, ETA {}",
+        clock(run_s),
+        w.label,
+        w.done,
+        w.total,
+        100.0 * w.done as f64 / w.total as f64,
+        rate,
+        clock(eta)
+    )
+}
+
+/// Run `f` with a progress display of `progress.work` on stderr: a bar
+/// (total, rate, ETA per stage) on a terminal, else one line every
+/// [`LOG_EVERY_S`] seconds (and one per new stage) for batch logs.
 fn with_progress<T>(show: bool, progress: &Progress, f: impl FnOnce() -> T) -> T {
+    use std::io::IsTerminal;
     if !show {
         return f();
     }
-    let bar = indicatif::ProgressBar::new_spinner();
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
-    );
+    let tty = std::io::stderr().is_terminal();
+    let bar_style = indicatif::ProgressStyle::with_template(
+        "[{prefix}] {msg} [{wide_bar}] {human_pos}/{human_len} {per_sec} ETA {eta}",
+    )
+    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+    let spin_style = indicatif::ProgressStyle::with_template("{spinner} [{prefix}] {msg}")
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner());
     let done = std::sync::atomic::AtomicBool::new(false);
+    let t0 = Instant::now();
     std::thread::scope(|sc| {
         sc.spawn(|| {
+            let bar = tty.then(indicatif::ProgressBar::new_spinner);
+            let mut epoch = u64::MAX;
+            let mut stage_t = Instant::now();
+            let mut last_line = Instant::now();
             while !done.load(Ordering::Relaxed) {
-                let phase = match progress.phase.load(Ordering::Relaxed) {
-                    0 => "generating candidates",
-                    1 => "kinematic test",
-                    2 => "branch and bound",
-                    3 => "table",
-                    _ => "done",
-                };
-                bar.set_message(format!(
-                    "{phase}: {} candidate-pose data loads",
-                    progress.pose_loads.load(Ordering::Relaxed)
-                ));
-                bar.tick();
+                let w = progress.work.snapshot();
+                let new_stage = w.epoch != epoch;
+                if new_stage {
+                    epoch = w.epoch;
+                    stage_t = Instant::now();
+                }
+                match &bar {
+                    Some(b) => {
+                        if new_stage {
+                            b.reset();
+                            b.set_style(if w.total > 0 {
+                                bar_style.clone()
+                            } else {
+                                spin_style.clone()
+                            });
+                            b.set_length(w.total);
+                            b.set_message(w.label);
+                        }
+                        b.set_prefix(clock(t0.elapsed().as_secs_f64()));
+                        b.set_position(w.done);
+                        if w.total == 0 {
+                            b.tick();
+                        }
+                    }
+                    None => {
+                        if (new_stage && w.epoch > 0)
+                            || last_line.elapsed().as_secs_f64() >= LOG_EVERY_S
+                        {
+                            eprintln!(
+                                "{}",
+                                progress_line(
+                                    t0.elapsed().as_secs_f64(),
+                                    &w,
+                                    stage_t.elapsed().as_secs_f64()
+                                )
+                            );
+                            last_line = Instant::now();
+                        }
+                    }
+                }
                 std::thread::sleep(std::time::Duration::from_millis(100));
             }
-            bar.finish_and_clear();
+            if let Some(b) = bar {
+                b.finish_and_clear();
+            }
         });
         let r = f();
         done.store(true, Ordering::Relaxed);
@@ -444,4 +525,32 @@ fn run_check_spatial(a: &RunArgs) -> Result<(String, PathBuf)> {
     let path = out_dir(a, &s.task.name).join("pruned.csv");
     write_atomic(&path, csv.as_bytes()).context("pruned.csv")?;
     Ok((r, path))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use candidates::progress::WorkSnapshot;
+
+    #[test]
+    fn progress_line_rate_and_eta() {
+        let w = WorkSnapshot {
+            label: "generation: palm poses x fingers",
+            epoch: 1,
+            total: 400,
+            done: 100,
+        };
+        // 100 items in 20 s: 5/s; 300 left: 60 s.
+        assert_eq!(
+            progress_line(75.0, &w, 20.0),
+            "[1:15] generation: palm poses x fingers: 100/400 (25.0 %), 5.0/s, ETA 1:00"
+        );
+        let w0 = WorkSnapshot { done: 0, ..w };
+        assert!(progress_line(1.0, &w0, 1.0).ends_with("ETA ?"));
+        let spin = WorkSnapshot { total: 0, ..w };
+        assert_eq!(
+            progress_line(3661.0, &spin, 1.0),
+            "[1:01:01] generation: palm poses x fingers"
+        );
+    }
 }

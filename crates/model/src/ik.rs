@@ -232,7 +232,9 @@ pub enum DlsOutcome {
 /// frame, m). Only the finger's own coordinates `q[finger.q_range]` change
 /// (rad or m); each step is clamped to `max_step` and projected into the
 /// joint limits, so a converged solution is always within them. `data` is
-/// left at the FK of the final `q`. No allocation beyond a 3 x M Jacobian
+/// left at the FK of the final `q` on the finger's path only
+/// ([`crate::kinematics::forward_kinematics_finger`]; run
+/// [`forward_kinematics`] for the other links). No allocation beyond a 3 x M Jacobian
 /// kept in `jac` (resized once).
 pub fn dls_tip_ik(
     hand: &Hand,
@@ -251,7 +253,9 @@ pub fn dls_tip_ik(
     }
     let mut err = f64::INFINITY;
     for it in 0..=opts.max_iter {
-        forward_kinematics(hand, data, q);
+        // Only the finger's path: the tip position and Jacobian are exactly
+        // those of a full FK (see `forward_kinematics_finger`).
+        crate::kinematics::forward_kinematics_finger(hand, data, q, finger);
         let e = target - tip_position(hand, data, finger);
         err = e.norm();
         if err < opts.tol {

@@ -47,26 +47,63 @@ pub fn forward_kinematics(hand: &Hand, data: &mut HandData, q: &[f64]) {
     assert_eq!(q.len(), hand.nq(), "q has the wrong length");
     data.q.copy_from_slice(q);
     data.X_PL[0] = Iso3::identity();
-    for (i, link) in hand.links.iter().enumerate().skip(1) {
-        let ji = link.joint.expect("non-palm link has a joint");
-        let j = &hand.joints[ji];
-        let x_pj = data.X_PL[j.parent] * j.X_PJ;
-        let v = j.position(q);
-        data.joint_pos[ji] = v;
-        data.p_PJ[ji] = x_pj.translation.vector;
-        data.a_P[ji] = x_pj.rotation * j.axis;
-        let motion = match j.kind {
-            JointKind::Revolute | JointKind::Continuous => Iso3::from_parts(
-                nalgebra::Translation3::identity(),
-                Rot3::from_scaled_axis(j.axis * v),
-            ),
-            JointKind::Prismatic => {
-                Iso3::from_parts(nalgebra::Translation3::from(j.axis * v), Rot3::identity())
-            }
-            JointKind::Fixed => Iso3::identity(),
-        };
-        data.X_PL[i] = x_pj * motion;
+    for i in 1..hand.links.len() {
+        update_link(hand, data, q, i);
     }
+}
+
+/// [`forward_kinematics`] restricted to the links on the path from the palm
+/// to finger `finger`'s tip link (the tip link and its ancestors): their
+/// poses, joint axes, origins and positions are exactly (bit for bit) those
+/// of a full FK at `q`; other links keep what the previous FK left. Enough
+/// for the finger's tip position and tip Jacobians ([`point_jacobian`] of
+/// the tip link walks the same path); a finger's IK uses it to skip the
+/// other fingers. `data.q` is set to `q`. No allocation.
+pub fn forward_kinematics_finger(hand: &Hand, data: &mut HandData, q: &[f64], finger: usize) {
+    assert_eq!(q.len(), hand.nq(), "q has the wrong length");
+    data.q.copy_from_slice(q);
+    data.X_PL[0] = Iso3::identity();
+    // The path tip -> palm (exclusive), on the stack; chains are short.
+    const MAX_DEPTH: usize = 64;
+    let mut path = [0usize; MAX_DEPTH];
+    let mut n = 0;
+    let mut k = hand.fingers[finger].tip_link;
+    while k != 0 {
+        if n == MAX_DEPTH {
+            // Deeper than any real hand: fall back to the full FK.
+            forward_kinematics(hand, data, q);
+            return;
+        }
+        path[n] = k;
+        n += 1;
+        k = hand.links[k].parent.expect("non-palm link has a parent");
+    }
+    for &i in path[..n].iter().rev() {
+        update_link(hand, data, q, i);
+    }
+}
+
+/// One link of the FK recursion (its parent already updated).
+#[inline]
+fn update_link(hand: &Hand, data: &mut HandData, q: &[f64], i: usize) {
+    let ji = hand.links[i].joint.expect("non-palm link has a joint");
+    let j = &hand.joints[ji];
+    let x_pj = data.X_PL[j.parent] * j.X_PJ;
+    let v = j.position(q);
+    data.joint_pos[ji] = v;
+    data.p_PJ[ji] = x_pj.translation.vector;
+    data.a_P[ji] = x_pj.rotation * j.axis;
+    let motion = match j.kind {
+        JointKind::Revolute | JointKind::Continuous => Iso3::from_parts(
+            nalgebra::Translation3::identity(),
+            Rot3::from_scaled_axis(j.axis * v),
+        ),
+        JointKind::Prismatic => {
+            Iso3::from_parts(nalgebra::Translation3::from(j.axis * v), Rot3::identity())
+        }
+        JointKind::Fixed => Iso3::identity(),
+    };
+    data.X_PL[i] = x_pj * motion;
 }
 
 /// Position in P of point `p_L` fixed on `link` (m), from the last FK.
@@ -159,6 +196,34 @@ mod tests {
                     .collect()
             })
             .collect()
+    }
+
+    #[test]
+    fn finger_fk_matches_full_fk_on_the_path() {
+        for hand in [test_hand(), r1_hand()] {
+            let mut full = HandData::new(&hand);
+            let mut part = HandData::new(&hand);
+            let mut ja = DMat::zeros(0, 0);
+            let mut jb = DMat::zeros(0, 0);
+            for q in configs(&hand, 12) {
+                forward_kinematics(&hand, &mut full, &q);
+                for (f, fi) in hand.fingers.iter().enumerate() {
+                    forward_kinematics_finger(&hand, &mut part, &q, f);
+                    let mut k = fi.tip_link;
+                    while k != 0 {
+                        assert_eq!(part.X_PL[k], full.X_PL[k], "link {k}");
+                        let j = hand.links[k].joint.unwrap();
+                        assert_eq!(part.p_PJ[j], full.p_PJ[j]);
+                        assert_eq!(part.a_P[j], full.a_P[j]);
+                        k = hand.links[k].parent.unwrap();
+                    }
+                    point_jacobian(&hand, &full, fi.tip_link, &fi.p_LT, &mut ja);
+                    point_jacobian(&hand, &part, fi.tip_link, &fi.p_LT, &mut jb);
+                    assert_eq!(ja, jb, "finger {f}: tip Jacobian");
+                    assert_eq!(part.q, q);
+                }
+            }
+        }
     }
 
     fn check_jacobians(hand: &Hand) {

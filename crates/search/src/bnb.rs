@@ -125,6 +125,38 @@ impl PartialEq for TableObserver {
     }
 }
 
+/// Where a search reports its progress (stages "branch and bound: probe
+/// sweep" with one item per live candidate, "branch and bound: candidates
+/// decided" with one per candidate, "exhaustive: candidates"); default none.
+/// Never influences the search.
+#[derive(Clone, Debug, Default)]
+pub struct ProgressSink(pub Option<std::sync::Arc<candidates::progress::WorkCounter>>);
+
+impl PartialEq for ProgressSink {
+    /// Progress never changes results; all compare equal.
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+impl ProgressSink {
+    fn start(&self, label: &'static str, total: usize) {
+        if let Some(w) = &self.0 {
+            w.start(label, total as u64);
+        }
+    }
+    fn add(&self, n: usize) {
+        if let Some(w) = &self.0 {
+            w.add(n as u64);
+        }
+    }
+    fn set_done(&self, n: usize) {
+        if let Some(w) = &self.0 {
+            w.set_done(n as u64);
+        }
+    }
+}
+
 /// Options of the search.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SearchOptions {
@@ -147,6 +179,8 @@ pub struct SearchOptions {
     /// bound is the K-th best group's rho, so the search stays exact for
     /// the distinct table. `None`: every candidate is its own group.
     pub groups: Option<std::sync::Arc<Vec<u32>>>,
+    /// Progress display; default none.
+    pub progress: ProgressSink,
 }
 
 impl Default for SearchOptions {
@@ -159,6 +193,7 @@ impl Default for SearchOptions {
             solver: Sub2Backend::default(),
             on_table: TableObserver::default(),
             groups: None,
+            progress: ProgressSink::default(),
         }
     }
 }
@@ -440,6 +475,8 @@ pub fn branch_and_bound<E: Evaluator + ?Sized>(
     let mut ws = Sub2Solver::with_backend(opts.solver.clone());
 
     // Steps 2-3.
+    opts.progress
+        .start("branch and bound: candidates decided", n);
     let t = Instant::now();
     let mut pending = None;
     for (k, fk) in fate.iter_mut().enumerate() {
@@ -482,10 +519,21 @@ pub fn branch_and_bound<E: Evaluator + ?Sized>(
                 swept.push(v);
                 let t = Instant::now();
                 let live: Vec<usize> = (0..n).filter(|&k| fate[k] == Fate::Live).collect();
+                opts.progress
+                    .start("branch and bound: probe sweep", live.len());
                 let values: Vec<Result<Sub2Value>> = live
                     .par_iter()
-                    .map_init(|| pool.take(), |p, &k| sub2_at(p.get(), eval, k, v))
+                    .map_init(
+                        || pool.take(),
+                        |p, &k| {
+                            let r = sub2_at(p.get(), eval, k, v);
+                            opts.progress.add(1);
+                            r
+                        },
+                    )
                     .collect();
+                opts.progress
+                    .start("branch and bound: candidates decided", n);
                 st.probe_sweeps += 1;
                 st.sub2_probe += live.len();
                 for (&k, value) in live.iter().zip(values) {
@@ -515,6 +563,10 @@ pub fn branch_and_bound<E: Evaluator + ?Sized>(
             }
         }
         // Step 5.
+        if opts.progress.0.is_some() {
+            opts.progress
+                .set_done(fate.iter().filter(|&&f| f != Fate::Live).count());
+        }
         let pick = (0..n)
             .filter(|&k| fate[k] == Fate::Live)
             .min_by(|&a, &b| last_probe[a].total_cmp(&last_probe[b]).then(a.cmp(&b)));
@@ -617,9 +669,11 @@ pub fn exhaustive<E: Evaluator + ?Sized>(eval: &E, opts: &SearchOptions) -> Resu
             Ok(())
         };
     let t = Instant::now();
+    opts.progress.start("exhaustive: candidates", n);
     if opts.early_exit {
         let mut ws = Sub2Solver::with_backend(opts.solver.clone());
         for k in 0..n {
+            opts.progress.set_done(k);
             let sopts = Sub1Options {
                 bound: table.bound().map(|b| opts.threshold(b)),
                 ..Sub1Options::default()
@@ -637,7 +691,11 @@ pub fn exhaustive<E: Evaluator + ?Sized>(eval: &E, opts: &SearchOptions) -> Resu
             .into_par_iter()
             .map_init(
                 || pool.take(),
-                |p, k| sub1(p.get(), eval, k, &Sub1Options::default()),
+                |p, k| {
+                    let r = sub1(p.get(), eval, k, &Sub1Options::default());
+                    opts.progress.add(1);
+                    r
+                },
             )
             .collect();
         for (k, out) in outs.into_iter().enumerate() {

@@ -136,6 +136,10 @@ pub struct Progress {
     pub checkpoint: Option<std::path::PathBuf>,
     /// Current phase (0 generate, 1 kinematic test, 2 search, 3 table, 4 done).
     pub phase: AtomicU64,
+    /// The current stage's label, total and done count (generation per palm
+    /// pose and finger, kinematic test per candidate, probe sweeps, candidates
+    /// decided by the search, table rows), for a progress bar.
+    pub work: std::sync::Arc<candidates::progress::WorkCounter>,
     /// Subproblem 2 data assemblies so far (one per candidate and pose visited).
     pub pose_loads: AtomicU64,
 }
@@ -296,6 +300,7 @@ fn run_planar_in_pool(
     let mut timings = Timings::default();
     let t = Instant::now();
     progress.phase.store(0, Ordering::Relaxed);
+    progress.work.start("generation (planar)", 0);
     let g = generate(&s.hand, &s.problem, opts.record_pruned)?;
     timings.generate = t.elapsed();
     let template = planar_evaluator(s, &[]);
@@ -473,6 +478,8 @@ pub struct SpatialRunOutput {
     pub run: RunOutput,
     /// What each generation stage kept.
     pub report: candidates::spatial_gen::SpatialGenReport,
+    /// IK runs and interference queries of the generation.
+    pub work: candidates::spatial_gen::GenWork,
 }
 
 /// Build the evaluator of a spatial setup over `candidates` (Mode::Spatial,
@@ -506,7 +513,8 @@ pub fn run_spatial(
         let mut timings = Timings::default();
         let t = Instant::now();
         progress.phase.store(0, Ordering::Relaxed);
-        let g = candidates::spatial_gen::generate_spatial(s, opts.record_pruned);
+        let g =
+            candidates::spatial_gen::generate_spatial_with(s, opts.record_pruned, &progress.work);
         timings.generate = t.elapsed();
         let template = spatial_evaluator(s, &[]);
         let run = search_generated(
@@ -521,6 +529,7 @@ pub fn run_spatial(
         Ok(SpatialRunOutput {
             run,
             report: g.report,
+            work: g.work,
         })
     })
 }
@@ -579,11 +588,18 @@ fn search_generated(
     };
     progress.phase.store(1, Ordering::Relaxed);
     let t = Instant::now();
+    progress
+        .work
+        .start("kinematic test: candidates", candidates.len() as u64);
     let kin: Vec<Option<(usize, usize)>> = {
         let eval = make_eval(&candidates);
         (0..candidates.len())
             .into_par_iter()
-            .map(|k| kinematic_failure(&eval, k))
+            .map(|k| {
+                let r = kinematic_failure(&eval, k);
+                progress.work.add(1);
+                r
+            })
             .collect::<crate::Result<_>>()?
     };
     let mut searched = Vec::new();
@@ -650,6 +666,7 @@ fn search_generated(
         solver: opts.solver.clone(),
         on_table: checkpoint_observer(progress, &kept),
         groups: groups.clone(),
+        progress: crate::bnb::ProgressSink(Some(progress.work.clone())),
         ..SearchOptions::default()
     };
     let res: SearchResult = match opts.method {
@@ -676,6 +693,9 @@ fn search_generated(
         }
     }
     progress.phase.store(3, Ordering::Relaxed);
+    progress
+        .work
+        .start("table: worst torques per row", res.table.len() as u64);
     let t = Instant::now();
     let table = res
         .table
@@ -683,6 +703,7 @@ fn search_generated(
         .enumerate()
         .map(|(r, e)| {
             let mut worst = worst_torques(&eval, e.candidate)?;
+            progress.work.add(1);
             if let (true, Some(w)) = (ratio, &weights) {
                 // Back to N m from the weighted torques.
                 for (t, wi) in worst.iter_mut().zip(w) {
