@@ -770,6 +770,9 @@ fn spatial_bench(
             record_pruned: false,
             early_exit: true,
             solver: search::solve::backend(sp.solver),
+            distinct: search::solve::DistinctMode::of(sp.distinct, s.gen.link_contact_drift),
+            objective: sp.objective,
+            effort_limits: sp.effort_limits,
         };
         ensure!(opts.top_k >= 1, "--top must be >= 1");
         let out = search::solve::run_spatial(&s, &opts, &Progress::default())?;
