@@ -111,6 +111,16 @@ pub fn input_files(task: &Task, hand: &Hand) -> Result<Vec<task::InputFile>, Set
     Ok(out)
 }
 
+impl PlanarSetup {
+    /// Everything worth warning about, once each: the hand loader's
+    /// warnings and the task's REFS checks ([`Task::refs_warnings`]).
+    pub fn warnings(&self) -> Vec<String> {
+        let mut w = self.hand.warnings.clone();
+        w.extend(self.task.refs_warnings());
+        w
+    }
+}
+
 /// Load the hand of a task's `[hand]` (description, package path).
 pub fn load_task_hand(h: &task::HandSpec) -> Result<Hand, SetupError> {
     let description = match &h.description {

@@ -93,6 +93,28 @@ impl FingerStage {
     }
 }
 
+/// A per-finger (or palm) rejection of the spatial generator: which finger
+/// at which palm pose could not use which contact point, and why. Recorded
+/// only when asked for (`check`); `pruned.csv` lists them.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct FingerPruneRecord {
+    /// Palm pose index.
+    pub base_index: usize,
+    /// Finger index; `None`: the palm group (the whole palm pose was dropped).
+    pub finger: Option<usize>,
+    /// Contact candidate; `None` for a palm rejection.
+    pub point: Option<usize>,
+    /// IK branch (the index of the distinct solution) when one was found.
+    pub branch: Option<u8>,
+    /// The stage that rejected it, named as the [`FingerStage`] counter:
+    /// `palm_object`, `out_of_reach`, `no_ik`, `approach`, `finger_object`,
+    /// `later_unreachable`, `later_finger_object`, `later_contact_set`,
+    /// `thinned`.
+    pub reason: &'static str,
+    /// Object pose index where it failed (0 = B_r).
+    pub pose: usize,
+}
+
 /// What each stage of the spatial generator kept (see the module docs).
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
 pub struct SpatialGenReport {
@@ -151,6 +173,8 @@ pub struct SpatialGenerated {
     pub pruned: Vec<PruneRecord>,
     /// Work counts.
     pub work: GenWork,
+    /// Per-finger and palm rejections (only when asked for), by base.
+    pub finger_pruned: Vec<FingerPruneRecord>,
 }
 
 /// One finger's option: a contact point and an IK branch, held at every pose.
@@ -200,7 +224,7 @@ fn subset(shapes: &HandShapes, finger: Option<usize>) -> HandShapes {
 }
 
 /// Upper bound of the distance from finger f's first moving joint to its tip point (m).
-fn reach(hand: &Hand, f: usize) -> (usize, f64) {
+pub(crate) fn reach(hand: &Hand, f: usize) -> (usize, f64) {
     let mut d = HandData::new(hand);
     let q = hand.q_mid();
     forward_kinematics(hand, &mut d, &q);
@@ -351,8 +375,10 @@ pub fn generate_spatial_with(
         survivors.extend((0..b.combos.len()).map(|k| (bi, k)));
     }
     let mut per_base = per_base;
+    let mut finger_pruned = Vec::new();
     for b in per_base.iter_mut() {
         pruned.append(&mut b.pruned);
+        finger_pruned.append(&mut b.finger_pruned);
     }
     report.survivors = survivors.len() as u64;
     let max = s.gen.max_candidates;
@@ -404,6 +430,7 @@ pub fn generate_spatial_with(
         report,
         pruned,
         work: work_done,
+        finger_pruned,
     }
 }
 
@@ -422,6 +449,7 @@ struct BaseOut {
     units_left: u64,
     /// Work counts.
     work: GenWork,
+    finger_pruned: Vec<FingerPruneRecord>,
 }
 
 /// Contact candidate `point` at object pose `x_wo`: point and outward normal in W.
@@ -457,12 +485,30 @@ fn generate_base(
         pruned: Vec::new(),
         units_left: nf as u64 + 1,
         work: GenWork::default(),
+        finger_pruned: Vec::new(),
+    };
+    let reject = |out: &mut BaseOut,
+                  finger: Option<usize>,
+                  point: Option<usize>,
+                  branch: Option<u8>,
+                  reason: &'static str,
+                  pose: usize| {
+        if record {
+            out.finger_pruned.push(FingerPruneRecord {
+                base_index: bi,
+                finger,
+                point,
+                branch,
+                reason,
+                pose,
+            });
+        }
     };
     // 1. Palm group against the object at every pose.
     let q_mid = hand.q_mid();
     forward_kinematics(hand, &mut sc.data, &q_mid);
     let none: Vec<Option<TipContact>> = vec![None; nf];
-    for x_wo in &s.poses {
+    for (pi, x_wo) in s.poses.iter().enumerate() {
         out.work.interference_checks += 1;
         if let Err(GeoPrune::PalmObject { .. }) = prep.palm_shapes.check(
             hand,
@@ -475,6 +521,7 @@ fn generate_base(
             &mut sc.palm_scratch,
         ) {
             out.palm_fail = true;
+            reject(&mut out, None, None, None, "palm_object", pi);
             return out;
         }
     }
@@ -484,7 +531,8 @@ fn generate_base(
         let range = fi.q_range.clone();
         let (_, r_max) = prep.reach[f];
         let centre = prep.reach_centre[f];
-        let st = &mut out.fingers[f];
+        let mut stage = std::mem::take(&mut out.fingers[f]);
+        let st = &mut stage;
         let mut opts: Vec<FingerOpt> = Vec::new();
         for point in 0..s.points.len() {
             st.targets += 1;
@@ -495,6 +543,7 @@ fn generate_base(
             sc.q.copy_from_slice(&q_mid);
             if (target - centre).norm() > r_max {
                 st.out_of_reach += 1;
+                reject(&mut out, Some(f), Some(point), None, "out_of_reach", 0);
                 continue;
             }
             out.work.ik_solves += prep.seeds[f].len() as u64;
@@ -511,13 +560,15 @@ fn generate_base(
             );
             if sols.is_empty() {
                 st.no_ik += 1;
+                reject(&mut out, Some(f), Some(point), None, "no_ik", 0);
                 continue;
             }
             st.solutions += sols.len() as u64;
             'sol: for (branch, sol) in sols.into_iter().enumerate() {
+                let b8 = branch.min(255) as u8;
                 let mut o = FingerOpt {
                     point,
-                    branch: branch.min(255) as u8,
+                    branch: b8,
                     q: Vec::with_capacity(np),
                     links: Vec::with_capacity(np),
                     shapes: Vec::with_capacity(np),
@@ -543,6 +594,14 @@ fn generate_base(
                             DlsOutcome::Converged { .. } => {}
                             DlsOutcome::Failed { .. } => {
                                 st.later_unreachable += 1;
+                                reject(
+                                    &mut out,
+                                    Some(f),
+                                    Some(point),
+                                    Some(b8),
+                                    "later_unreachable",
+                                    pi,
+                                );
                                 continue 'sol;
                             }
                         }
@@ -556,6 +615,7 @@ fn generate_base(
                         let c = -dw.dot(&tip.n_W) / dw.norm().max(1e-300);
                         if c < prep.cos_approach {
                             st.approach += 1;
+                            reject(&mut out, Some(f), Some(point), Some(b8), "approach", 0);
                             continue 'sol;
                         }
                     }
@@ -576,15 +636,32 @@ fn generate_base(
                         Ok(l) => l.to_vec(),
                         Err(_) if pi > 0 => {
                             st.later_finger_object += 1;
+                            reject(
+                                &mut out,
+                                Some(f),
+                                Some(point),
+                                Some(b8),
+                                "later_finger_object",
+                                pi,
+                            );
                             continue 'sol;
                         }
                         Err(_) => {
                             st.finger_object += 1;
+                            reject(&mut out, Some(f), Some(point), Some(b8), "finger_object", 0);
                             continue 'sol;
                         }
                     };
                     if pi > 0 && !same_contacts(&o.links[0], &s.poses[0], &links, x_wo, s) {
                         st.later_contact_set += 1;
+                        reject(
+                            &mut out,
+                            Some(f),
+                            Some(point),
+                            Some(b8),
+                            "later_contact_set",
+                            pi,
+                        );
                         continue 'sol;
                     }
                     // Finger shapes in P at this pose.
@@ -610,12 +687,26 @@ fn generate_base(
         let max = s.gen.max_options_per_finger;
         if max > 0 && opts.len() > max {
             let n = opts.len();
-            let keep: Vec<FingerOpt> = (0..max).map(|i| opts[i * n / max].clone()).collect();
+            let keep_idx: Vec<usize> = (0..max).map(|i| i * n / max).collect();
+            for (i, o) in opts.iter().enumerate() {
+                if keep_idx.binary_search(&i).is_err() {
+                    reject(
+                        &mut out,
+                        Some(f),
+                        Some(o.point),
+                        Some(o.branch),
+                        "thinned",
+                        0,
+                    );
+                }
+            }
+            let keep: Vec<FingerOpt> = keep_idx.iter().map(|&i| opts[i].clone()).collect();
             st.thinned += (n - max) as u64;
             opts = keep;
         }
         st.kept += opts.len() as u64;
         st.with_link_contacts += opts.iter().filter(|o| !o.links[0].is_empty()).count() as u64;
+        out.fingers[f] = stage;
         out.options[f] = opts;
         work.add(1);
         out.units_left -= 1;

@@ -65,6 +65,92 @@ pub struct SpatialSetup {
     pub gen: GenerationSpec,
 }
 
+/// A length is suspicious when it exceeds this many times the scale it is
+/// compared with (hand reach, object size): likely millimetres given as metres.
+pub const UNIT_FACTOR: f64 = 100.0;
+
+impl SpatialSetup {
+    /// The hand's reach (m): the largest distance from the palm origin to a
+    /// point a finger can touch, bounded by the distance to the finger's
+    /// first moving joint plus the lengths of its links (at mid-range).
+    pub fn hand_reach(&self) -> f64 {
+        let hand = &self.hand;
+        let mut d = model::HandData::new(hand);
+        model::forward_kinematics(hand, &mut d, &hand.q_mid());
+        (0..hand.fingers.len())
+            .map(|f| {
+                let (j0, r) = crate::spatial_gen::reach(hand, f);
+                d.p_PJ[j0].norm() + r
+            })
+            .fold(0.0, f64::max)
+    }
+
+    /// Everything worth warning about, once each: the hand and object
+    /// loaders' warnings, the task's REFS checks ([`Task::refs_warnings`]),
+    /// and lengths that cannot be metres for this hand and object (more
+    /// than [`UNIT_FACTOR`] times the hand's reach or the object's size),
+    /// each naming its key.
+    pub fn warnings(&self) -> Vec<String> {
+        let mut w = self.hand.warnings.clone();
+        w.extend(self.object.warnings.iter().cloned());
+        w.extend(self.task.refs_warnings());
+        let reach = self.hand_reach();
+        let size = (self.object.aabb.maxs - self.object.aabb.mins).norm();
+        let scale = reach + size;
+        let path = self.task.path.display();
+        let mut big = |key: &str, v: f64, what: &str, against: f64| {
+            if v > UNIT_FACTOR * against {
+                w.push(format!(
+                    "{path}: `{key}` = {v} m is more than {UNIT_FACTOR:.0} x {what} ({against:.4} m): is it in millimetres? task lengths are metres"
+                ));
+            }
+        };
+        match &self.task.file.base {
+            task::BaseSpec::Approach {
+                standoff, center, ..
+            } => {
+                for (i, s) in standoff.iter().enumerate() {
+                    big(
+                        &format!("base.standoff[{i}]"),
+                        *s,
+                        "the hand's reach plus the object's size",
+                        scale,
+                    );
+                }
+                if let Some(c) = center {
+                    big(
+                        "base.center",
+                        Vec3::from(*c).norm(),
+                        "the hand's reach",
+                        reach,
+                    );
+                }
+            }
+            task::BaseSpec::List { poses } => {
+                let o = self.poses[0].translation.vector;
+                for (i, p) in poses.iter().enumerate() {
+                    if p.len() >= 3 {
+                        big(
+                            &format!("base.poses[{i}]"),
+                            (Vec3::new(p[0], p[1], p[2]) - o).norm(),
+                            "the hand's reach plus the object's size (distance to the object)",
+                            scale,
+                        );
+                    }
+                }
+            }
+            task::BaseSpec::Grid { .. } => {}
+        }
+        if let task::PoseSetSpec::Perturbations { translation, .. } = &self.task.file.poses {
+            big("poses.translation", *translation, "the object's size", size);
+        }
+        if let Some(t) = self.task.file.link_contacts.tolerance {
+            big("link_contacts.tolerance", t, "the object's size", size);
+        }
+        w
+    }
+}
+
 fn key_err(task: &Task, key: &str, what: String) -> SetupError {
     SetupError::Task(TaskError::Key {
         path: task.path.clone(),

@@ -217,9 +217,6 @@ pub fn to_text(r: &InspectReport) -> String {
         r.palm,
         if r.planar { ", planar" } else { "" }
     );
-    for w in &r.warnings {
-        let _ = writeln!(s, "warning: {w}");
-    }
     let _ = writeln!(s, "coordinates (M = {}):", r.joints.len());
     for (i, n) in r.joints.iter().enumerate() {
         let f = |v: Option<f64>| v.map(|x| format!("{x:.4}")).unwrap_or_else(|| "inf".into());

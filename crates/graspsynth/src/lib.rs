@@ -3,6 +3,7 @@
 
 pub mod bench;
 pub mod describe;
+pub mod gltf;
 /// Print to stdout; a closed pipe (`graspsynth ... | head`) ends the
 /// program quietly instead of panicking.
 macro_rules! out {
@@ -23,6 +24,17 @@ pub mod render;
 pub mod render_pruned;
 pub mod run;
 pub mod table;
+pub mod why;
+
+/// A requested exit status without an error message (e.g. `solve
+/// --fail-empty` on an empty table: 3). The binary exits with it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("exit status {0}")]
+pub struct ExitStatus(pub i32);
+
+/// Exit status of `solve --fail-empty` / `check --fail-empty` when nothing
+/// survived (an empty table; no candidate passing every check).
+pub const EXIT_EMPTY: i32 = 3;
 
 pub use inspect::{inspect, InspectReport};
 
@@ -121,6 +133,14 @@ pub struct SolveArgs {
     /// search) and report the largest disagreement.
     #[arg(long)]
     pub check_solver: bool,
+    /// Exit with status 3 when the table is empty (the reason is printed
+    /// on stderr either way).
+    #[arg(long)]
+    pub fail_empty: bool,
+    /// Store, per grasp, the Subproblem 2 value at every (pose, vertex
+    /// pair) in table.json (`sub2_values`).
+    #[arg(long)]
+    pub detail: bool,
 }
 
 /// Arguments of `check`.
@@ -134,6 +154,9 @@ pub struct CheckArgs {
     /// Worker threads (0 = all).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Exit with status 3 when no candidate passes every check.
+    #[arg(long)]
+    pub fail_empty: bool,
 }
 
 /// Arguments of `render`.
@@ -162,14 +185,16 @@ pub struct RenderArgs {
     /// Write an SVG picture (planar tables).
     #[arg(long)]
     pub svg: Option<PathBuf>,
-    /// Write a 3D scene (spatial tables): an OBJ file and its MTL next to it
-    /// (same name, .mtl): hand collision shapes at the grasp, the object,
-    /// contact markers and contact force arrows.
+    /// Write a 3D scene (spatial tables), by extension: `.glb` binary glTF
+    /// 2.0 (one scene per object pose, or only --pose; hand links, object,
+    /// contacts, force arrows at the binding vertex, friction cones), else an
+    /// OBJ file and its MTL next to it (same name, .mtl; one pose).
     #[arg(long)]
     pub scene: Option<PathBuf>,
-    /// Object pose of the scene (index into S_B; 0 = B_r).
-    #[arg(long, default_value_t = 0)]
-    pub pose: usize,
+    /// Object pose of the scene (index into S_B; 0 = B_r). OBJ default 0;
+    /// glb default: every pose.
+    #[arg(long)]
+    pub pose: Option<usize>,
 }
 
 /// Arguments of `inspect`.
@@ -237,6 +262,10 @@ pub fn run_inspect(a: &InspectArgs) -> Result<String> {
     Ok(if a.json {
         serde_json::to_string_pretty(&r)? + "\n"
     } else {
+        // Text mode: warnings go to stderr, the numbers to stdout.
+        for w in &r.warnings {
+            eprintln!("warning: {w}");
+        }
         inspect::to_text(&r)
     })
 }
@@ -272,10 +301,17 @@ pub fn run(cli: Cli) -> Result<()> {
                 progress: !a.quiet,
                 solver: a.solver,
                 check_solver: a.check_solver,
+                detail: a.detail,
             };
             let (t, dir) = run::run_solve(&args)?;
             out!("{}", run::summary(&t));
             outln!("wrote {}/table.json and table.csv", dir.display());
+            if let Some(why) = run::why_table(&t) {
+                eprint!("{why}");
+            }
+            if a.fail_empty && t.grasps.is_empty() {
+                return Err(ExitStatus(EXIT_EMPTY).into());
+            }
         }
         Command::Check(a) => {
             let args = run::RunArgs {
@@ -285,9 +321,15 @@ pub fn run(cli: Cli) -> Result<()> {
                 progress: true,
                 ..Default::default()
             };
-            let (report, path) = run::run_check(&args)?;
-            out!("{report}");
-            outln!("wrote {}", path.display());
+            let c = run::run_check_full(&args)?;
+            out!("{}", c.report);
+            outln!("wrote {}", c.path.display());
+            if let Some(why) = &c.why {
+                eprint!("{why}");
+            }
+            if a.fail_empty && c.passing == 0 {
+                return Err(ExitStatus(EXIT_EMPTY).into());
+            }
         }
         Command::Describe(a) => {
             out!("{}", describe::describe(&a.urdf, &a.package_path)?);
@@ -336,13 +378,22 @@ pub fn run(cli: Cli) -> Result<()> {
                 table::write_atomic(path, svg.as_bytes())?;
                 outln!("wrote {}", path.display());
             }
-            if let Some(path) = &a.scene {
+            if let Some(path) = a
+                .scene
+                .as_ref()
+                .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("glb")))
+            {
+                let bytes = render::render_glb(&t, a.rank, a.pose)?;
+                table::write_atomic(path, &bytes)?;
+                outln!("wrote {}", path.display());
+            } else if let Some(path) = &a.scene {
                 let mtl = path.with_extension("mtl");
                 let mtl_name = mtl
                     .file_name()
                     .map(|n| n.to_string_lossy().into_owned())
                     .unwrap_or_else(|| "scene.mtl".into());
-                let (obj, mtl_text) = render::render_scene(&t, a.rank, a.pose, &mtl_name)?;
+                let (obj, mtl_text) =
+                    render::render_scene(&t, a.rank, a.pose.unwrap_or(0), &mtl_name)?;
                 table::write_atomic(path, obj.as_bytes())?;
                 table::write_atomic(&mtl, mtl_text.as_bytes())?;
                 outln!("wrote {} and {}", path.display(), mtl.display());

@@ -382,19 +382,73 @@ fn arrow(p: &Vec3, d: &Vec3, width: f64) -> (Vec<Vec3>, Vec<[u32; 3]>) {
     (v, tris)
 }
 
-/// Render grasp `rank` of a spatial `table` at object pose `pose` as an OBJ
-/// scene (returns the OBJ text, which refers to `mtl_name`, and the MTL
-/// text). Groups: `palm`/`<finger>_<link>` (collision shapes at the grasp),
-/// `object`, `contact_<i>` (a small cube at each contact) and `force_<i>`
-/// (an arrow along the contact force at the binding vertex, 0.02 m per N,
-/// from re-solving Subproblem 2 there; along the contact normal when that
-/// pose is not the binding one).
-pub fn render_scene(
-    table: &TableFile,
-    rank: usize,
-    pose: usize,
-    mtl_name: &str,
-) -> Result<(String, String)> {
+/// One coloured mesh of a scene, in W (m).
+#[derive(Debug, Clone)]
+pub struct SceneMesh {
+    /// Node name: `palm_<link>_<k>`, `<finger>_<link>_<k>`, `object`,
+    /// `contact_<i>_<finger>_<kind>`, `force_<i>`, `cone_<i>`.
+    pub name: String,
+    /// Material (see [`MATERIALS`]).
+    pub material: &'static str,
+    /// Vertices in W (m).
+    pub vertices: Vec<Vec3>,
+    /// Triangles (counter-clockwise seen from outside).
+    pub triangles: Vec<[u32; 3]>,
+}
+
+/// The materials of a scene: name, colour (linear RGB) and opacity.
+pub const MATERIALS: [(&str, [f64; 3], f64); 11] = [
+    ("palm", [0.55, 0.55, 0.55], 1.0),
+    ("finger0", [0.75, 0.22, 0.17], 1.0),
+    ("finger1", [0.15, 0.68, 0.38], 1.0),
+    ("finger2", [0.56, 0.27, 0.68], 1.0),
+    ("finger3", [0.83, 0.33, 0.0], 1.0),
+    ("finger4", [0.16, 0.5, 0.73], 1.0),
+    ("object", [0.45, 0.62, 0.85], 0.6),
+    ("contact", [0.05, 0.05, 0.05], 1.0),
+    ("force", [0.9, 0.49, 0.13], 1.0),
+    ("tip", [0.95, 0.85, 0.1], 0.5),
+    ("cone", [0.95, 0.85, 0.2], 0.35),
+];
+
+const FINGER_MATERIALS: [&str; 5] = ["finger0", "finger1", "finger2", "finger3", "finger4"];
+
+/// A friction cone at `p` around the unit normal `n` (the finger's force
+/// direction), half angle atan(mu), `height` m long: apex at the contact.
+fn cone_mesh(p: &Vec3, n: &Vec3, mu: f64, height: f64) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let k = 16u32;
+    let u = n.normalize();
+    let t = if u.x.abs() < 0.9 {
+        Vec3::x()
+    } else {
+        Vec3::y()
+    };
+    let e1 = (t - u * t.dot(&u)).normalize();
+    let e2 = u.cross(&e1);
+    let r = height * mu;
+    let mut v = vec![*p];
+    for i in 0..k {
+        let b = 2.0 * std::f64::consts::PI * i as f64 / k as f64;
+        v.push(p + u * height + (e1 * b.cos() + e2 * b.sin()) * r);
+    }
+    let centre = v.len() as u32;
+    v.push(p + u * height);
+    let mut tris = Vec::new();
+    for i in 0..k {
+        let a = 1 + i;
+        let b = 1 + (i + 1) % k;
+        tris.push([0, b, a]);
+        tris.push([centre, a, b]);
+    }
+    (v, tris)
+}
+
+/// The meshes of grasp `rank` of a spatial table at object pose `pose`:
+/// the hand's collision shapes at the grasp, the object, a small cube at
+/// each contact, an arrow along each contact force (0.02 m per N) — the
+/// Subproblem 2 optimum at the binding vertex when `pose` is the binding
+/// pose, else along the contact normal — and each contact's friction cone.
+pub fn scene_meshes(table: &TableFile, rank: usize, pose: usize) -> Result<Vec<SceneMesh>> {
     anyhow::ensure!(
         table.mode == "spatial",
         "--scene draws spatial grasps; this table is {} (use --svg)",
@@ -413,18 +467,14 @@ pub fn render_scene(
     let x_wo = cand.poses[pose].X_WO;
     let mut data = HandData::new(hand);
     forward_kinematics(hand, &mut data, &p.q);
-    let mut w = ObjWriter {
-        obj: format!(
-            "# graspsynth scene: task '{}', rank {}, rho = {:.6} N m, pose {}\nmtllib {}\n",
-            table.task_name, g.rank, g.rho, pose, mtl_name
-        ),
-        nv: 0,
-    };
-    hand_groups(&mut w, hand, &s.shapes, &data, &x_wp);
-    w.group("object", "object");
+    let mut out = hand_meshes(hand, &s.shapes, &data, &x_wp);
     let surf = &s.object.surface.mesh;
-    let vw: Vec<Vec3> = surf.vertices.iter().map(|q| (x_wo * q).coords).collect();
-    w.mesh(&vw, &surf.triangles);
+    out.push(SceneMesh {
+        name: "object".into(),
+        material: "object",
+        vertices: surf.vertices.iter().map(|q| (x_wo * q).coords).collect(),
+        triangles: surf.triangles.clone(),
+    });
     // Forces at the binding vertex (if this is the binding pose).
     let forces: Option<Vec<Vec3>> = if pose == g.binding.pose {
         let eval = search::solve::spatial_evaluator(&s, std::slice::from_ref(&cand));
@@ -456,17 +506,58 @@ pub fn render_scene(
                 v.push(pw + Vec3::new(x, y, z));
             }
         }
-        w.group(&format!("contact_{i}_{}_{}", c.finger, c.kind), "contact");
-        w.mesh(&v, &box_tris());
+        out.push(SceneMesh {
+            name: format!("contact_{i}_{}_{}", c.finger, c.kind),
+            material: "contact",
+            vertices: v,
+            triangles: box_tris(),
+        });
         let d = match &forces {
             Some(f) => f[i] * 0.02,
             None => Vec3::from(c.n_w) * 0.02,
         };
         if d.norm() > 1e-6 {
             let (v, t) = arrow(&pw, &d, 4e-4);
-            w.group(&format!("force_{i}"), "force");
-            w.mesh(&v, &t);
+            out.push(SceneMesh {
+                name: format!("force_{i}"),
+                material: "force",
+                vertices: v,
+                triangles: t,
+            });
         }
+        let (v, t) = cone_mesh(&pw, &Vec3::from(c.n_w), s.mu, 0.01);
+        out.push(SceneMesh {
+            name: format!("cone_{i}"),
+            material: "cone",
+            vertices: v,
+            triangles: t,
+        });
+    }
+    Ok(out)
+}
+
+/// Render grasp `rank` of a spatial `table` at object pose `pose` as an OBJ
+/// scene (returns the OBJ text, which refers to `mtl_name`, and the MTL
+/// text): the meshes of [`scene_meshes`], one group each (friction cones
+/// left out: OBJ viewers draw them opaque).
+pub fn render_scene(
+    table: &TableFile,
+    rank: usize,
+    pose: usize,
+    mtl_name: &str,
+) -> Result<(String, String)> {
+    let g = grasp_of_rank(table, rank)?;
+    let meshes = scene_meshes(table, rank, pose)?;
+    let mut w = ObjWriter {
+        obj: format!(
+            "# graspsynth scene: task '{}', rank {}, rho = {:.6} N m, pose {}\nmtllib {}\n",
+            table.task_name, g.rank, g.rho, pose, mtl_name
+        ),
+        nv: 0,
+    };
+    for m in meshes.iter().filter(|m| m.material != "cone") {
+        w.group(&m.name, m.material);
+        w.mesh(&m.vertices, &m.triangles);
     }
     Ok((w.obj, materials()))
 }
@@ -474,19 +565,7 @@ pub fn render_scene(
 /// The MTL text of every scene.
 fn materials() -> String {
     let mut mtl = String::from("# graspsynth scene materials\n");
-    let mats = [
-        ("palm", [0.55, 0.55, 0.55], 1.0),
-        ("finger0", [0.75, 0.22, 0.17], 1.0),
-        ("finger1", [0.15, 0.68, 0.38], 1.0),
-        ("finger2", [0.56, 0.27, 0.68], 1.0),
-        ("finger3", [0.83, 0.33, 0.0], 1.0),
-        ("finger4", [0.16, 0.5, 0.73], 1.0),
-        ("object", [0.45, 0.62, 0.85], 0.6),
-        ("contact", [0.05, 0.05, 0.05], 1.0),
-        ("force", [0.9, 0.49, 0.13], 1.0),
-        ("tip", [0.95, 0.85, 0.1], 0.5),
-    ];
-    for (name, kd, alpha) in mats {
+    for (name, kd, alpha) in MATERIALS.iter().filter(|m| m.0 != "cone") {
         let _ = writeln!(
             mtl,
             "newmtl {name}\nKd {} {} {}\nKa 0.1 0.1 0.1\nd {alpha}\nillum 1\n",
@@ -506,23 +585,42 @@ fn hand_groups(
     data: &HandData,
     x_wp: &model::math::Iso3,
 ) {
+    for m in hand_meshes(hand, shapes, data, x_wp) {
+        w.group(&m.name, m.material);
+        w.mesh(&m.vertices, &m.triangles);
+    }
+}
+
+/// The hand's collision shapes at the last forward kinematics in `data`
+/// (palm at `x_wp`), in W: `palm_<link>_<k>` and `<finger>_<link>_<k>`.
+fn hand_meshes(
+    hand: &model::Hand,
+    shapes: &geometry::HandShapes,
+    data: &HandData,
+    x_wp: &model::math::Iso3,
+) -> Vec<SceneMesh> {
+    let mut out = Vec::new();
     for (k, ls) in shapes.shapes.iter().enumerate() {
         let Some((v, t)) = shape_trimesh(&ls.shape) else {
             continue;
         };
         let x = x_wp * data.X_PL[ls.link] * ls.X_LS;
         let link = &hand.links[ls.link];
-        let (name, mat) = match shapes.finger[ls.link] {
+        let (name, material) = match shapes.finger[ls.link] {
             Some(f) => (
                 format!("{}_{}_{k}", hand.fingers[f].name, link.name),
-                format!("finger{}", f % 5),
+                FINGER_MATERIALS[f % 5],
             ),
-            None => (format!("palm_{}_{k}", link.name), "palm".to_string()),
+            None => (format!("palm_{}_{k}", link.name), "palm"),
         };
-        w.group(&name, &mat);
-        let vw: Vec<Vec3> = v.iter().map(|q| (x * q).coords).collect();
-        w.mesh(&vw, &t);
+        out.push(SceneMesh {
+            name,
+            material,
+            vertices: v.iter().map(|q| (x * q).coords).collect(),
+            triangles: t,
+        });
     }
+    out
 }
 
 /// The bare hand at configuration `q` (palm frame = W) as an OBJ scene: its
@@ -555,4 +653,31 @@ pub fn render_hand_scene(
         w.mesh(&vw, &t);
     }
     Ok((w.obj, materials()))
+}
+
+/// Render grasp `rank` of a spatial table as binary glTF 2.0 (.glb): one
+/// glTF scene per object pose (`pose_<I>`, the binding pose's scene the
+/// default) or only `pose`; every mesh of [`scene_meshes`] a named node
+/// (hand links, object, contacts, force arrows at the binding vertex,
+/// friction cones), materials as [`MATERIALS`] (alpha-blended where
+/// translucent). Coordinates are W in metres (glTF's unit), z up as in W.
+pub fn render_glb(table: &TableFile, rank: usize, pose: Option<usize>) -> Result<Vec<u8>> {
+    let g = grasp_of_rank(table, rank)?;
+    let poses: Vec<usize> = match pose {
+        Some(p) => vec![p],
+        None => (0..g.poses.len()).collect(),
+    };
+    let mut scenes = Vec::new();
+    for &p in &poses {
+        scenes.push((format!("pose_{p}"), scene_meshes(table, rank, p)?));
+    }
+    let default = poses.iter().position(|&p| p == g.binding.pose).unwrap_or(0);
+    Ok(crate::gltf::glb(
+        &scenes,
+        default,
+        &format!(
+            "graspsynth: task '{}', rank {}, rho = {:.6} N m",
+            table.task_name, g.rank, g.rho
+        ),
+    ))
 }

@@ -35,6 +35,8 @@ pub struct RunArgs {
     /// Run clarabel and the reduced solver on every Subproblem 2 (clarabel's
     /// answers drive the search) and print the largest disagreement.
     pub check_solver: bool,
+    /// Store every Subproblem 2 value of each grasp (`sub2_values`).
+    pub detail: bool,
 }
 
 /// Load the planar setup of a task.
@@ -188,6 +190,7 @@ pub fn run_solve(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
     }
     let t0 = Instant::now();
     let s = load_setup(&a.task)?;
+    print_warnings(&s.warnings());
     let sp = &s.task.file.search;
     let method = if a.exhaustive {
         Method::Exhaustive
@@ -227,8 +230,29 @@ pub fn run_solve(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
         t0.elapsed().as_secs_f64(),
     );
     set_provenance(&mut table, &s.task, &s.hand)?;
+    if a.detail {
+        let eval = search::solve::planar_evaluator(&s, &out.candidates);
+        add_detail(&mut table, &out, &eval, &opts.solver)?;
+    }
     write_table(&dir, &table)?;
     Ok((table, dir))
+}
+
+/// `--detail`: the Subproblem 2 value at every vertex triple of each grasp.
+fn add_detail(
+    table: &mut TableFile,
+    out: &RunOutput,
+    eval: &search::eval::GraspEvaluator<'_>,
+    solver: &sub2::Sub2Backend,
+) -> Result<()> {
+    for (g, row) in table.grasps.iter_mut().zip(&out.table) {
+        g.sub2_values = Some(search::solve::sub2_values(
+            eval,
+            row.candidate,
+            solver.clone(),
+        )?);
+    }
+    Ok(())
 }
 
 /// The output directory of a run: `--out` or `out/<task name>`.
@@ -273,6 +297,7 @@ fn write_table(dir: &Path, table: &TableFile) -> Result<()> {
 fn run_solve_spatial(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
     let t0 = Instant::now();
     let s = load_spatial_setup(&a.task)?;
+    print_warnings(&s.warnings());
     let sp = &s.task.file.search;
     let method = if a.exhaustive {
         Method::Exhaustive
@@ -302,8 +327,33 @@ fn run_solve_spatial(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
         t0.elapsed().as_secs_f64(),
     );
     set_provenance(&mut table, &s.task, &s.hand)?;
+    if a.detail {
+        let eval = search::solve::spatial_evaluator(&s, &out.run.candidates);
+        add_detail(&mut table, &out.run, &eval, &opts.solver)?;
+    }
     write_table(&dir, &table)?;
     Ok((table, dir))
+}
+
+/// The "why" explanation of a table shorter than K (None when full).
+pub fn why_table(t: &TableFile) -> Option<String> {
+    crate::why::explain(&crate::why::WhyInput {
+        mode: &t.mode,
+        generation: t.generation.as_ref(),
+        counts: &t.counts,
+        pruned: &t.pruned,
+        search: &t.search,
+        rows: Some(t.grasps.len()),
+        top_k: t.top_k,
+        mu: t.mu,
+    })
+}
+
+/// Print the warnings of a run on stderr, once each.
+fn print_warnings(w: &[String]) {
+    for x in w {
+        eprintln!("warning: {x}");
+    }
 }
 
 /// Human summary of a table.
@@ -392,13 +442,53 @@ fn check_options(a: &RunArgs, sp: &task::SearchSpec) -> RunOptions {
     }
 }
 
+/// What `check` found.
+#[derive(Debug, Clone)]
+pub struct CheckOutput {
+    /// The printed report (stdout).
+    pub report: String,
+    /// Where pruned.csv went.
+    pub path: PathBuf,
+    /// Candidates passing every check (the kinematic test included).
+    pub passing: usize,
+    /// Why none pass (stderr), when none does.
+    pub why: Option<String>,
+}
+
 /// Run `check`: counts per reason per pose and pruned.csv. Returns the
 /// printed report and the path of pruned.csv.
 pub fn run_check(a: &RunArgs) -> Result<(String, PathBuf)> {
+    let c = run_check_full(a)?;
+    Ok((c.report, c.path))
+}
+
+/// The "why" of a check that leaves no candidate.
+fn why_check(
+    mode: &str,
+    generation: Option<&serde_json::Value>,
+    out: &RunOutput,
+    mu: f64,
+) -> Option<String> {
+    let (counts, pruned, search, _) = crate::table::run_maps(out, 0.0);
+    crate::why::explain(&crate::why::WhyInput {
+        mode,
+        generation,
+        counts: &counts,
+        pruned: &pruned,
+        search: &search,
+        rows: None,
+        top_k: 1,
+        mu,
+    })
+}
+
+/// Run `check` (see [`CheckOutput`]).
+pub fn run_check_full(a: &RunArgs) -> Result<CheckOutput> {
     if task_mode(&a.task)? == TaskMode::Spatial {
         return run_check_spatial(a);
     }
     let s = load_setup(&a.task)?;
+    print_warnings(&s.warnings());
     let opts = check_options(a, &s.task.file.search);
     let progress = Progress::default();
     let out = with_progress(a.progress, &progress, || run_planar(&s, &opts, &progress))?;
@@ -469,14 +559,24 @@ pub fn run_check(a: &RunArgs) -> Result<(String, PathBuf)> {
     }
     let path = out_dir(a, &s.task.name).join("pruned.csv");
     write_atomic(&path, csv.as_bytes()).context("pruned.csv")?;
-    Ok((r, path))
+    Ok(CheckOutput {
+        report: r,
+        path,
+        passing: out.searched.len(),
+        why: why_check("planar", None, &out, s.mu),
+    })
 }
+
+/// Rows of pruned.csv listed at most for per-finger rejections (the rest
+/// are counted in a last `omitted` row).
+pub const PRUNED_FINGER_ROWS_CAP: usize = 20_000;
 
 /// `check` of a spatial task: the generator's stage counts, the kinematic
 /// test, and pruned.csv (combinations pruned by finger/finger, the final
 /// check or the kinematic test).
-fn run_check_spatial(a: &RunArgs) -> Result<(String, PathBuf)> {
+fn run_check_spatial(a: &RunArgs) -> Result<CheckOutput> {
     let s = load_spatial_setup(&a.task)?;
+    print_warnings(&s.warnings());
     let opts = check_options(a, &s.task.file.search);
     let progress = Progress::default();
     let out = with_progress(a.progress, &progress, || run_spatial(&s, &opts, &progress))?;
@@ -498,23 +598,97 @@ fn run_check_spatial(a: &RunArgs) -> Result<(String, PathBuf)> {
         out.run.searched.len(),
         out.run.candidates.len()
     );
-    let mut csv = String::from("base_index,tips,branches,reason,pose,detail\n");
-    let mut recs = out.run.pruned.clone();
-    recs.sort_by(|a, b| {
-        (a.base_index, &a.tips, &a.branches).cmp(&(b.base_index, &b.tips, &b.branches))
-    });
+    let (csv, listed, total) = spatial_pruned_csv(&s, &out, PRUNED_FINGER_ROWS_CAP);
+    if listed < total {
+        let _ = writeln!(
+            r,
+            "pruned.csv: {listed} of {total} per-finger rejections listed (cap {PRUNED_FINGER_ROWS_CAP}; the last row counts the rest)"
+        );
+    }
+    let path = out_dir(a, &s.task.name).join("pruned.csv");
+    write_atomic(&path, csv.as_bytes()).context("pruned.csv")?;
+    Ok(CheckOutput {
+        report: r,
+        path,
+        passing: out.run.searched.len(),
+        why: why_check("spatial", Some(&g), &out.run, s.mu),
+    })
+}
+
+/// The header of a spatial pruned.csv (docs/table.md).
+pub const SPATIAL_PRUNED_HEADER: &str = "level,base_index,base_x,base_y,base_z,base_roll,base_pitch,base_yaw,finger,point,branch,tips,branches,reason,pose,detail";
+
+/// The spatial pruned.csv: palm rejections (`palm`), per-finger rejections
+/// (`finger`, at most `cap` rows, then one `omitted` row counting the rest)
+/// and pruned combinations (`candidate`), each sorted by palm pose. Returns
+/// the text, the per-finger rows listed and the per-finger rejections in all.
+pub fn spatial_pruned_csv(
+    s: &SpatialSetup,
+    out: &search::solve::SpatialRunOutput,
+    cap: usize,
+) -> (String, usize, usize) {
+    use std::fmt::Write;
+    let mut csv = String::from(SPATIAL_PRUNED_HEADER);
+    csv.push('\n');
     let join = |v: &[usize]| {
         v.iter()
             .map(|t| t.to_string())
             .collect::<Vec<_>>()
             .join(" ")
     };
+    let base = |bi: usize| {
+        crate::table::pose6(&s.bases[bi])
+            .iter()
+            .map(|v| v.to_string())
+            .collect::<Vec<_>>()
+            .join(",")
+    };
+    let opt = |v: Option<usize>| v.map(|x| x.to_string()).unwrap_or_default();
+    let mut fr = out.finger_pruned.clone();
+    fr.sort_by_key(|p| (p.base_index, p.finger, p.point, p.branch, p.pose));
+    let mut listed = 0usize;
+    let mut total = 0usize;
+    for p in &fr {
+        let level = if p.finger.is_none() { "palm" } else { "finger" };
+        if level == "finger" {
+            total += 1;
+            if listed >= cap {
+                continue;
+            }
+            listed += 1;
+        }
+        let _ = writeln!(
+            csv,
+            "{level},{},{},{},{},{},,,{},{},",
+            p.base_index,
+            base(p.base_index),
+            p.finger
+                .map(|f| s.hand.fingers[f].name.as_str())
+                .unwrap_or(""),
+            opt(p.point),
+            opt(p.branch.map(|b| b as usize)),
+            p.reason,
+            p.pose
+        );
+    }
+    if listed < total {
+        let _ = writeln!(
+            csv,
+            "omitted,,,,,,,,,,,,,omitted,,\"{} more per-finger rejections not listed (cap {cap})\"",
+            total - listed
+        );
+    }
+    let mut recs = out.run.pruned.clone();
+    recs.sort_by(|a, b| {
+        (a.base_index, &a.tips, &a.branches).cmp(&(b.base_index, &b.tips, &b.branches))
+    });
     for p in &recs {
         let br: Vec<usize> = p.branches.iter().map(|&b| b as usize).collect();
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},\"{}\"",
+            "candidate,{},{},,,,{},{},{},{},\"{}\"",
             p.base_index,
+            base(p.base_index),
             join(&p.tips),
             join(&br),
             p.reason.name(),
@@ -522,9 +696,7 @@ fn run_check_spatial(a: &RunArgs) -> Result<(String, PathBuf)> {
             p.detail.replace('"', "'")
         );
     }
-    let path = out_dir(a, &s.task.name).join("pruned.csv");
-    write_atomic(&path, csv.as_bytes()).context("pruned.csv")?;
-    Ok((r, path))
+    (csv, listed, total)
 }
 
 #[cfg(test)]

@@ -309,8 +309,8 @@ fn a3(v: &model::math::Vec3) -> [f64; 3] {
     [v.x, v.y, v.z]
 }
 
-/// Maps of a table: key value for value.
-type Maps = (
+/// Maps of a table: counts, pruned, search, timings.
+pub type Maps = (
     BTreeMap<String, u64>,
     BTreeMap<String, u64>,
     BTreeMap<String, u64>,
@@ -318,7 +318,7 @@ type Maps = (
 );
 
 /// The `counts`, `pruned`, `search` and `timings_s` maps of a run.
-fn run_maps(out: &RunOutput, total: f64) -> Maps {
+pub fn run_maps(out: &RunOutput, total: f64) -> Maps {
     let mut counts = BTreeMap::new();
     counts.insert("bases".into(), out.gen.bases as u64);
     counts.insert("considered".into(), out.gen.considered);
@@ -444,7 +444,7 @@ pub fn planar_table(
         task_path: String::new(),
         fingerprint: String::new(),
         inputs: Vec::new(),
-        warnings: hand.warnings.clone(),
+        warnings: s.warnings(),
         task_name: s.task.name.clone(),
         mode: "planar".into(),
         method: method.into(),
@@ -612,8 +612,7 @@ pub fn spatial_table(
         .collect();
     let o = &s.task.file.object;
     let i = &s.inertia.inertia_o;
-    let mut warnings = hand.warnings.clone();
-    warnings.extend(s.object.warnings.iter().cloned());
+    let warnings = s.warnings();
     TableFile {
         format: TABLE_FORMAT.into(),
         tool: ToolOut::this(),

@@ -430,6 +430,37 @@ impl EffortCheck<'_> {
     }
 }
 
+/// The Subproblem 2 value (N m) of candidate `k` at every vertex triple,
+/// `values[I][j][xi]` (pose, acceleration vertex, force vertex); `None`
+/// where Subproblem 2 is infeasible. Solved with `backend` (the run's
+/// solver, so the maximum is the table's rho). For `solve --detail`.
+pub fn sub2_values<E: Evaluator + ?Sized>(
+    eval: &E,
+    k: usize,
+    backend: sub2::Sub2Backend,
+) -> crate::Result<Vec<Vec<Vec<Option<f64>>>>> {
+    let tv = eval.vertices();
+    let mut ws = Sub2Solver::with_backend(backend);
+    let mut out = Vec::with_capacity(tv.n_poses());
+    for pose in 0..tv.n_poses() {
+        let pd = eval.pose_data(k, pose)?;
+        ws.set_grasp(&pd.inst)?;
+        let mut per_acc = Vec::with_capacity(tv.acc[pose].len());
+        for a in &tv.acc[pose] {
+            let mut row = Vec::with_capacity(tv.force[pose].len());
+            for (xi, w) in tv.force[pose].iter().enumerate() {
+                row.push(match ws.solve_value(a, w, pd.g_r_for(xi)?)? {
+                    sub2::Sub2Value::Optimal { rho, .. } => Some(rho),
+                    _ => None,
+                });
+            }
+            per_acc.push(row);
+        }
+        out.push(per_acc);
+    }
+    Ok(out)
+}
+
 /// An evaluator that counts pose loads for progress display and applies the
 /// effort limits.
 struct CountingEval<'a> {
@@ -480,6 +511,8 @@ pub struct SpatialRunOutput {
     pub report: candidates::spatial_gen::SpatialGenReport,
     /// IK runs and interference queries of the generation.
     pub work: candidates::spatial_gen::GenWork,
+    /// Per-finger and palm rejections (when `record_pruned`).
+    pub finger_pruned: Vec<candidates::spatial_gen::FingerPruneRecord>,
 }
 
 /// Build the evaluator of a spatial setup over `candidates` (Mode::Spatial,
@@ -530,6 +563,7 @@ pub fn run_spatial(
             run,
             report: g.report,
             work: g.work,
+            finger_pruned: g.finger_pruned,
         })
     })
 }

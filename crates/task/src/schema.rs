@@ -340,8 +340,10 @@ pub enum WrenchSetSpec {
     /// Planar forces `radius (cos a, sin a)` for `count` angles evenly from
     /// `from` to `to` (rad), no moment (the paper's half circle).
     Arc {
-        /// Radius (N).
-        radius: f64,
+        /// Radius (N). In `refs.gravitational` it defaults to the object's
+        /// weight, mass x |gravity|.
+        #[serde(default)]
+        radius: Option<f64>,
         /// First angle (rad).
         from: f64,
         /// Last angle (rad).
@@ -356,8 +358,11 @@ pub enum WrenchSetSpec {
     /// gravity straight down). The polytope is the hull of these vertices
     /// (inscribed in the spherical cap).
     Cone {
-        /// Force magnitude (N, >= 0), e.g. the object's weight.
-        magnitude: f64,
+        /// Force magnitude (N, >= 0). In `refs.gravitational` it defaults
+        /// to the object's weight, mass x |gravity| (the mass from
+        /// `object.mass` / `object.weight` or the object URDF).
+        #[serde(default)]
+        magnitude: Option<f64>,
         /// Cone axis in W (normalised), default `[0, 0, 1]`.
         #[serde(default)]
         axis: Option<[f64; 3]>,
@@ -677,7 +682,7 @@ impl Task {
                 .unwrap_or_default()
         });
         // Gravity and mass.
-        let gravity = file.gravity.unwrap_or([0.0, 0.0, -9.81]);
+        let gravity = file.gravity.unwrap_or(DEFAULT_GRAVITY);
         check_len("gravity", &gravity, 3).map_err(wrap)?;
         let o = &file.object;
         let n_geo = [o.outline.is_some(), o.mesh.is_some(), o.urdf.is_some()]
@@ -955,40 +960,7 @@ impl Task {
             }
         }
         // REFS.
-        let wg = match &file.refs.gravitational {
-            Some(s) => Some(wrench_vertices(s, d, "refs.gravitational").map_err(wrap)?),
-            None => None,
-        };
-        let wo = match &file.refs.other {
-            Some(s) => wrench_vertices(s, d, "refs.other").map_err(wrap)?,
-            None => vec![vec![0.0; d]],
-        };
-        let mut refs = Vec::new();
-        match wg {
-            Some(wg) => {
-                if object_mass.is_nan() {
-                    // Resolved later by the object loader; keep w_g in gravity
-                    // and fill it once the mass is known (see `set_mass`).
-                }
-                for g in &wg {
-                    for o in &wo {
-                        let w: Vec<f64> = g.iter().zip(o).map(|(a, b)| a + b).collect();
-                        refs.push(RefsVertex {
-                            w_d: w,
-                            gravity: gravity_of(g, object_mass, d),
-                        });
-                    }
-                }
-            }
-            None => {
-                for o in &wo {
-                    refs.push(RefsVertex {
-                        w_d: o.clone(),
-                        gravity,
-                    });
-                }
-            }
-        }
+        let refs = build_refs(&file, object_mass, gravity, d).map_err(wrap)?;
         let s = &file.search;
         if s.top_k == 0 {
             return Err(wrap(TaskError::key("search.top_k", "must be >= 1".into())));
@@ -1004,22 +976,65 @@ impl Task {
     }
 
     /// Set the object mass when it comes from the object file (URDF), and
-    /// recompute the gravity of the gravitational REFS vertices.
+    /// recompute the REFS vertices (the finger gravity -w_g/m, and w_g
+    /// itself where its magnitude defaults to the weight).
     pub fn set_mass(&mut self, mass: f64) {
         self.object_mass = mass;
-        let d = match self.file.mode {
-            TaskMode::Planar => 3,
-            TaskMode::Spatial => 6,
+        let gravity = self.file.gravity.unwrap_or(DEFAULT_GRAVITY);
+        self.refs = build_refs(&self.file, mass, gravity, self.dof()).expect("validated");
+    }
+
+    /// The object's weight m |g| (N) with the task's `gravity` (default
+    /// 9.81 m/s^2): the default magnitude of `refs.gravitational`.
+    pub fn weight(&self) -> f64 {
+        weight_of(
+            self.object_mass,
+            self.file.gravity.unwrap_or(DEFAULT_GRAVITY),
+        )
+    }
+
+    /// Warnings about the REFS: a gravitational part whose force magnitude
+    /// differs from the object's weight by more than
+    /// [`WEIGHT_TOLERANCE`] (relative), naming the key and both values.
+    pub fn refs_warnings(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        let Some(spec) = &self.file.refs.gravitational else {
+            return out;
         };
-        if let Some(s) = &self.file.refs.gravitational {
-            let wg = wrench_vertices(s, d, "refs.gravitational").expect("validated");
-            let no = self.refs.len() / wg.len().max(1);
-            for (i, g) in wg.iter().enumerate() {
-                for j in 0..no {
-                    self.refs[i * no + j].gravity = gravity_of(g, mass, d);
-                }
-            }
+        let w = self.weight();
+        if !(w.is_finite() && w > 0.0) {
+            return out;
         }
+        let d = self.dof();
+        let Ok(wg) = wrench_vertices(spec, d, "refs.gravitational", Some(w)) else {
+            return out;
+        };
+        let nf = if d == 3 { 2 } else { 3 };
+        let (lo, hi) = wg.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), v| {
+            let n = v[..nf].iter().map(|x| x * x).sum::<f64>().sqrt();
+            (lo.min(n), hi.max(n))
+        });
+        let key = match spec {
+            WrenchSetSpec::Cone { .. } => "refs.gravitational.magnitude",
+            WrenchSetSpec::Arc { .. } => "refs.gravitational.radius",
+            WrenchSetSpec::Vertices { .. } => "refs.gravitational.vertices",
+        };
+        let bad = |n: f64| (n - w).abs() > WEIGHT_TOLERANCE * w;
+        if bad(lo) || bad(hi) {
+            let given = if (hi - lo).abs() <= 1e-12 * hi.max(1.0) {
+                format!("{hi:.6} N")
+            } else {
+                format!("{lo:.6} to {hi:.6} N")
+            };
+            out.push(format!(
+                "{}: `{key}`: the gravitational force is {given}, but the object's weight is {w:.6} N (mass {:.6} kg x |g| {:.4} m/s^2; differs by more than {:.0}%): the fingers then feel a gravity of |w_g|/m instead of |g|; leave the magnitude out to use the weight",
+                self.path.display(),
+                self.object_mass,
+                w / self.object_mass,
+                100.0 * WEIGHT_TOLERANCE
+            ));
+        }
+        out
     }
 
     /// D: 3 planar, 6 spatial.
@@ -1134,6 +1149,65 @@ fn validate_generation(g: &GenerationSpec) -> Result<(), TaskError> {
 }
 
 /// g = -w_g,force / m, in W.
+/// The task's gravity when the `gravity` key is absent (m/s^2, W).
+pub const DEFAULT_GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
+
+/// Relative difference between the gravitational REFS magnitude and the
+/// object's weight above which [`Task::refs_warnings`] warns (3%).
+pub const WEIGHT_TOLERANCE: f64 = 0.03;
+
+fn weight_of(mass: f64, gravity: [f64; 3]) -> f64 {
+    mass * (gravity[0].powi(2) + gravity[1].powi(2) + gravity[2].powi(2)).sqrt()
+}
+
+/// The REFS vertices: every sum w_g,i + w_o,j with the finger gravity of
+/// w_g,i (`-w_g/m`), or W_o alone with the task's gravity. A missing
+/// gravitational magnitude is the weight m |gravity| (0 while the mass is
+/// still unknown, i.e. NaN: [`Task::set_mass`] rebuilds them).
+fn build_refs(
+    file: &TaskFile,
+    object_mass: f64,
+    gravity: [f64; 3],
+    d: usize,
+) -> Result<Vec<RefsVertex>, TaskError> {
+    let weight = if object_mass.is_nan() {
+        0.0
+    } else {
+        weight_of(object_mass, gravity)
+    };
+    let wg = match &file.refs.gravitational {
+        Some(s) => Some(wrench_vertices(s, d, "refs.gravitational", Some(weight))?),
+        None => None,
+    };
+    let wo = match &file.refs.other {
+        Some(s) => wrench_vertices(s, d, "refs.other", None)?,
+        None => vec![vec![0.0; d]],
+    };
+    let mut refs = Vec::new();
+    match wg {
+        Some(wg) => {
+            for g in &wg {
+                for o in &wo {
+                    let w: Vec<f64> = g.iter().zip(o).map(|(a, b)| a + b).collect();
+                    refs.push(RefsVertex {
+                        w_d: w,
+                        gravity: gravity_of(g, object_mass, d),
+                    });
+                }
+            }
+        }
+        None => {
+            for o in &wo {
+                refs.push(RefsVertex {
+                    w_d: o.clone(),
+                    gravity,
+                });
+            }
+        }
+    }
+    Ok(refs)
+}
+
 fn gravity_of(w_g: &[f64], m: f64, d: usize) -> [f64; 3] {
     if d == 3 {
         [-w_g[0] / m, -w_g[1] / m, 0.0]
@@ -1142,7 +1216,25 @@ fn gravity_of(w_g: &[f64], m: f64, d: usize) -> [f64; 3] {
     }
 }
 
-fn wrench_vertices(s: &WrenchSetSpec, d: usize, key: &str) -> Result<Vec<Vec<f64>>, TaskError> {
+/// The vertices of a wrench set; `default_mag` replaces a missing cone
+/// magnitude / arc radius (the object's weight for `refs.gravitational`;
+/// `None` elsewhere: then the value is required).
+fn wrench_vertices(
+    s: &WrenchSetSpec,
+    d: usize,
+    key: &str,
+    default_mag: Option<f64>,
+) -> Result<Vec<Vec<f64>>, TaskError> {
+    let need = |v: &Option<f64>, name: &str| -> Result<f64, TaskError> {
+        match (v, default_mag) {
+            (Some(x), _) => Ok(*x),
+            (None, Some(x)) => Ok(x),
+            (None, None) => Err(TaskError::key(
+                &format!("{key}.{name}"),
+                "missing (N): only refs.gravitational defaults it to the object's weight".into(),
+            )),
+        }
+    };
     match s {
         WrenchSetSpec::Vertices { vertices } => {
             if vertices.is_empty() {
@@ -1171,6 +1263,7 @@ fn wrench_vertices(s: &WrenchSetSpec, d: usize, key: &str) -> Result<Vec<Vec<f64
                     "must be >= 2".into(),
                 ));
             }
+            let radius = &need(radius, "radius")?;
             if !(radius.is_finite() && *radius >= 0.0 && from.is_finite() && to.is_finite()) {
                 return Err(TaskError::key(
                     key,
@@ -1196,6 +1289,7 @@ fn wrench_vertices(s: &WrenchSetSpec, d: usize, key: &str) -> Result<Vec<Vec<f64
                     "cone is spatial".into(),
                 ));
             }
+            let magnitude = &need(magnitude, "magnitude")?;
             if !(magnitude.is_finite() && *magnitude >= 0.0) {
                 return Err(TaskError::key(
                     &format!("{key}.magnitude"),
