@@ -54,68 +54,56 @@ fn spatial_cases(n: usize, cone: ConeKind) -> Vec<Case> {
     out
 }
 
+/// Benchmarks `f` on the cases in turn (one case per iteration).
+fn cycling(
+    group: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    name: &str,
+    cases: &[Case],
+    mut f: impl FnMut(&Case),
+) {
+    let mut i = 0;
+    group.bench_function(name, |b| {
+        b.iter(|| {
+            f(&cases[i % cases.len()]);
+            i += 1;
+        })
+    });
+}
+
 fn bench_cases(c: &mut Criterion, name: &str, cases: &[Case]) {
     let (nv, nr) = program_size(&cases[0].0);
     let mut group = c.benchmark_group(format!("{name} ({nv} vars x {nr} rows)"));
-    // Same grasp, changing vertex: update_b + solve.
     let mut ws = Sub2Solver::new();
     if ws.set_grasp(&cases[0].0).is_err() {
         return;
     }
-    let mut i = 0;
-    group.bench_function("kept, update_b", |b| {
-        b.iter(|| {
-            let cs = &cases[i % cases.len()];
-            i += 1;
-            black_box(ws.solve_value(&cs.1, &cs.2, &cs.3).ok())
-        })
-    });
-    // New grasp of the same pattern each solve: update_A + update_b + solve.
-    let mut i = 0;
-    group.bench_function("kept, update_A + update_b", |b| {
-        b.iter(|| {
-            let cs = &cases[i % cases.len()];
-            i += 1;
-            let _ = ws.set_grasp(&cs.0);
-            black_box(ws.solve_value(&cs.1, &cs.2, &cs.3).ok())
-        })
-    });
-    let mut i = 0;
-    group.bench_function("kept, update_A only (no solve)", |b| {
-        b.iter(|| {
-            let cs = &cases[i % cases.len()];
-            i += 1;
-            black_box(ws.set_grasp(&cs.0).is_ok())
-        })
-    });
-    // Reduced-space solver on the same instances.
+    // Kept clarabel and the reduced-space solver on the same instances:
+    // same grasp, changing vertex (update_b + solve); new grasp of the same
+    // pattern each solve (update_A + update_b + solve).
     let mut red = Sub2Solver::with_backend(Sub2Backend::Reduced);
-    if red.set_grasp(&cases[0].0).is_ok() {
-        let mut i = 0;
-        group.bench_function("reduced, solve only", |b| {
-            b.iter(|| {
-                let cs = &cases[i % cases.len()];
-                i += 1;
-                black_box(red.solve_value(&cs.1, &cs.2, &cs.3).ok())
-            })
+    let reduced_ok = red.set_grasp(&cases[0].0).is_ok();
+    let mut runs = vec![(&mut ws, "kept, update_b", "kept, update_A + update_b")];
+    if reduced_ok {
+        runs.push((
+            &mut red,
+            "reduced, solve only",
+            "reduced, set_grasp + solve",
+        ));
+    }
+    for (s, same, new) in runs {
+        cycling(&mut group, same, cases, |cs| {
+            black_box(s.solve_value(&cs.1, &cs.2, &cs.3).ok());
         });
-        let mut i = 0;
-        group.bench_function("reduced, set_grasp + solve", |b| {
-            b.iter(|| {
-                let cs = &cases[i % cases.len()];
-                i += 1;
-                let _ = red.set_grasp(&cs.0);
-                black_box(red.solve_value(&cs.1, &cs.2, &cs.3).ok())
-            })
+        cycling(&mut group, new, cases, |cs| {
+            let _ = s.set_grasp(&cs.0);
+            black_box(s.solve_value(&cs.1, &cs.2, &cs.3).ok());
         });
     }
-    let mut i = 0;
-    group.bench_function("fresh solver", |b| {
-        b.iter(|| {
-            let cs = &cases[i % cases.len()];
-            i += 1;
-            black_box(solve_fresh(&cs.0, &cs.1, &cs.2, &cs.3).ok())
-        })
+    cycling(&mut group, "kept, update_A only (no solve)", cases, |cs| {
+        black_box(ws.set_grasp(&cs.0).is_ok());
+    });
+    cycling(&mut group, "fresh solver", cases, |cs| {
+        black_box(solve_fresh(&cs.0, &cs.1, &cs.2, &cs.3).ok());
     });
     group.finish();
 }
@@ -142,24 +130,21 @@ fn summary(name: &str, cases: &[Case]) {
     let _ = clar.set_grasp(&cases[0].0);
     let _ = red.set_grasp(&cases[0].0);
     let n = cases.len();
-    let c_same = rate(0.5, |i| {
-        let cs = &cases[i % n];
-        black_box(clar.solve_value(&cs.1, &cs.2, &cs.3).ok());
-    });
-    let r_same = rate(0.5, |i| {
-        let cs = &cases[i % n];
-        black_box(red.solve_value(&cs.1, &cs.2, &cs.3).ok());
-    });
-    let c_new = rate(0.5, |i| {
-        let cs = &cases[i % n];
-        let _ = clar.set_grasp(&cs.0);
-        black_box(clar.solve_value(&cs.1, &cs.2, &cs.3).ok());
-    });
-    let r_new = rate(0.5, |i| {
-        let cs = &cases[i % n];
-        let _ = red.set_grasp(&cs.0);
-        black_box(red.solve_value(&cs.1, &cs.2, &cs.3).ok());
-    });
+    let same = |s: &mut Sub2Solver| {
+        rate(0.5, |i| {
+            let cs = &cases[i % n];
+            black_box(s.solve_value(&cs.1, &cs.2, &cs.3).ok());
+        })
+    };
+    let (c_same, r_same) = (same(&mut clar), same(&mut red));
+    let new = |s: &mut Sub2Solver| {
+        rate(0.5, |i| {
+            let cs = &cases[i % n];
+            let _ = s.set_grasp(&cs.0);
+            black_box(s.solve_value(&cs.1, &cs.2, &cs.3).ok());
+        })
+    };
+    let (c_new, r_new) = (new(&mut clar), new(&mut red));
     let c = red.counters();
     println!(
         "SUMMARY {name}: same grasp: clarabel {c_same:.0}/s, reduced {r_same:.0}/s, ratio {:.1}x; new grasp each solve: clarabel {c_new:.0}/s, reduced {r_new:.0}/s, ratio {:.1}x (reduced grasps {}, declined {}, vertex fallbacks {})",
@@ -172,36 +157,29 @@ fn summary(name: &str, cases: &[Case]) {
 }
 
 fn sub2(c: &mut Criterion) {
-    if std::env::var_os("SUB2_SUMMARY_ONLY").is_some() {
-        summary("planar 1 contact/finger", &planar_cases(16, 1));
-        summary("planar 2 contacts/finger", &planar_cases(16, 2));
-        summary("spatial 3x3 SOC", &spatial_cases(16, ConeKind::Exact));
-        summary(
+    let sets = [
+        ("planar 1 contact/finger", planar_cases(16, 1)),
+        ("planar 2 contacts/finger", planar_cases(16, 2)),
+        ("spatial 3x3 SOC", spatial_cases(16, ConeKind::Exact)),
+        (
             "spatial 3x3 pyramid-8",
-            &spatial_cases(
+            spatial_cases(
                 16,
                 ConeKind::Pyramid {
                     edges: 8,
                     placement: PyramidPlacement::Inscribed,
                 },
             ),
-        );
-        return;
-    }
-    bench_cases(c, "planar 1 contact/finger", &planar_cases(16, 1));
-    bench_cases(c, "planar 2 contacts/finger", &planar_cases(16, 2));
-    bench_cases(c, "spatial 3x3 SOC", &spatial_cases(16, ConeKind::Exact));
-    bench_cases(
-        c,
-        "spatial 3x3 pyramid-8",
-        &spatial_cases(
-            16,
-            ConeKind::Pyramid {
-                edges: 8,
-                placement: PyramidPlacement::Inscribed,
-            },
         ),
-    );
+    ];
+    let summary_only = std::env::var_os("SUB2_SUMMARY_ONLY").is_some();
+    for (name, cases) in &sets {
+        if summary_only {
+            summary(name, cases);
+        } else {
+            bench_cases(c, name, cases);
+        }
+    }
 }
 
 criterion_group!(benches, sub2);

@@ -232,7 +232,10 @@ impl Sub2Solver {
                 }
             }
         }
-        let out = self.run_clarabel(r_dd, w_d, g_r, keep_fallback_x)?;
+        let (v, o) = self
+            .clarabel
+            .solve(r_dd, w_d, g_r, keep_fallback_x, &mut self.counters)?;
+        let out = (v, Origin::Clarabel(o));
         if let (Sub2Backend::Check(chk), Some(red)) = (&self.backend, self.red.as_mut()) {
             let rv = red.solve(r_dd.as_slice(), w_d.as_slice(), g_r.as_slice());
             let inst = self.red_inst.as_ref();
@@ -241,19 +244,6 @@ impl Sub2Solver {
             });
         }
         Ok(out)
-    }
-
-    fn run_clarabel(
-        &mut self,
-        r_dd: &DVec,
-        w_d: &DVec,
-        g_r: &DVec,
-        keep_fallback_x: bool,
-    ) -> Result<(Sub2Value, Origin)> {
-        let (v, o) = self
-            .clarabel
-            .solve(r_dd, w_d, g_r, keep_fallback_x, &mut self.counters)?;
-        Ok((v, Origin::Clarabel(o)))
     }
 }
 

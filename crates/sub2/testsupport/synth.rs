@@ -308,17 +308,31 @@ pub fn random_spatial_instance(
             contact_finger: (0..nf).collect(),
         }),
     };
+    let (r_dd, w_d, g_r) = random_spatial_vertex(rng, m, 0.5, 0.01);
+    (inst, r_dd, w_d, g_r)
+}
+
+/// A random spatial vertex `(r_dd, w_d, g_r)` for `m` joints, drawn in this
+/// order: `r_dd` uniform in `[-0.5, 0.5]^6` (m/s^2, rad/s^2); `w_d` = a force
+/// uniform in `[-force, force]^3` plus 4 N upward and a moment uniform in
+/// `[-moment, moment]^3` (N, N m); `g_r` uniform in `[-0.02, 0.02]^m` (N m).
+pub fn random_spatial_vertex(
+    rng: &mut SplitMix64,
+    m: usize,
+    force: f64,
+    moment: f64,
+) -> (DVec, DVec, DVec) {
     let r_dd = DVec::from_fn(6, |_, _| rng.range(-0.5, 0.5));
     let mut w_d = DVec::from_fn(6, |i, _| {
         if i < 3 {
-            rng.range(-0.5, 0.5)
+            rng.range(-force, force)
         } else {
-            rng.range(-0.01, 0.01)
+            rng.range(-moment, moment)
         }
     });
     w_d[2] += 4.0;
     let g_r = DVec::from_fn(m, |_, _| rng.range(-0.02, 0.02));
-    (inst, r_dd, w_d, g_r)
+    (r_dd, w_d, g_r)
 }
 
 /// The mixed test set of the `sub2` unit tests: 12 planar grasps (one and

@@ -105,37 +105,20 @@ fn hand_derived_tangential_load_and_friction_limit() {
     // Static (r_dd = 0) load w = (wx, 4, h wx): the force rows give
     // f = (wx, 4), the moment row h f_x = w_mz is then consistent.
     // tau = J^T f = (-L wx + 4 L, 4 L).
+    let static_load = |wx: f64| {
+        let w_d = v(&[wx, 4.0, h * wx]);
+        solve_fresh(&inst, &v(&[0.0; 3]), &w_d, &v(&[0.0, 0.0])).unwrap()
+    };
     let wx = 1.5;
-    let r = solve_fresh(
-        &inst,
-        &v(&[0.0; 3]),
-        &v(&[wx, 4.0, h * wx]),
-        &v(&[0.0, 0.0]),
-    )
-    .unwrap();
     assert_relative_eq!(
-        r.rho().unwrap(),
+        static_load(wx).rho().unwrap(),
         (4.0 * L - L * wx).max(4.0 * L),
         epsilon = 1e-8
     );
     // |f_t| / f_n = 3 / 4 > mu = 0.5: no grasp can hold it.
-    let r = solve_fresh(
-        &inst,
-        &v(&[0.0; 3]),
-        &v(&[3.0, 4.0, h * 3.0]),
-        &v(&[0.0, 0.0]),
-    )
-    .unwrap();
-    assert_eq!(r, Sub2Result::Infeasible);
+    assert_eq!(static_load(3.0), Sub2Result::Infeasible);
     // Exactly on the cone edge (|f_t| = mu f_n) is still feasible.
-    let r = solve_fresh(
-        &inst,
-        &v(&[0.0; 3]),
-        &v(&[2.0, 4.0, h * 2.0]),
-        &v(&[0.0, 0.0]),
-    )
-    .unwrap();
-    assert_relative_eq!(r.rho().unwrap(), 4.0 * L, epsilon = 1e-7);
+    assert_relative_eq!(static_load(2.0).rho().unwrap(), 4.0 * L, epsilon = 1e-7);
 }
 
 #[test]

@@ -5,7 +5,9 @@
 use super::*;
 use crate::check::{tight_tol, CheckReport};
 use crate::instance::{ConeKind, PyramidPlacement, Sub2Instance};
-use crate::synth::{random_planar_grasp, random_spatial_instance, SplitMix64};
+use crate::synth::{
+    random_planar_grasp, random_spatial_instance, random_spatial_vertex, SplitMix64,
+};
 use crate::{solve_tight_value, Sub2Backend, Sub2Solver, Sub2Value};
 use std::f64::consts::PI;
 
@@ -23,24 +25,8 @@ fn random_case(rng: &mut SplitMix64, nv: usize) -> Case {
             PyramidPlacement::Circumscribed
         };
         let edges = 3 + (rng.next_u64() % 8) as usize;
-        let (mut inst, ..) = random_spatial_instance(rng, ConeKind::Pyramid { edges, placement });
-        inst.mu.iter_mut().for_each(|m| *m = rng.range(0.2, 1.0));
-        let verts = (0..nv)
-            .map(|_| {
-                let r_dd = DVec::from_fn(6, |_, _| rng.range(-0.5, 0.5));
-                let mut w_d = DVec::from_fn(6, |i, _| {
-                    if i < 3 {
-                        rng.range(-1.5, 1.5)
-                    } else {
-                        rng.range(-0.03, 0.03)
-                    }
-                });
-                w_d[2] += 4.0;
-                let g_r = DVec::from_fn(inst.n_joints(), |_, _| rng.range(-0.02, 0.02));
-                (r_dd, w_d, g_r)
-            })
-            .collect();
-        return (inst, verts);
+        let cone = ConeKind::Pyramid { edges, placement };
+        return random_spatial_case(rng, nv, cone, 0.2, 1.5, 0.03);
     }
     let cpf = if rng.uniform() < 0.7 { 1 } else { 2 };
     let mut g = random_planar_grasp(rng, cpf);
@@ -88,22 +74,25 @@ fn random_case(rng: &mut SplitMix64, nv: usize) -> Case {
 /// A random spatial grasp with exact second-order friction cones and
 /// `nv` random vertices (random friction; feasible and infeasible).
 fn random_soc_case(rng: &mut SplitMix64, nv: usize) -> Case {
-    let (mut inst, ..) = random_spatial_instance(rng, ConeKind::Exact);
-    inst.mu.iter_mut().for_each(|m| *m = rng.range(0.1, 1.0));
+    random_spatial_case(rng, nv, ConeKind::Exact, 0.1, 2.0, 0.04)
+}
+
+/// A random spatial grasp with cone `cone`, friction uniform in
+/// `[mu_lo, 1]` and `nv` vertices of [`random_spatial_vertex`] with force
+/// and moment ranges `force` (N), `moment` (N m).
+fn random_spatial_case(
+    rng: &mut SplitMix64,
+    nv: usize,
+    cone: ConeKind,
+    mu_lo: f64,
+    force: f64,
+    moment: f64,
+) -> Case {
+    let (mut inst, ..) = random_spatial_instance(rng, cone);
+    inst.mu.iter_mut().for_each(|m| *m = rng.range(mu_lo, 1.0));
+    let m = inst.n_joints();
     let verts = (0..nv)
-        .map(|_| {
-            let r_dd = DVec::from_fn(6, |_, _| rng.range(-0.5, 0.5));
-            let mut w_d = DVec::from_fn(6, |i, _| {
-                if i < 3 {
-                    rng.range(-2.0, 2.0)
-                } else {
-                    rng.range(-0.04, 0.04)
-                }
-            });
-            w_d[2] += 4.0;
-            let g_r = DVec::from_fn(inst.n_joints(), |_, _| rng.range(-0.02, 0.02));
-            (r_dd, w_d, g_r)
-        })
+        .map(|_| random_spatial_vertex(rng, m, force, moment))
         .collect();
     (inst, verts)
 }

@@ -6,7 +6,7 @@
 //! A pivot `<= 1e-15` times the largest diagonal entry (or NaN) reports
 //! `false`: the matrix is not clearly positive definite.
 
-use super::triangular::{solve_lower, solve_lower_t, Diag};
+use super::triangular::{solve, Diag, Tri};
 
 /// In-place Cholesky of the row-major SPD `n x n` matrix (lower factor);
 /// `false` if a pivot is not clearly positive.
@@ -35,6 +35,6 @@ pub(crate) fn cholesky(n: usize, a: &mut [f64]) -> bool {
 
 /// Solves `L L^T x = b` in place (`x` holds `b`), `L` from [`cholesky`].
 pub(crate) fn chol_solve(n: usize, l: &[f64], x: &mut [f64]) {
-    solve_lower(n, l, Diag::Stored, &mut x[..n]);
-    solve_lower_t(n, l, Diag::Stored, &mut x[..n]);
+    solve(n, l, Tri::Lower, Diag::Stored, &mut x[..n]);
+    solve(n, l, Tri::LowerT, Diag::Stored, &mut x[..n]);
 }

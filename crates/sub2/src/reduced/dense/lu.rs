@@ -8,7 +8,7 @@
 //! factorisation then reports `false` (a numerically singular basis, which
 //! the callers hand to clarabel) instead of returning a useless factor.
 
-use super::triangular::{solve_lower, solve_lower_t, solve_upper, solve_upper_t, Diag};
+use super::triangular::{solve, Diag, Tri};
 
 /// In-place LU with partial pivoting of the row-major `n x n` matrix `a`
 /// (`P A = L U`, unit lower `L`); `piv[r]` = original row now at `r`.
@@ -56,8 +56,8 @@ pub(crate) fn lu_solve(n: usize, lu: &[f64], piv: &[usize], x: &mut [f64], tmp: 
     for r in 0..n {
         tmp[r] = x[piv[r]];
     }
-    solve_lower(n, lu, Diag::Unit, &mut tmp[..n]);
-    solve_upper(n, lu, Diag::Stored, &mut tmp[..n]);
+    solve(n, lu, Tri::Lower, Diag::Unit, &mut tmp[..n]);
+    solve(n, lu, Tri::Upper, Diag::Stored, &mut tmp[..n]);
     x[..n].copy_from_slice(&tmp[..n]);
 }
 
@@ -65,8 +65,8 @@ pub(crate) fn lu_solve(n: usize, lu: &[f64], piv: &[usize], x: &mut [f64], tmp: 
 /// work): `A^T = U^T L^T P`, so `U^T v = c`, `L^T w = v`, `x = P^T w`.
 pub(crate) fn lu_solve_t(n: usize, lu: &[f64], piv: &[usize], x: &mut [f64], tmp: &mut [f64]) {
     tmp[..n].copy_from_slice(&x[..n]);
-    solve_upper_t(n, lu, Diag::Stored, &mut tmp[..n]);
-    solve_lower_t(n, lu, Diag::Unit, &mut tmp[..n]);
+    solve(n, lu, Tri::UpperT, Diag::Stored, &mut tmp[..n]);
+    solve(n, lu, Tri::LowerT, Diag::Unit, &mut tmp[..n]);
     for r in 0..n {
         x[piv[r]] = tmp[r];
     }

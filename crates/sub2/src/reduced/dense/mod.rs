@@ -6,7 +6,8 @@
 //! allocation) and a fixed operation order (deterministic, bit-identical on
 //! every thread). Which of them beat nalgebra's in-place equivalents on
 //! these sizes, and which were replaced, is measured by
-//! `cargo bench -p graspsynth-sub2 --bench kernels` (BENCHMARKS.md).
+//! `cargo bench -p graspsynth-sub2 --features bench --bench kernels`
+//! (BENCHMARKS.md).
 //!
 //! - [`jacobi_svd`]: one-sided Jacobi SVD (once per grasp);
 //! - [`lu`]: LU with partial pivoting and its solves (dual simplex basis,

@@ -59,8 +59,8 @@ pub(crate) fn apply_qt(rows: usize, n: usize, qr: &[f64], hbeta: &[f64], x: &mut
 
 #[cfg(test)]
 mod tests {
+    use super::super::triangular::{solve, Diag, Tri};
     use super::*;
-    use crate::reduced::dense::triangular::{solve_upper, Diag};
 
     #[test]
     fn least_squares_through_qr_matches_normal_equations() {
@@ -89,7 +89,7 @@ mod tests {
         let mut qtb = b;
         apply_qt(rows, n, &a, &hb, &mut qtb);
         let mut x = [qtb[0], qtb[1]];
-        solve_upper(n, &a, Diag::Given(&rd), &mut x);
+        solve(n, &a, Tri::Upper, Diag::Given(&rd), &mut x);
         for j in 0..n {
             assert!((x[j] - x_ne[j]).abs() < 1e-13, "{x:?} vs {x_ne:?}");
         }

@@ -29,52 +29,64 @@ impl Diag<'_> {
     }
 }
 
-/// Solves `L x = b` in place (`x` holds `b`), `L` = the lower triangle of
-/// `a`.
+/// Entry `(i, p)` of `a` (`TRANS = false`) or of `a^T` (row-major `n x n`).
+#[inline(always)]
+fn at<const TRANS: bool>(a: &[f64], n: usize, i: usize, p: usize) -> f64 {
+    if TRANS {
+        a[p * n + i]
+    } else {
+        a[i * n + p]
+    }
+}
+
+/// Forward substitution with the lower triangle of `a` (or of `a^T`), in
+/// place.
 #[inline]
-pub(crate) fn solve_lower(n: usize, a: &[f64], diag: Diag, x: &mut [f64]) {
+fn forward<const TRANS: bool>(n: usize, a: &[f64], diag: Diag, x: &mut [f64]) {
     for i in 0..n {
         let mut v = x[i];
         for p in 0..i {
-            v -= a[i * n + p] * x[p];
+            v -= at::<TRANS>(a, n, i, p) * x[p];
         }
         x[i] = diag.apply(a, n, i, v);
     }
 }
 
-/// Solves `L^T x = b` in place, `L` = the lower triangle of `a`.
+/// Back substitution with the upper triangle of `a` (or of `a^T`), in
+/// place.
 #[inline]
-pub(crate) fn solve_lower_t(n: usize, a: &[f64], diag: Diag, x: &mut [f64]) {
+fn backward<const TRANS: bool>(n: usize, a: &[f64], diag: Diag, x: &mut [f64]) {
     for i in (0..n).rev() {
         let mut v = x[i];
         for p in i + 1..n {
-            v -= a[p * n + i] * x[p];
+            v -= at::<TRANS>(a, n, i, p) * x[p];
         }
         x[i] = diag.apply(a, n, i, v);
     }
 }
 
-/// Solves `U x = b` in place, `U` = the upper triangle of `a`.
-#[inline]
-pub(crate) fn solve_upper(n: usize, a: &[f64], diag: Diag, x: &mut [f64]) {
-    for i in (0..n).rev() {
-        let mut v = x[i];
-        for p in i + 1..n {
-            v -= a[i * n + p] * x[p];
-        }
-        x[i] = diag.apply(a, n, i, v);
-    }
+/// Which triangle of `a` is solved with, and whether transposed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Tri {
+    /// `L x = b`, `L` = the lower triangle of `a`.
+    Lower,
+    /// `L^T x = b`.
+    LowerT,
+    /// `U x = b`, `U` = the upper triangle of `a`.
+    Upper,
+    /// `U^T x = b`.
+    UpperT,
 }
 
-/// Solves `U^T x = b` in place, `U` = the upper triangle of `a`.
+/// Solves `T x = b` in place (`x` holds `b`), `T` the triangle `tri` of
+/// the row-major `n x n` matrix `a` with diagonal `diag`.
 #[inline]
-pub(crate) fn solve_upper_t(n: usize, a: &[f64], diag: Diag, x: &mut [f64]) {
-    for i in 0..n {
-        let mut v = x[i];
-        for p in 0..i {
-            v -= a[p * n + i] * x[p];
-        }
-        x[i] = diag.apply(a, n, i, v);
+pub(crate) fn solve(n: usize, a: &[f64], tri: Tri, diag: Diag, x: &mut [f64]) {
+    match tri {
+        Tri::Lower => forward::<false>(n, a, diag, x),
+        Tri::LowerT => backward::<true>(n, a, diag, x),
+        Tri::Upper => backward::<false>(n, a, diag, x),
+        Tri::UpperT => forward::<true>(n, a, diag, x),
     }
 }
 
@@ -118,12 +130,13 @@ mod tests {
                         }
                     }
                     let d = if unit { Diag::Unit } else { Diag::Stored };
-                    match (lower, trans) {
-                        (true, false) => solve_lower(n, &a, d, &mut b),
-                        (true, true) => solve_lower_t(n, &a, d, &mut b),
-                        (false, false) => solve_upper(n, &a, d, &mut b),
-                        (false, true) => solve_upper_t(n, &a, d, &mut b),
-                    }
+                    let tri = match (lower, trans) {
+                        (true, false) => Tri::Lower,
+                        (true, true) => Tri::LowerT,
+                        (false, false) => Tri::Upper,
+                        (false, true) => Tri::UpperT,
+                    };
+                    solve(n, &a, tri, d, &mut b);
                     for i in 0..n {
                         assert!(
                             (b[i] - x0[i]).abs() < 1e-14,
@@ -140,7 +153,7 @@ mod tests {
             2.0 * x0[1] + 6.0 * x0[2],
             8.0 * x0[2],
         ];
-        solve_upper(n, &a, Diag::Given(&dg), &mut b);
+        solve(n, &a, Tri::Upper, Diag::Given(&dg), &mut b);
         for i in 0..n {
             assert!((b[i] - x0[i]).abs() < 1e-14, "{b:?}");
         }

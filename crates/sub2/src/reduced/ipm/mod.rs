@@ -257,34 +257,23 @@ impl Ipm {
         let mut polish_at = IPM_POLISH_AT;
         for it in 0..IPM_MAX_ITER {
             // Residuals and their scales.
-            let mut pres = 0.0f64;
-            let mut pscale = hmag;
-            for i in 0..rows {
-                let mut v = self.s[i] - h[i];
-                let mut sc = h[i].abs() + self.s[i].abs();
-                for j in 0..n {
-                    let p = g[i * n + j] * self.x[j];
-                    v += p;
-                    sc += p.abs();
-                }
-                self.rz[i] = v;
-                pres = pres.max(v.abs());
-                pscale = pscale.max(sc);
-            }
-            let mut dres = 0.0f64;
-            let mut dscale = 1.0f64;
-            for j in 0..n {
-                let mut v = if j == n - 1 { 1.0 } else { 0.0 };
-                let mut sc = v;
-                for i in 0..rows {
-                    let p = g[i * n + j] * self.z[i];
-                    v += p;
-                    sc += p.abs();
-                }
-                self.rx[j] = v;
-                dres = dres.max(v.abs());
-                dscale = dscale.max(sc);
-            }
+            let (s, x, z) = (&self.s, &self.x, &self.z);
+            // Primal rz = G x + s - h; dual rx = G^T z + e_t.
+            let (pres, pscale) = residuals(
+                &mut self.rz,
+                hmag,
+                |i| (s[i] - h[i], h[i].abs() + s[i].abs()),
+                |i| (0..n).map(move |j| g[i * n + j] * x[j]),
+            );
+            let (dres, dscale) = residuals(
+                &mut self.rx,
+                1.0,
+                |j| {
+                    let e = if j == n - 1 { 1.0 } else { 0.0 };
+                    (e, e)
+                },
+                |j| (0..rows).map(move |i| g[i * n + j] * z[i]),
+            );
             let gap: f64 = self.s.iter().zip(&self.z).map(|(a, b)| a * b).sum();
             let pcost = self.x[n - 1];
             let dcost: f64 = -h.iter().zip(&self.z).map(|(a, b)| a * b).sum::<f64>();
@@ -406,4 +395,27 @@ impl Ipm {
             ReducedValue::Fallback(why)
         }
     }
+}
+
+/// Fills `out[i] = v0_i + sum_t p_it` (terms in order) and returns
+/// `(max_i |out[i]|, max(scale0, max_i (sc0_i + sum_t |p_it|)))`, where
+/// `init(i) = (v0_i, sc0_i)` and `terms(i)` yields the `p_it`.
+fn residuals<I: Iterator<Item = f64>>(
+    out: &mut [f64],
+    scale0: f64,
+    init: impl Fn(usize) -> (f64, f64),
+    terms: impl Fn(usize) -> I,
+) -> (f64, f64) {
+    let (mut res, mut scale) = (0.0f64, scale0);
+    for (i, o) in out.iter_mut().enumerate() {
+        let (mut v, mut sc) = init(i);
+        for p in terms(i) {
+            v += p;
+            sc += p.abs();
+        }
+        *o = v;
+        res = res.max(v.abs());
+        scale = scale.max(sc);
+    }
+    (res, scale)
 }

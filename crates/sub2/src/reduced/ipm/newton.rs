@@ -6,7 +6,7 @@
 
 use super::Ipm;
 use crate::reduced::dense::qr::{apply_qt, householder_qr};
-use crate::reduced::dense::triangular::{solve_upper, solve_upper_t, Diag};
+use crate::reduced::dense::triangular::{solve, Diag, Tri};
 
 impl Ipm {
     /// `gs = W^-1 G` and its QR factorisation; `false` if singular.
@@ -49,11 +49,12 @@ impl Ipm {
         self.qt.copy_from_slice(&t1);
         apply_qt(rows, n, &self.qr, &self.hbeta, &mut self.qt);
         self.dx.copy_from_slice(&self.bx);
-        solve_upper_t(n, &self.qr, Diag::Given(&self.rdiag), &mut self.dx);
+        let (r, rd) = (&self.qr, Diag::Given(&self.rdiag));
+        solve(n, r, Tri::UpperT, rd, &mut self.dx);
         for j in 0..n {
             self.dx[j] -= self.qt[j];
         }
-        solve_upper(n, &self.qr, Diag::Given(&self.rdiag), &mut self.dx);
+        solve(n, r, Tri::Upper, rd, &mut self.dx);
         for i in 0..rows {
             let mut v = t1[i];
             for j in 0..n {
