@@ -16,46 +16,12 @@ use task::{Method, Task};
 
 mod common;
 
-/// A small variant of tasks/spatial_sphere.toml (fewer palm poses and object poses).
-const SMALL_SPHERE: &str = r#"
-name = "small_sphere"
-mode = "spatial"
-[hand]
-urdf = "../robots/tri_finger.urdf"
-description = "../robots/tri_finger.toml"
-[object]
-mesh = "../objects/sphere.stl"
-mass = 0.1
-[contacts]
-rule = "surface"
-count = 100
-seed = 1
-mu = 0.5
-[link_contacts]
-rule = "geometric"
-tolerance = 0.001
-[base]
-kind = "approach"
-directions = 4
-standoff = [0.085]
-rolls = [0.0, 1.0471975511965976]
-[poses]
-kind = "translations"
-x = [-0.003, 0.0, 0.003]
-[ras]
-kind = "linear_box"
-half = [0.5, 0.5, 0.5]
-[refs.gravitational]
-kind = "cone"
-magnitude = 0.981
-half_angle = 0.5
-count = 3
-[search]
-top_k = 4
-"#;
-
 fn small_setup() -> SpatialSetup {
-    let t = Task::from_toml_str(SMALL_SPHERE, &root().join("tasks/small_sphere.toml")).unwrap();
+    let t = Task::from_toml_str(
+        common::SMALL_SPHERE,
+        &root().join("tasks/small_sphere.toml"),
+    )
+    .unwrap();
     spatial_setup(&t).unwrap()
 }
 
@@ -203,7 +169,7 @@ fn shipped_spatial_task_table_passes_independent_recheck_and_renders() {
 #[test]
 fn approach_keys_are_validated_by_name() {
     let bad = |from: &str, to: &str| {
-        let text = SMALL_SPHERE.replace(from, to);
+        let text = common::SMALL_SPHERE.replace(from, to);
         Task::from_toml_str(&text, &root().join("tasks/x.toml"))
             .unwrap_err()
             .to_string()

@@ -54,9 +54,25 @@ pub fn run_options(method: Method, top_k: usize, threads: usize) -> RunOptions {
         threads,
         record_pruned: false,
         early_exit: true,
+        shard: None,
+        seed: None,
         solver: Default::default(),
         distinct: Default::default(),
         objective: Default::default(),
         effort_limits: true,
     }
+}
+
+/// A small variant of tasks/spatial_sphere.toml (fewer palm poses and object
+/// poses): tasks/small_sphere.toml.
+pub const SMALL_SPHERE: &str = include_str!("../../tasks/small_sphere.toml");
+
+/// [`SMALL_SPHERE`] as a task file next to the shipped tasks (git-ignored
+/// tasks/.test_*), so its relative paths resolve.
+pub fn small_sphere_file(name: &str) -> PathBuf {
+    let p = root()
+        .join("tasks")
+        .join(format!(".test_{}_{name}.toml", std::process::id()));
+    std::fs::write(&p, SMALL_SPHERE).unwrap();
+    p
 }

@@ -408,6 +408,8 @@ pub fn run_bench(o: &BenchOptions) -> Result<(String, Value)> {
             threads: 1,
             record_pruned: false,
             early_exit: true,
+            shard: None,
+            seed: None,
             solver: search::solve::backend(solver),
             distinct: Default::default(),
             objective: Default::default(),
@@ -773,6 +775,8 @@ fn spatial_bench(
             distinct: search::solve::DistinctMode::of(sp.distinct, s.gen.link_contact_drift),
             objective: sp.objective,
             effort_limits: sp.effort_limits,
+            shard: None,
+            seed: None,
         };
         ensure!(opts.top_k >= 1, "--top must be >= 1");
         let out = search::solve::run_spatial(&s, &opts, &Progress::default())?;

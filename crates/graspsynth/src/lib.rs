@@ -1,6 +1,7 @@
 //! The `graspsynth` command line: subcommands as library functions so the
 //! end-to-end tests can call them.
 
+pub mod batch;
 pub mod bench;
 pub mod describe;
 pub mod gltf;
@@ -20,6 +21,7 @@ macro_rules! outln {
 }
 
 pub mod inspect;
+pub mod merge;
 pub mod render;
 pub mod render_pruned;
 pub mod run;
@@ -64,6 +66,10 @@ pub enum Command {
     Render(RenderArgs),
     /// Print a starting hand description (TOML) estimated from a URDF.
     Describe(DescribeArgs),
+    /// Solve a task template for every (hand, object) pair of a manifest; index.json / index.csv.
+    Batch(BatchCliArgs),
+    /// Merge the tables of `solve --shard I/N` (all N shards of one task) into the global table.
+    Merge(MergeArgs),
     /// Benchmark tasks: planar ones with branch and bound vs exhaustive, 1 thread vs all; spatial ones per stage (IK runs, interference queries, solves, peak RSS) (BENCHMARKS.md).
     Bench(BenchArgs),
 }
@@ -141,6 +147,45 @@ pub struct SolveArgs {
     /// pair) in table.json (`sub2_values`).
     #[arg(long)]
     pub detail: bool,
+    /// Search one shard of the candidates: `I/N` (0-based I < N) or `auto/N`
+    /// (I from SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX); `merge` the N tables.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
+    /// Seed the branch and bound with this bound (N m), e.g. the K-th best rho
+    /// of a coarse run; the table is exact whenever RHO >= the true K-th best
+    /// and says whether it is certified (`bound.exact`).
+    #[arg(long, value_name = "RHO", allow_hyphen_values = true)]
+    pub bound: Option<f64>,
+}
+
+/// Arguments of `batch`.
+#[derive(Debug, clap::Args)]
+pub struct BatchCliArgs {
+    /// The manifest (TOML, docs/batch.md).
+    pub manifest: PathBuf,
+    /// Output directory (default: the manifest's `out`, else out/<batch name>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Worker threads per pair (0 = all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Solve every pair again, even those with a finished table.
+    #[arg(long)]
+    pub force: bool,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Arguments of `merge`.
+#[derive(Debug, clap::Args)]
+pub struct MergeArgs {
+    /// The shards' table.json files (all N shards of one task, any order).
+    #[arg(required = true)]
+    pub tables: Vec<PathBuf>,
+    /// Output directory of the merged table.json and table.csv.
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
 /// Arguments of `check`.
@@ -270,6 +315,18 @@ pub fn run_inspect(a: &InspectArgs) -> Result<String> {
     })
 }
 
+/// Warn on stderr when a table's bound seed was too low.
+fn warn_bound(t: &table::TableFile) {
+    if let Some(b) = &t.bound {
+        if !b.exact {
+            eprintln!(
+                "warning: the bound seed {} N m was too low: fewer than {} grasps at or below it, the table may miss grasps above it; rerun without --bound or with a higher seed",
+                b.seed, t.top_k
+            );
+        }
+    }
+}
+
 /// Write `text` to stdout; exit quietly (status 0) when the reader has gone.
 pub fn emit(text: &str) {
     use std::io::Write;
@@ -302,6 +359,12 @@ pub fn run(cli: Cli) -> Result<()> {
                 solver: a.solver,
                 check_solver: a.check_solver,
                 detail: a.detail,
+                shard: a
+                    .shard
+                    .as_deref()
+                    .map(|t| run::parse_shard(t, |v| std::env::var(v).ok()))
+                    .transpose()?,
+                bound: a.bound,
             };
             let (t, dir) = run::run_solve(&args)?;
             out!("{}", run::summary(&t));
@@ -312,6 +375,28 @@ pub fn run(cli: Cli) -> Result<()> {
             if a.fail_empty && t.grasps.is_empty() {
                 return Err(ExitStatus(EXIT_EMPTY).into());
             }
+            warn_bound(&t);
+        }
+        Command::Batch(a) => {
+            let (ix, dir) = batch::run_batch(&batch::BatchArgs {
+                manifest: a.manifest,
+                out: a.out,
+                threads: a.threads,
+                progress: !a.quiet,
+                force: a.force,
+            })?;
+            out!("{}", batch::summary(&ix));
+            outln!("wrote {}/index.json and index.csv", dir.display());
+        }
+        Command::Merge(a) => {
+            let (t, dir) = merge::run_merge(&a.tables, &a.out)?;
+            out!("{}", run::summary(&t));
+            outln!(
+                "merged {} shards into {}/table.json and table.csv",
+                a.tables.len(),
+                dir.display()
+            );
+            warn_bound(&t);
         }
         Command::Check(a) => {
             let args = run::RunArgs {

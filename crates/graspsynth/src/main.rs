@@ -7,14 +7,7 @@ fn main() {
             std::process::exit(*code);
         }
         // The cause chain, skipping causes the message already quotes.
-        let mut msg = e.to_string();
-        for cause in e.chain().skip(1) {
-            let c = cause.to_string();
-            if !msg.contains(&c) {
-                msg = format!("{msg}: {c}");
-            }
-        }
-        eprintln!("error: {msg}");
+        eprintln!("error: {}", graspsynth::batch::error_message(&e));
         std::process::exit(1);
     }
 }

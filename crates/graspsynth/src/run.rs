@@ -7,7 +7,9 @@ use anyhow::{bail, Context, Result};
 use candidates::candidate::PruneReason;
 use candidates::setup::{planar_setup, PlanarSetup};
 use candidates::spatial_setup::{spatial_setup, SpatialSetup};
-use search::solve::{run_planar, run_spatial, DistinctMode, Progress, RunOptions, RunOutput};
+use search::solve::{
+    run_planar, run_spatial, DistinctMode, Progress, RunOptions, RunOutput, Shard,
+};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
 use std::time::Instant;
@@ -37,6 +39,45 @@ pub struct RunArgs {
     pub check_solver: bool,
     /// Store every Subproblem 2 value of each grasp (`sub2_values`).
     pub detail: bool,
+    /// Search only this shard of the candidates.
+    pub shard: Option<Shard>,
+    /// Seed of the bound (N m).
+    pub bound: Option<f64>,
+}
+
+/// Environment variables `--shard auto/N` reads the 0-based index from, in
+/// order: Slurm job arrays, Kubernetes Indexed Jobs.
+pub const SHARD_INDEX_VARS: [&str; 2] = ["SLURM_ARRAY_TASK_ID", "JOB_COMPLETION_INDEX"];
+
+/// Parse `--shard I/N` (0-based I) or `auto/N` (I from the first of
+/// [`SHARD_INDEX_VARS`] set in `env`).
+pub fn parse_shard(text: &str, env: impl Fn(&str) -> Option<String>) -> Result<Shard> {
+    let (i, n) = text
+        .split_once('/')
+        .with_context(|| format!("--shard {text}: expected I/N (0-based I) or auto/N"))?;
+    let n: usize = n
+        .trim()
+        .parse()
+        .with_context(|| format!("--shard {text}: the shard count '{n}' is not a whole number"))?;
+    let i: usize = if i.trim() == "auto" {
+        let (var, val) = SHARD_INDEX_VARS
+            .iter()
+            .find_map(|v| env(v).map(|x| (*v, x)))
+            .with_context(|| {
+                format!(
+                    "--shard {text}: none of {} is set (run as a Slurm array task or a Kubernetes Indexed Job, or give I/N)",
+                    SHARD_INDEX_VARS.join(", ")
+                )
+            })?;
+        val.trim()
+            .parse()
+            .with_context(|| format!("--shard {text}: {var}='{val}' is not a whole number"))?
+    } else {
+        i.trim().parse().with_context(|| {
+            format!("--shard {text}: the shard index '{i}' is not a whole number")
+        })?
+    };
+    Shard::new(i, n).map_err(|e| anyhow::anyhow!("--shard {text}: {e}"))
 }
 
 /// Load the planar setup of a task.
@@ -214,6 +255,8 @@ pub fn run_solve(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
         distinct: DistinctMode::of(sp.distinct, 0.005),
         objective: sp.objective,
         effort_limits: sp.effort_limits,
+        shard: a.shard,
+        seed: a.bound,
     };
     anyhow::ensure!(opts.top_k >= 1, "--top must be >= 1");
     let dir = out_dir(a, &s.task.name);
@@ -230,6 +273,7 @@ pub fn run_solve(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
         t0.elapsed().as_secs_f64(),
     );
     set_provenance(&mut table, &s.task, &s.hand)?;
+    identify(&mut table, &opts, &out);
     if a.detail {
         let eval = search::solve::planar_evaluator(&s, &out.candidates);
         add_detail(&mut table, &out, &eval, &opts.solver)?;
@@ -253,6 +297,31 @@ fn add_detail(
         )?);
     }
     Ok(())
+}
+
+/// The shard's identity and the bound seed's certificate of a run's table.
+fn identify(table: &mut TableFile, opts: &RunOptions, out: &RunOutput) {
+    if let Some(sh) = opts.shard {
+        table.shard = Some(crate::table::ShardOut {
+            index: sh.index,
+            count: sh.count,
+            searched: out.part.len(),
+            candidates: out.table.iter().map(|r| r.candidate).collect(),
+            groups: out.table.iter().map(|r| r.group).collect(),
+        });
+    }
+    if let Some(seed) = opts.seed {
+        let by_seed = out.search.as_ref().map_or(0, |s| s.pruned_by_seed);
+        table.bound = Some(crate::table::BoundOut {
+            seed,
+            exact: search::bnb::seed_exact(kth(table), seed, by_seed),
+        });
+    }
+}
+
+/// The K-th best rho of a full table.
+pub(crate) fn kth(t: &TableFile) -> Option<f64> {
+    (t.grasps.len() == t.top_k && t.top_k > 0).then(|| t.grasps[t.top_k - 1].rho)
 }
 
 /// The output directory of a run: `--out` or `out/<task name>`.
@@ -279,7 +348,7 @@ fn method_name(m: Method) -> &'static str {
 
 /// Write table.json and table.csv atomically; the finished table replaces
 /// the run's checkpoint (partial.json).
-fn write_table(dir: &Path, table: &TableFile) -> Result<()> {
+pub fn write_table(dir: &Path, table: &TableFile) -> Result<()> {
     write_atomic(
         &dir.join("table.json"),
         (serde_json::to_string_pretty(table)? + "\n").as_bytes(),
@@ -314,6 +383,8 @@ fn run_solve_spatial(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
         distinct: DistinctMode::of(sp.distinct, s.gen.link_contact_drift),
         objective: sp.objective,
         effort_limits: sp.effort_limits,
+        shard: a.shard,
+        seed: a.bound,
     };
     anyhow::ensure!(opts.top_k >= 1, "--top must be >= 1");
     let dir = out_dir(a, &s.task.name);
@@ -327,6 +398,7 @@ fn run_solve_spatial(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
         t0.elapsed().as_secs_f64(),
     );
     set_provenance(&mut table, &s.task, &s.hand)?;
+    identify(&mut table, &opts, &out.run);
     if a.detail {
         let eval = search::solve::spatial_evaluator(&s, &out.run.candidates);
         add_detail(&mut table, &out.run, &eval, &opts.solver)?;
@@ -439,6 +511,8 @@ fn check_options(a: &RunArgs, sp: &task::SearchSpec) -> RunOptions {
         distinct: DistinctMode::of(sp.distinct, 0.005),
         objective: sp.objective,
         effort_limits: sp.effort_limits,
+        shard: None,
+        seed: None,
     }
 }
 

@@ -251,6 +251,16 @@ pub struct TableFile {
     /// Conventions of the poses and frames.
     #[serde(default)]
     pub conventions: ConventionsOut,
+    /// The bound seed of `solve --bound` and whether the table is certified
+    /// exact with it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bound: Option<BoundOut>,
+    /// The shard this table is of (`solve --shard`); absent otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shard: Option<ShardOut>,
+    /// A merged table (`merge`): how many shards it was merged from.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub merged: Option<MergedOut>,
 }
 
 impl TableFile {
@@ -305,6 +315,44 @@ fn one() -> usize {
     1
 }
 
+/// The shard of a table (`solve --shard I/N`).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct ShardOut {
+    /// 0-based shard index, `< count`.
+    pub index: usize,
+    /// Number of shards.
+    pub count: usize,
+    /// Candidates this shard searched (of `counts.searched`).
+    pub searched: usize,
+    /// Per grasp (same order): its index in the task's candidate list (the
+    /// tie-break of equal rho, shared by every shard; used by `merge`).
+    pub candidates: Vec<usize>,
+    /// Per grasp: its grasp group among all searched candidates (distinct
+    /// grasps, `search.distinct = "contacts"`; `merge` keeps the best
+    /// candidate of each group), absent with `distinct = "candidates"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub groups: Option<Vec<u32>>,
+}
+
+/// How a merged table was made.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct MergedOut {
+    /// Number of shards merged.
+    pub shards: usize,
+}
+
+/// A bound seed (`solve --bound RHO`).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct BoundOut {
+    /// The seed (N m).
+    pub seed: f64,
+    /// Whether the table is certified exact: nothing was eliminated while
+    /// the seed was the bound, or the table is full and its K-th best rho
+    /// is <= the seed. `false`: the seed was too low (fewer than K grasps
+    /// at or below it); rerun without `--bound` or with a higher seed.
+    pub exact: bool,
+}
+
 fn a3(v: &model::math::Vec3) -> [f64; 3] {
     [v.x, v.y, v.z]
 }
@@ -342,6 +390,7 @@ pub fn run_maps(out: &RunOutput, total: f64) -> Maps {
             ("pruned_probe_bound", st.pruned_probe_bound),
             ("pruned_sub1_infeasible", st.pruned_sub1_infeasible),
             ("pruned_early_exit", st.pruned_early_exit),
+            ("pruned_by_seed", st.pruned_by_seed),
         ] {
             search.insert(k.to_string(), v as u64);
         }
@@ -479,6 +528,9 @@ pub fn planar_table(
         mu: s.mu,
         vertices: vertices_out(&out.vertices, &s.refs),
         conventions: ConventionsOut::this(),
+        bound: None,
+        shard: None,
+        merged: None,
     }
 }
 
@@ -655,6 +707,9 @@ pub fn spatial_table(
         mu: s.mu,
         vertices: vertices_out(&run.vertices, &s.refs),
         conventions: ConventionsOut::this(),
+        bound: None,
+        shard: None,
+        merged: None,
     }
 }
 

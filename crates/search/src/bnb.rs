@@ -181,6 +181,12 @@ pub struct SearchOptions {
     pub groups: Option<std::sync::Arc<Vec<u32>>>,
     /// Progress display; default none.
     pub progress: ProgressSink,
+    /// A seed of the bound (N m), e.g. the K-th best rho of a quick coarse
+    /// run: until the table is full, and while it is lower than the table's
+    /// K-th best, it is the bound of pruning and early exit. The table stays
+    /// exact whenever `seed >=` the true K-th best; [`seed_exact`] tells
+    /// from the result whether it is (see [`SearchStats::pruned_by_seed`]).
+    pub seed: Option<f64>,
 }
 
 impl Default for SearchOptions {
@@ -194,6 +200,7 @@ impl Default for SearchOptions {
             on_table: TableObserver::default(),
             groups: None,
             progress: ProgressSink::default(),
+            seed: None,
         }
     }
 }
@@ -220,6 +227,11 @@ impl SearchOptions {
     pub fn validate(&self) -> Result<()> {
         if self.top_k == 0 {
             return Err(Error::InvalidOptions("top_k must be >= 1".into()));
+        }
+        if let Some(s) = self.seed {
+            if s.is_nan() {
+                return Err(Error::InvalidOptions("the bound seed is NaN".into()));
+            }
         }
         if !(self.tol_rel >= 0.0
             && self.tol_abs >= 0.0
@@ -294,6 +306,10 @@ pub struct SearchStats {
     pub pruned_early_exit: usize,
     /// Feasible but not admitted by [`Evaluator::admit`] (effort limits).
     pub pruned_inadmissible: usize,
+    /// Of the eliminations above the bound (probe bound, early exit), those
+    /// made while the bound was the seed ([`SearchOptions::seed`]) rather than
+    /// the table's K-th best.
+    pub pruned_by_seed: usize,
     /// Wall time of steps 2-3.
     pub time_first: Duration,
     /// Wall time of the probe sweeps.
@@ -398,6 +414,26 @@ impl Table {
     fn bound(&self) -> Option<f64> {
         (self.entries.len() == self.k).then(|| self.entries[self.k - 1].rho)
     }
+
+    /// The bound of pruning and early exit: the K-th best, or the seed while
+    /// it is lower (or the table not full). Second: whether the seed is it.
+    fn bound_with(&self, seed: Option<f64>) -> (Option<f64>, bool) {
+        match (self.bound(), seed) {
+            (Some(b), Some(s)) if s < b => (Some(s), true),
+            (None, Some(s)) => (Some(s), true),
+            (b, _) => (b, false),
+        }
+    }
+}
+
+/// Whether a table found with a bound seed is exact: nothing was eliminated
+/// while the seed was the bound, or the table is full (`kth` = its K-th best
+/// rho) with `kth <= seed` (then every candidate eliminated had rho above a
+/// bound >= the final K-th best, as without a seed). `false` means the seed
+/// was too low: fewer than K grasps were found at or below it, and grasps
+/// above it may be missing.
+pub fn seed_exact(kth: Option<f64>, seed: f64, pruned_by_seed: usize) -> bool {
+    pruned_by_seed == 0 || kth.is_some_and(|k| k <= seed)
 }
 
 /// Shared stock of solvers for parallel sweeps.
@@ -480,7 +516,14 @@ pub fn branch_and_bound<E: Evaluator + ?Sized>(
     let t = Instant::now();
     let mut pending = None;
     for (k, fk) in fate.iter_mut().enumerate() {
-        let out = sub1(&mut ws, eval, k, &Sub1Options::default())?;
+        let first = Sub1Options {
+            bound: opts
+                .seed
+                .filter(|_| opts.early_exit)
+                .map(|s| opts.threshold(s)),
+            ..Sub1Options::default()
+        };
+        let out = sub1(&mut ws, eval, k, &first)?;
         st.sub2_first += out.solves;
         match out.result {
             Sub1Result::Feasible { rho, argmax } if !eval.admit(k, rho, argmax)? => {
@@ -505,6 +548,7 @@ pub fn branch_and_bound<E: Evaluator + ?Sized>(
             Sub1Result::Exceeded { .. } => {
                 *fk = Fate::Sub1Exceeded;
                 st.pruned_early_exit += 1;
+                st.pruned_by_seed += 1;
             }
         }
     }
@@ -553,12 +597,14 @@ pub fn branch_and_bound<E: Evaluator + ?Sized>(
             }
         }
         // Step 4 (cont.): eliminate against the bound.
-        if let Some(b) = table.bound() {
+        let (bound, by_seed) = table.bound_with(opts.seed);
+        if let Some(b) = bound {
             let thr = opts.threshold(b);
             for k in 0..n {
                 if fate[k] == Fate::Live && lb[k] > thr {
                     fate[k] = Fate::ProbeBound;
                     st.pruned_probe_bound += 1;
+                    st.pruned_by_seed += usize::from(by_seed);
                 }
             }
         }
@@ -575,8 +621,9 @@ pub fn branch_and_bound<E: Evaluator + ?Sized>(
         };
         // Step 6.
         let t = Instant::now();
+        let (bound, by_seed) = table.bound_with(opts.seed);
         let bound = if opts.early_exit {
-            table.bound().map(|b| opts.threshold(b))
+            bound.map(|b| opts.threshold(b))
         } else {
             None
         };
@@ -610,6 +657,7 @@ pub fn branch_and_bound<E: Evaluator + ?Sized>(
             Sub1Result::Exceeded { .. } => {
                 fate[k] = Fate::Sub1Exceeded;
                 st.pruned_early_exit += 1;
+                st.pruned_by_seed += usize::from(by_seed);
             }
         }
         st.time_sub1 += t.elapsed();
@@ -674,12 +722,16 @@ pub fn exhaustive<E: Evaluator + ?Sized>(eval: &E, opts: &SearchOptions) -> Resu
         let mut ws = Sub2Solver::with_backend(opts.solver.clone());
         for k in 0..n {
             opts.progress.set_done(k);
+            let (bound, by_seed) = table.bound_with(opts.seed);
             let sopts = Sub1Options {
-                bound: table.bound().map(|b| opts.threshold(b)),
+                bound: bound.map(|b| opts.threshold(b)),
                 ..Sub1Options::default()
             };
             let out = sub1(&mut ws, eval, k, &sopts)?;
             st.sub2_sub1 += out.solves;
+            if by_seed && matches!(out.result, Sub1Result::Exceeded { .. }) {
+                st.pruned_by_seed += 1;
+            }
             record(k, out.result, &mut st, &mut table)?;
         }
     } else {

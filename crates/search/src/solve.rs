@@ -81,6 +81,10 @@ pub struct RunOptions {
     pub objective: task::Objective,
     /// Prune grasps exceeding a joint's URDF effort (`search.effort_limits`).
     pub effort_limits: bool,
+    /// Search only this part of the candidates (see [`Shard`]); `None`: all.
+    pub shard: Option<Shard>,
+    /// Seed of the branch and bound's bound (N m, [`SearchOptions::seed`]).
+    pub seed: Option<f64>,
 }
 
 /// What a table row is.
@@ -113,6 +117,47 @@ impl Default for DistinctMode {
     /// `generation.link_contact_drift`).
     fn default() -> Self {
         DistinctMode::Contacts { tol: 0.005 }
+    }
+}
+
+/// One of `count` disjoint parts of a task's candidate set: the candidates
+/// that pass the geometric checks and the kinematic test, taken in order,
+/// every `count`-th from the `index`-th (0-based). Every shard generates
+/// and tests the whole set (generation is deterministic), so shards need no
+/// other shard's data, their sizes differ by at most one, and the union of
+/// their top-K tables holds the global top K (ranked by rho, then candidate
+/// index, the same order as an unsharded run's).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// 0-based index, `< count`.
+    pub index: usize,
+    /// Number of shards, `>= 1`.
+    pub count: usize,
+}
+
+impl Shard {
+    /// A shard, checked: `count >= 1`, `index < count`.
+    pub fn new(index: usize, count: usize) -> Result<Shard, String> {
+        if count == 0 {
+            return Err("the shard count must be >= 1".into());
+        }
+        if index >= count {
+            return Err(format!(
+                "shard index {index} out of range 0..{count} (indices are 0-based)"
+            ));
+        }
+        Ok(Shard { index, count })
+    }
+
+    /// Whether the `position`-th searchable candidate belongs to this shard.
+    pub fn owns(&self, position: usize) -> bool {
+        position % self.count == self.index
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
     }
 }
 
@@ -161,6 +206,9 @@ pub struct TableRow {
     /// Searched candidates that are this same grasp (IK branches or
     /// redundancy; 1 with `DistinctMode::Candidates`).
     pub same_grasp: usize,
+    /// Its grasp group among all searched candidates (distinct grasps; `None`
+    /// with `DistinctMode::Candidates`); shards share the numbering.
+    pub group: Option<u32>,
 }
 
 /// Timings of a run.
@@ -181,8 +229,12 @@ pub struct Timings {
 pub struct RunOutput {
     /// Candidates surviving the geometric checks (before the kinematic test).
     pub candidates: Vec<Candidate>,
-    /// Indices (into `candidates`) passed to the search.
+    /// Indices (into `candidates`) that pass the kinematic test (all
+    /// shards: every shard tests every candidate).
     pub searched: Vec<usize>,
+    /// Indices (into `candidates`) this run searched: `searched`, or the
+    /// shard's part of it.
+    pub part: Vec<usize>,
     /// Generation counts (the kinematic test adds to them).
     pub gen: GenStats,
     /// Pruned records (when asked for).
@@ -658,7 +710,12 @@ fn search_generated(
         }
     }
     timings.kinematic = t.elapsed();
-    let kept: Vec<Candidate> = searched.iter().map(|&k| candidates[k].clone()).collect();
+    // Positions (in `searched`) of this run's part.
+    let part_pos: Vec<usize> = (0..searched.len())
+        .filter(|&i| opts.shard.is_none_or(|sh| sh.owns(i)))
+        .collect();
+    let part: Vec<usize> = part_pos.iter().map(|&i| searched[i]).collect();
+    let kept: Vec<Candidate> = part.iter().map(|&k| candidates[k].clone()).collect();
     let effort = (opts.effort_limits && weights.is_some()).then(|| EffortCheck {
         scaled: (!ratio).then(|| GraspEvaluator {
             joint_weights: weights.clone(),
@@ -678,6 +735,7 @@ fn search_generated(
         return Ok(RunOutput {
             candidates,
             searched,
+            part,
             gen,
             pruned,
             search: None,
@@ -688,12 +746,22 @@ fn search_generated(
     }
     progress.phase.store(2, Ordering::Relaxed);
     let t = Instant::now();
-    let groups = match opts.distinct {
-        DistinctMode::Contacts { tol } => Some(std::sync::Arc::new(
-            candidates::candidate::grasp_groups(&kept, tol),
-        )),
+    // Grasp groups of every searched candidate (a shard groups the whole
+    // list, so its group ids and sizes are the unsharded run's), then of
+    // this run's part.
+    let groups_all: Option<Vec<u32>> = match opts.distinct {
+        DistinctMode::Contacts { tol } if opts.shard.is_none() => {
+            Some(candidates::candidate::grasp_groups(&kept, tol))
+        }
+        DistinctMode::Contacts { tol } => {
+            let all: Vec<Candidate> = searched.iter().map(|&k| candidates[k].clone()).collect();
+            Some(candidates::candidate::grasp_groups(&all, tol))
+        }
         DistinctMode::Candidates => None,
     };
+    let groups = groups_all
+        .as_ref()
+        .map(|g| std::sync::Arc::new(part_pos.iter().map(|&i| g[i]).collect::<Vec<u32>>()));
     let so = SearchOptions {
         top_k: opts.top_k.max(1),
         early_exit: opts.early_exit,
@@ -701,6 +769,7 @@ fn search_generated(
         on_table: checkpoint_observer(progress, &kept),
         groups: groups.clone(),
         progress: crate::bnb::ProgressSink(Some(progress.work.clone())),
+        seed: opts.seed,
         ..SearchOptions::default()
     };
     let res: SearchResult = match opts.method {
@@ -746,13 +815,15 @@ fn search_generated(
             }
             Ok(TableRow {
                 rank: r + 1,
-                candidate: searched[e.candidate],
+                candidate: part[e.candidate],
                 rho: e.rho,
                 binding: e.argmax,
                 worst_torque: worst,
-                same_grasp: groups
-                    .as_ref()
-                    .map_or(1, |g| g.iter().filter(|&&x| x == g[e.candidate]).count()),
+                same_grasp: groups_all.as_ref().map_or(1, |g| {
+                    let id = g[part_pos[e.candidate]];
+                    g.iter().filter(|&&x| x == id).count()
+                }),
+                group: groups_all.as_ref().map(|g| g[part_pos[e.candidate]]),
             })
         })
         .collect::<crate::Result<Vec<_>>>()?;
@@ -762,6 +833,7 @@ fn search_generated(
     Ok(RunOutput {
         candidates,
         searched,
+        part,
         gen,
         pruned,
         search: Some(res.stats),
