@@ -176,7 +176,10 @@ fn task_error(edits: &[(&str, &str)]) -> String {
 #[test]
 fn task_errors_name_the_key() {
     let e = task_error(&[("mu = 0.5", "mu = -0.5")]);
-    assert!(e.contains("contacts.mu") && e.contains(">= 0"), "{e}");
+    assert!(
+        e.contains("contacts.mu") && e.contains("must be > 0"),
+        "{e}"
+    );
     let e = task_error(&[("mu = 0.5", "mu = 0.5\nfriction = 2")]);
     assert!(e.contains("friction"), "{e}");
     let e = task_error(&[("step = 0.005 }", "step = -1.0 }")]);

@@ -15,6 +15,8 @@
 //! - [`spatial_gen`]: approach poses, damped-least-squares IK with several
 //!   seeds, finger/object and finger/finger interference and link contacts
 //!   by parry (through `geometry::interference`).
+//! - [`plan`]: the cost of a run before any work (stage sizes, memory,
+//!   expected time).
 //! - [`candidate`]: the candidate set type, pruning reasons and counts.
 //! - [`progress`]: the work counter long phases update for a progress display.
 //!
@@ -24,6 +26,7 @@
 #![warn(missing_docs)]
 
 pub mod candidate;
+pub mod plan;
 pub mod planar_gen;
 pub mod progress;
 pub mod setup;

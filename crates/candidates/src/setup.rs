@@ -24,6 +24,14 @@ pub enum SetupError {
     /// An input file cannot be read for hashing.
     #[error(transparent)]
     Hash(#[from] task::fingerprint::HashError),
+    /// The run cannot fit in memory (see [`crate::plan::Plan::too_big`]).
+    #[error("{path}: {message}")]
+    TooBig {
+        /// The task file.
+        path: PathBuf,
+        /// The estimate and the keys that make it big.
+        message: String,
+    },
     /// The hand does not fit the planar generator.
     #[error("{path}: {message}")]
     Unsupported {
@@ -152,12 +160,25 @@ pub fn planar_setup(task: &Task) -> Result<PlanarSetup, SetupError> {
             f.hand.urdf.display()
         )));
     }
+    crate::plan::Plan::new(task, &hand, f.search.threads).check_memory()?;
     let ol = f
         .object
         .outline
         .as_ref()
         .expect("validated: planar task has an outline");
-    let outline = PlanarOutline::new(&task.name, ol.iter().map(|v| V2::new(v[0], v[1])).collect())?;
+    let outline = PlanarOutline::new(&task.name, ol.iter().map(|v| V2::new(v[0], v[1])).collect())
+        .map_err(|e| {
+            // Name the task file and the key, not the task's name.
+            let what = match &e {
+                geometry::GeometryError::BadOutline { message, .. } => message.clone(),
+                other => other.to_string(),
+            };
+            SetupError::Task(TaskError::Key {
+                path: task.path.clone(),
+                key: "object.outline".into(),
+                what,
+            })
+        })?;
     let mass = task.object_mass;
     let com = match &f.object.com {
         Some(c) => V2::new(c[0], c[1]),

@@ -225,6 +225,7 @@ pub fn spatial_setup(task: &Task) -> Result<SpatialSetup, SetupError> {
             f.hand.urdf.display()
         )));
     }
+    crate::plan::Plan::new(&task, &hand, f.search.threads).check_memory()?;
     let shapes = HandShapes::new(&hand)?;
     // Object.
     let o = &f.object;

@@ -52,10 +52,13 @@ pub struct TriMeshData {
     pub triangles: Vec<[u32; 3]>,
 }
 
+/// Largest vertex coordinate a mesh may have after scaling (m).
+pub const MAX_COORDINATE_M: f64 = 1.0e3;
+
 /// Read a mesh file (`.stl` binary or ASCII, `.obj` with groups, polygons,
 /// `v x y z r g b` colour lines), multiply coordinates by `scale` (per axis),
 /// and repair it (see the module docs). OBJ groups/objects are merged into one
-/// mesh.
+/// mesh. Coordinates beyond [`MAX_COORDINATE_M`] are refused.
 pub fn load_mesh(path: &Path, scale: V3) -> Result<(TriMeshData, MeshReport), GeometryError> {
     if !scale.iter().all(|s| s.is_finite() && *s != 0.0) {
         return Err(GeometryError::BadValue {
@@ -117,6 +120,22 @@ pub fn load_mesh(path: &Path, scale: V3) -> Result<(TriMeshData, MeshReport), Ge
         .iter()
         .map(|v| P3::new(v[0] * scale.x, v[1] * scale.y, v[2] * scale.z))
         .collect();
+    // A grasped object is not kilometres large: such coordinates are a unit
+    // or export error, and would make every tolerance meaningless.
+    if let Some((i, v)) = vertices
+        .iter()
+        .enumerate()
+        .find(|(_, v)| v.coords.amax() > MAX_COORDINATE_M)
+    {
+        return Err(GeometryError::BadValue {
+            path: path.to_path_buf(),
+            element: format!("vertex {i}"),
+            message: format!(
+                "coordinate {:.3e} m (after scale) is beyond {MAX_COORDINATE_M:e} m: wrong units or a broken file? (a mesh in mm needs scale 0.001)",
+                v.coords.amax()
+            ),
+        });
+    }
     let mut triangles = raw_t;
     // A negative determinant mirrors the mesh: keep outward faces outward.
     if scale.x * scale.y * scale.z < 0.0 {
@@ -141,6 +160,52 @@ pub fn load_mesh(path: &Path, scale: V3) -> Result<(TriMeshData, MeshReport), Ge
     Ok((mesh, report))
 }
 
+/// A binary STL's size must match its header's triangle count (84 + 50 n
+/// bytes): a mismatch is reported as such (not as the reader's "failed to
+/// fill whole buffer"), before the reader allocates for the header's count.
+/// ASCII files (`solid` ... `facet`) are left to the reader.
+fn check_binary_stl_size(
+    f: &mut std::fs::File,
+    len: u64,
+    path: &Path,
+) -> Result<(), GeometryError> {
+    use std::io::{Read, Seek, SeekFrom};
+    let io = |source| GeometryError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut head = vec![0u8; len.min(1024) as usize];
+    f.read_exact(&mut head).map_err(io)?;
+    f.seek(SeekFrom::Start(0)).map_err(io)?;
+    let ascii = head.starts_with(b"solid")
+        && head.iter().all(|b| b.is_ascii())
+        && String::from_utf8_lossy(&head).contains("facet");
+    if ascii || (head.starts_with(b"solid") && len < 84) {
+        return Ok(());
+    }
+    let bad = |message: String| GeometryError::Parse {
+        path: path.to_path_buf(),
+        format: "STL",
+        message,
+    };
+    if len < 84 {
+        return Err(bad(format!(
+            "{len} bytes: shorter than a binary STL header (84 bytes) and not ASCII STL"
+        )));
+    }
+    let n = u32::from_le_bytes([head[80], head[81], head[82], head[83]]) as u64;
+    let need = 84 + 50 * n;
+    // Trailing bytes after the last triangle are tolerated (some exporters
+    // pad); fewer bytes than the header's count are not.
+    if len < need {
+        return Err(bad(format!(
+            "binary STL header says {n} triangles ({need} bytes), the file has {len} bytes ({} whole triangles): truncated or not an STL file",
+            (len - 84) / 50
+        )));
+    }
+    Ok(())
+}
+
 /// Raw vertices and triangles as read from a file.
 type RawMesh = (Vec<[f64; 3]>, Vec<[u32; 3]>);
 
@@ -156,6 +221,7 @@ fn read_stl(path: &Path) -> Result<RawMesh, GeometryError> {
             detail: " (empty file)".into(),
         });
     }
+    check_binary_stl_size(&mut f, len, path)?;
     let m = stl_io::read_stl(&mut f).map_err(|e| GeometryError::Parse {
         path: path.to_path_buf(),
         format: "STL",

@@ -10,6 +10,11 @@ use serde::Serialize;
 /// Version tag of the JSON written by `inspect --json`.
 pub const INSPECT_FORMAT: &str = "graspsynth.inspect/1";
 
+/// Largest coordinate count M for which `inspect` reports the dense M x M
+/// mass matrix and full-width Jacobians; above it the output stays linear
+/// in the size of the hand (see docs/inspect.md).
+pub const DENSE_MAX_NQ: usize = 300;
+
 /// One finger in the inspect report.
 #[derive(Debug, Serialize)]
 pub struct FingerReport {
@@ -90,11 +95,26 @@ pub fn inspect(hand: &Hand, q: &[f64], g: Vec3) -> Result<InspectReport> {
         q.len(),
         hand.nq()
     );
+    let mut warnings: Vec<String> = hand
+        .warnings
+        .iter()
+        .cloned()
+        .chain(data_warnings(hand))
+        .chain(q_warnings(hand, q))
+        .collect();
+    let nq = hand.nq();
+    let dense = nq <= DENSE_MAX_NQ;
     let mut data = HandData::new(hand);
     let mut dd = DynData::new(hand);
     forward_kinematics(hand, &mut data, q);
-    let mut m = DMat::zeros(hand.nq(), hand.nq());
-    mass_matrix(hand, &data, &mut dd, &mut m);
+    let mut m = DMat::zeros(if dense { nq } else { 0 }, if dense { nq } else { 0 });
+    if dense {
+        mass_matrix(hand, &data, &mut dd, &mut m);
+    } else {
+        warnings.push(format!(
+            "M = {nq} coordinates: mass_matrix (M x M) omitted and each tip_jacobian given over its finger's q_indices only (more than {DENSE_MAX_NQ} coordinates)"
+        ));
+    }
     let mut gr = DVec::zeros(hand.nq());
     gravity_torque(hand, &data, &mut dd, &g, &mut gr);
     let mut j = DMat::zeros(3, hand.nq());
@@ -112,7 +132,13 @@ pub fn inspect(hand: &Hand, q: &[f64], g: Vec3) -> Result<InspectReport> {
                 tip_radius: f.tip_radius,
                 q_indices: f.q_range.clone().collect(),
                 tip_position: [p.x, p.y, p.z],
-                tip_jacobian: rows(&j),
+                tip_jacobian: if dense {
+                    rows(&j)
+                } else {
+                    (0..3)
+                        .map(|r| f.q_range.clone().map(|c| j[(r, c)]).collect())
+                        .collect()
+                },
             }
         })
         .collect();
@@ -130,13 +156,7 @@ pub fn inspect(hand: &Hand, q: &[f64], g: Vec3) -> Result<InspectReport> {
         fingers,
         mass_matrix: rows(&m),
         gravity_torque: gr.iter().copied().collect(),
-        warnings: hand
-            .warnings
-            .iter()
-            .cloned()
-            .chain(data_warnings(hand))
-            .chain(q_warnings(hand, q))
-            .collect(),
+        warnings,
     })
 }
 

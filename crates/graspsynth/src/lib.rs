@@ -156,6 +156,10 @@ pub struct SolveArgs {
     /// and says whether it is certified (`bound.exact`).
     #[arg(long, value_name = "RHO", allow_hyphen_values = true)]
     pub bound: Option<f64>,
+    /// Run even when the plan estimates a large run (as `[limits]
+    /// accept_large = true`); runs that cannot fit in memory are refused anyway.
+    #[arg(long)]
+    pub accept_large: bool,
 }
 
 /// Arguments of `batch`.
@@ -202,6 +206,13 @@ pub struct CheckArgs {
     /// Exit with status 3 when no candidate passes every check.
     #[arg(long)]
     pub fail_empty: bool,
+    /// Print the plan only (stage sizes, memory, expected time), without
+    /// generating anything.
+    #[arg(long)]
+    pub plan: bool,
+    /// Run even when the plan estimates a large run.
+    #[arg(long)]
+    pub accept_large: bool,
 }
 
 /// Arguments of `render`.
@@ -365,6 +376,7 @@ pub fn run(cli: Cli) -> Result<()> {
                     .map(|t| run::parse_shard(t, |v| std::env::var(v).ok()))
                     .transpose()?,
                 bound: a.bound,
+                accept_large: a.accept_large,
             };
             let (t, dir) = run::run_solve(&args)?;
             out!("{}", run::summary(&t));
@@ -404,8 +416,13 @@ pub fn run(cli: Cli) -> Result<()> {
                 threads: a.threads,
                 out: a.out,
                 progress: true,
+                accept_large: a.accept_large,
                 ..Default::default()
             };
+            if a.plan {
+                out!("{}", run::run_plan(&args)?);
+                return Ok(());
+            }
             let c = run::run_check_full(&args)?;
             out!("{}", c.report);
             outln!("wrote {}", c.path.display());

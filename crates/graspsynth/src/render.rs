@@ -46,6 +46,77 @@ fn grasp_of_rank(table: &TableFile, rank: usize) -> Result<&GraspOut> {
         })
 }
 
+/// Check a grasp of a (possibly hand-edited) table against the hand and
+/// the task it is drawn with, before drawing: every array the drawing
+/// indexes has the length the hand and the task give it, and every number
+/// is finite. `n_poses` is |S_B| of the task.
+pub fn validate_grasp(
+    table: &TableFile,
+    g: &GraspOut,
+    hand: &model::Hand,
+    n_poses: usize,
+) -> Result<()> {
+    let planar = table.mode == "planar";
+    let at = |what: String| format!("{}: grasp of rank {}: {what}", table.task, g.rank);
+    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+    let (nb, no) = if planar { (3, 3) } else { (6, 6) };
+    anyhow::ensure!(
+        g.base.len() == nb && finite(&g.base),
+        at(format!(
+            "`base` has {} values, a {} palm pose needs {nb} finite numbers",
+            g.base.len(),
+            table.mode
+        ))
+    );
+    anyhow::ensure!(
+        !g.poses.is_empty(),
+        at("`poses` is empty (a grasp has one entry per object pose, B_r first)".into())
+    );
+    anyhow::ensure!(
+        g.poses.len() == n_poses,
+        at(format!(
+            "`poses` has {} entries, the task has {n_poses} object poses",
+            g.poses.len()
+        ))
+    );
+    let nf = hand.fingers.len();
+    anyhow::ensure!(
+        g.tips.len() == nf && g.branches.len() == nf,
+        at(format!(
+            "`tips`/`branches` have {}/{} entries for a hand with {nf} fingers",
+            g.tips.len(),
+            g.branches.len()
+        ))
+    );
+    for (i, p) in g.poses.iter().enumerate() {
+        anyhow::ensure!(
+            p.q.len() == hand.nq() && finite(&p.q),
+            at(format!(
+                "poses[{i}].q has {} values, the hand has {} coordinates (finite numbers, rad or m)",
+                p.q.len(),
+                hand.nq()
+            ))
+        );
+        anyhow::ensure!(
+            p.object.len() == no && finite(&p.object),
+            at(format!(
+                "poses[{i}].object has {} values, a {} object pose needs {no} finite numbers",
+                p.object.len(),
+                table.mode
+            ))
+        );
+        for (k, c) in p.contacts.iter().enumerate() {
+            anyhow::ensure!(
+                finite(&c.p_w) && finite(&c.n_w) && finite(&c.p_o) && finite(&c.p_l),
+                at(format!(
+                    "poses[{i}].contacts[{k}]: a coordinate is not finite"
+                ))
+            );
+        }
+    }
+    Ok(())
+}
+
 /// Render grasp `rank` of `table` as SVG text.
 pub fn render_svg(table: &TableFile, rank: usize) -> Result<String> {
     let g = grasp_of_rank(table, rank)?;
@@ -57,6 +128,7 @@ pub fn render_svg(table: &TableFile, rank: usize) -> Result<String> {
     let s = load_setup(&table.task_file())
         .with_context(|| format!("re-loading the task {}", table.task_file().display()))?;
     let hand = &s.hand;
+    validate_grasp(table, g, hand, s.problem.poses.len())?;
     let mut data = HandData::new(hand);
     let base = [g.base[0], g.base[1], g.base[2]];
     let to_w = |p: &Vec3| {
@@ -462,6 +534,7 @@ pub fn scene_meshes(table: &TableFile, rank: usize, pose: usize) -> Result<Vec<S
     let s = crate::run::load_spatial_setup(&table.task_file())
         .with_context(|| format!("re-loading the task {}", table.task_file().display()))?;
     let hand = &s.hand;
+    validate_grasp(table, g, hand, s.poses.len())?;
     let cand = crate::table::candidate_from_grasp(&s, g)?;
     let x_wp = cand.X_WP;
     let x_wo = cand.poses[pose].X_WO;

@@ -43,6 +43,8 @@ pub struct RunArgs {
     pub shard: Option<Shard>,
     /// Seed of the bound (N m).
     pub bound: Option<f64>,
+    /// Run even when the plan estimates a large run.
+    pub accept_large: bool,
 }
 
 /// Environment variables `--shard auto/N` reads the 0-based index from, in
@@ -78,6 +80,95 @@ pub fn parse_shard(text: &str, env: impl Fn(&str) -> Option<String>) -> Result<S
         })?
     };
     Shard::new(i, n).map_err(|e| anyhow::anyhow!("--shard {text}: {e}"))
+}
+
+/// Most worker threads per core a run may ask for.
+pub const THREADS_PER_CORE: usize = 4;
+
+/// The plan of a run (`check --plan`): stage sizes, memory, expected time.
+pub fn run_plan(a: &RunArgs) -> Result<String> {
+    let t = Task::from_file(&a.task)?;
+    let threads = check_threads(a.threads, &t)?;
+    let plan = candidates::plan::plan_task(&t, threads)?;
+    Ok(plan.to_string())
+}
+
+/// Bound `--threads` / `search.threads` by what the machine can use.
+fn check_threads(cli: Option<usize>, t: &Task) -> Result<usize> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let max = cores * THREADS_PER_CORE;
+    let (n, what) = match cli {
+        Some(n) => (n, "--threads".to_string()),
+        None => (
+            t.file.search.threads,
+            format!("{}: key `search.threads`", t.path.display()),
+        ),
+    };
+    if n > max {
+        bail!(
+            "{what} = {n}: at most {max} ({THREADS_PER_CORE} per core on this machine's {cores} cores; 0 = every core)"
+        );
+    }
+    Ok(n)
+}
+
+/// Check a run before any work: threads and top bounded, the plan not
+/// too big (or large and not accepted), the output directory writable.
+/// Prints the plan on stderr for an accepted large run.
+fn preflight(a: &RunArgs, top: Option<usize>) -> Result<PathBuf> {
+    let t = Task::from_file(&a.task)?;
+    let dir = out_dir(a, &t.name);
+    let threads = check_threads(a.threads, &t)?;
+    let plan = candidates::plan::plan_task(&t, threads)?;
+    plan.check_memory()?;
+    if let Some(why) = plan.large() {
+        if a.accept_large || t.file.limits.accept_large {
+            eprintln!("note: a large run ({why}), accepted:\n{plan}");
+        } else {
+            bail!(
+                "{}: a large run: {why}. Run `graspsynth check {} --plan` for the estimate; accept it with `[limits] accept_large = true` in the task or --accept-large",
+                a.task.display(),
+                a.task.display()
+            );
+        }
+    }
+    if let Some(k) = top {
+        if k as f64 > plan.worst_candidates {
+            bail!(
+                "--top {k}: this task has at most {:.0} candidates (worst case: every option of every finger kept), so a table of {k} cannot fill; give --top <= {:.0}",
+                plan.worst_candidates,
+                plan.worst_candidates
+            );
+        }
+    }
+    check_out_dir(&dir)?;
+    Ok(dir)
+}
+
+/// The output directory exists (or is created) and a file can be written
+/// in it; checked before the work starts.
+pub fn check_out_dir(dir: &Path) -> Result<()> {
+    if dir.exists() && !dir.is_dir() {
+        bail!(
+            "--out {}: is an existing file, not a directory (the output directory receives table.json, table.csv, partial.json)",
+            dir.display()
+        );
+    }
+    std::fs::create_dir_all(dir).with_context(|| {
+        format!(
+            "--out {}: cannot create the output directory",
+            dir.display()
+        )
+    })?;
+    let probe = dir.join(format!(".graspsynth-write-test.{}", std::process::id()));
+    std::fs::write(&probe, b"").with_context(|| {
+        format!(
+            "--out {}: the output directory is not writable",
+            dir.display()
+        )
+    })?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
 }
 
 /// Load the planar setup of a task.
@@ -230,6 +321,7 @@ pub fn run_solve(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
         return run_solve_spatial(a);
     }
     let t0 = Instant::now();
+    let dir = preflight(a, a.top)?;
     let s = load_setup(&a.task)?;
     print_warnings(&s.warnings());
     let sp = &s.task.file.search;
@@ -259,7 +351,6 @@ pub fn run_solve(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
         seed: a.bound,
     };
     anyhow::ensure!(opts.top_k >= 1, "--top must be >= 1");
-    let dir = out_dir(a, &s.task.name);
     let progress = checkpointing(&dir);
     let out: RunOutput = with_progress(a.progress, &progress, || run_planar(&s, &opts, &progress))?;
     if let Some(c) = &check {
@@ -365,6 +456,7 @@ pub fn write_table(dir: &Path, table: &TableFile) -> Result<()> {
 /// `solve` of a spatial task.
 fn run_solve_spatial(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
     let t0 = Instant::now();
+    let dir = preflight(a, a.top)?;
     let s = load_spatial_setup(&a.task)?;
     print_warnings(&s.warnings());
     let sp = &s.task.file.search;
@@ -387,7 +479,6 @@ fn run_solve_spatial(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
         seed: a.bound,
     };
     anyhow::ensure!(opts.top_k >= 1, "--top must be >= 1");
-    let dir = out_dir(a, &s.task.name);
     let progress = checkpointing(&dir);
     let out = with_progress(a.progress, &progress, || run_spatial(&s, &opts, &progress))?;
     let mut table = spatial_table(
@@ -561,6 +652,7 @@ pub fn run_check_full(a: &RunArgs) -> Result<CheckOutput> {
     if task_mode(&a.task)? == TaskMode::Spatial {
         return run_check_spatial(a);
     }
+    let dir = preflight(a, None)?;
     let s = load_setup(&a.task)?;
     print_warnings(&s.warnings());
     let opts = check_options(a, &s.task.file.search);
@@ -631,7 +723,7 @@ pub fn run_check_full(a: &RunArgs) -> Result<CheckOutput> {
             p.detail.replace('"', "'")
         );
     }
-    let path = out_dir(a, &s.task.name).join("pruned.csv");
+    let path = dir.join("pruned.csv");
     write_atomic(&path, csv.as_bytes()).context("pruned.csv")?;
     Ok(CheckOutput {
         report: r,
@@ -649,6 +741,7 @@ pub const PRUNED_FINGER_ROWS_CAP: usize = 20_000;
 /// test, and pruned.csv (combinations pruned by finger/finger, the final
 /// check or the kinematic test).
 fn run_check_spatial(a: &RunArgs) -> Result<CheckOutput> {
+    let dir = preflight(a, None)?;
     let s = load_spatial_setup(&a.task)?;
     print_warnings(&s.warnings());
     let opts = check_options(a, &s.task.file.search);

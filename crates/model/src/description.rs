@@ -59,6 +59,12 @@ pub struct HandDesc {
 impl HandDesc {
     /// Parse a description from TOML text; `path` is used in messages.
     pub fn from_toml_str(text: &str, path: &Path) -> Result<Self, ModelError> {
+        if looks_like_task(text) {
+            return Err(ModelError::DescriptionParse {
+                path: path.to_path_buf(),
+                message: "this is a graspsynth task file (it has `mode` and `[hand]`), not a hand description (`palm`, `[[finger]]`, `[locked]`)".into(),
+            });
+        }
         let mut d: HandDesc = toml::from_str(text).map_err(|e| ModelError::DescriptionParse {
             path: path.to_path_buf(),
             message: e.to_string(),
@@ -99,5 +105,14 @@ impl HandDesc {
             source,
         })?;
         Self::from_toml_str(&text, path)
+    }
+}
+
+/// Whether TOML text is a graspsynth task file (top-level `mode` and a
+/// `[hand]` table) rather than a hand description.
+pub fn looks_like_task(text: &str) -> bool {
+    match text.parse::<toml::Table>() {
+        Ok(t) => t.contains_key("mode") && t.get("hand").is_some_and(|h| h.is_table()),
+        Err(_) => false,
     }
 }

@@ -29,18 +29,52 @@ pub fn load_hand(urdf: &Path, opts: &LoadOptions) -> Result<Hand, ModelError> {
         path: urdf.to_path_buf(),
         source,
     })?;
+    let mut note = None;
     let desc = match &opts.description {
         Some(d) => d.clone(),
         None => {
             let side = urdf.with_extension("toml");
-            if !opts.no_auto_description && side.is_file() {
-                HandDesc::from_file(&side)?
-            } else {
-                HandDesc::default()
+            let side_text = (!opts.no_auto_description && side.is_file())
+                .then(|| std::fs::read_to_string(&side).ok())
+                .flatten();
+            match side_text {
+                Some(t) if crate::description::looks_like_task(&t) => {
+                    note = Some(format!(
+                        "{}: a task file, not a hand description; not used as the description of {} (every leaf chain with a moving joint is a finger; name a description with [hand] description or --hand)",
+                        side.display(),
+                        urdf.display()
+                    ));
+                    HandDesc::default()
+                }
+                Some(t) => HandDesc::from_toml_str(&t, &side)?,
+                None => HandDesc::default(),
             }
         }
     };
-    hand_from_urdf_str(&text, urdf, &desc, &opts.packages)
+    let mut hand = hand_from_urdf_str(&text, urdf, &desc, &opts.packages)?;
+    if let Some(n) = note {
+        hand.warnings.insert(0, n);
+    }
+    Ok(hand)
+}
+
+/// The XML parser's message, with where the file ends when the message
+/// gives no position (a truncated file says only "no elements found").
+fn xml_error_message(text: &str, message: &str) -> String {
+    if message.to_ascii_lowercase().contains("line") {
+        return message.to_string();
+    }
+    let lines = text.lines().count().max(1);
+    let end = text.trim_end();
+    if end.is_empty() {
+        format!("{message} (the file is empty)")
+    } else if !end.ends_with("</robot>") && !end.ends_with("/>") {
+        format!(
+            "{message} (at the end of the file, line {lines}: no closing </robot>, the file looks truncated)"
+        )
+    } else {
+        format!("{message} (the file has {lines} lines)")
+    }
 }
 
 fn finite3(v: &[f64; 3]) -> bool {
@@ -57,7 +91,7 @@ pub fn hand_from_urdf_str(
 ) -> Result<Hand, ModelError> {
     let robot = urdf_rs::read_from_string(text).map_err(|e| ModelError::Urdf {
         path: path.to_path_buf(),
-        message: e.to_string(),
+        message: xml_error_message(text, &e.to_string()),
     })?;
     let urdf_dir = path
         .parent()
@@ -65,6 +99,13 @@ pub fn hand_from_urdf_str(
         .unwrap_or_else(|| PathBuf::from("."));
     let desc_path = desc.source.clone().unwrap_or_else(|| path.to_path_buf());
     let mut warnings = Vec::new();
+    // Mimic elements by joint name (one hash look-up per joint, not a scan).
+    let mimics: HashMap<&str, &urdf_rs::Mimic> = robot
+        .joints
+        .iter()
+        .filter_map(|j| j.mimic.as_ref().map(|m| (j.name.as_str(), m)))
+        .collect();
+    let mimic_of = |name: &str| mimics.get(name).copied();
 
     // --- Links by name.
     let mut by_name: HashMap<&str, usize> = HashMap::new();
@@ -132,26 +173,44 @@ pub fn hand_from_urdf_str(
     }
     let parent_of =
         |l: usize| parent_joint[l].map(|j| by_name[robot.joints[j].parent.link.as_str()]);
-    // Cycles: following parents from any link must end at a root.
+    // Cycles: following parents from any link must end at a root. Each link
+    // is walked once (state 1: on the current walk, 2: reaches a root), so
+    // this is linear in the number of links.
+    let mut state = vec![0u8; robot.links.len()];
+    let mut walk = Vec::new();
     for start in 0..robot.links.len() {
+        walk.clear();
         let mut k = start;
-        let mut steps = 0;
-        while let Some(p) = parent_of(k) {
-            k = p;
-            steps += 1;
-            if steps > robot.links.len() {
-                // Collect the cycle for the message.
-                let mut cyc = vec![robot.links[k].name.clone()];
-                let mut m = parent_of(k).expect("in cycle");
-                while m != k {
-                    cyc.push(robot.links[m].name.clone());
-                    m = parent_of(m).expect("in cycle");
+        loop {
+            match state[k] {
+                2 => break,
+                1 => {
+                    // Collect the cycle for the message.
+                    let mut cyc = vec![robot.links[k].name.clone()];
+                    let mut m = parent_of(k).expect("in cycle");
+                    while m != k {
+                        cyc.push(robot.links[m].name.clone());
+                        m = parent_of(m).expect("in cycle");
+                    }
+                    return Err(ModelError::KinematicLoop {
+                        path: path.to_path_buf(),
+                        detail: format!(
+                            "the joints form a cycle through links {}",
+                            cyc.join(" <- ")
+                        ),
+                    });
                 }
-                return Err(ModelError::KinematicLoop {
-                    path: path.to_path_buf(),
-                    detail: format!("the joints form a cycle through links {}", cyc.join(" <- ")),
-                });
+                _ => {}
             }
+            state[k] = 1;
+            walk.push(k);
+            match parent_of(k) {
+                Some(p) => k = p,
+                None => break,
+            }
+        }
+        for &w in &walk {
+            state[w] = 2;
         }
     }
 
@@ -300,6 +359,12 @@ pub fn hand_from_urdf_str(
             what: "no finger: no leaf chain of the palm has a moving joint".into(),
         });
     }
+    let link_by_name: HashMap<String, usize> = links
+        .iter()
+        .enumerate()
+        .map(|(i, l)| (l.name.clone(), i))
+        .collect();
+    let mut tip_owner: HashMap<usize, &str> = HashMap::new();
     let mut fingers = Vec::new();
     let mut q_names = Vec::new();
     let mut q_lower = Vec::new();
@@ -308,26 +373,37 @@ pub fn hand_from_urdf_str(
     let mut coord: Vec<Option<JointCoord>> = vec![None; joints.len()];
     for (fi, fd) in finger_descs.iter().enumerate() {
         let element = format!("finger '{}'.tip_link", fd.name);
-        let tip = links
-            .iter()
-            .position(|l: &Link| l.name == fd.tip_link)
-            .ok_or_else(|| ModelError::Description {
-                path: desc_path.clone(),
-                element: element.clone(),
-                what: if by_name.contains_key(fd.tip_link.as_str()) {
-                    format!(
-                        "link '{}' is not below the palm '{}'",
-                        fd.tip_link, links[0].name
-                    )
-                } else {
-                    format!("link '{}' is not in {}", fd.tip_link, path.display())
-                },
-            })?;
+        let tip =
+            link_by_name
+                .get(&fd.tip_link)
+                .copied()
+                .ok_or_else(|| ModelError::Description {
+                    path: desc_path.clone(),
+                    element: element.clone(),
+                    what: if by_name.contains_key(fd.tip_link.as_str()) {
+                        format!(
+                            "link '{}' is not below the palm '{}'",
+                            fd.tip_link, links[0].name
+                        )
+                    } else {
+                        format!("link '{}' is not in {}", fd.tip_link, path.display())
+                    },
+                })?;
         if tip == 0 {
             return Err(ModelError::Description {
                 path: desc_path.clone(),
                 element,
                 what: "the tip link is the palm".into(),
+            });
+        }
+        if let Some(other) = tip_owner.insert(tip, fd.name.as_str()) {
+            return Err(ModelError::Description {
+                path: desc_path.clone(),
+                element,
+                what: format!(
+                    "link '{}' is already the tip of finger '{other}': two fingers cannot share a tip link",
+                    fd.tip_link
+                ),
             });
         }
         let mut chain = Vec::new();
@@ -347,7 +423,7 @@ pub fn hand_from_urdf_str(
             if j.kind == JointKind::Fixed || coord[ji].is_some() {
                 continue;
             }
-            if robot_mimic(&robot, &j.name).is_some() {
+            if mimic_of(&j.name).is_some() {
                 continue;
             }
             coord[ji] = Some(JointCoord::Independent {
@@ -383,20 +459,26 @@ pub fn hand_from_urdf_str(
             q_range: start..q_names.len(),
         });
     }
+    // Joints below the palm by name.
+    let joint_index: HashMap<String, usize> = joints
+        .iter()
+        .enumerate()
+        .map(|(i, j)| (j.name.clone(), i))
+        .collect();
     // Mimic joints: follow the master chain.
     for ji in 0..joints.len() {
         if joints[ji].kind == JointKind::Fixed {
             coord[ji] = Some(JointCoord::Fixed);
             continue;
         }
-        if robot_mimic(&robot, &joints[ji].name).is_none() {
+        if mimic_of(&joints[ji].name).is_none() {
             continue;
         }
         let (mut mult, mut off) = (1.0, 0.0);
         let mut name = joints[ji].name.clone();
         let mut seen = vec![name.clone()];
         let resolved = loop {
-            let Some(m) = robot_mimic(&robot, &name) else {
+            let Some(m) = mimic_of(&name) else {
                 break name;
             };
             let a = m.multiplier.unwrap_or(1.0);
@@ -414,7 +496,7 @@ pub fn hand_from_urdf_str(
             seen.push(m.joint.clone());
             name = m.joint.clone();
         };
-        let Some(master) = joints.iter().position(|j| j.name == resolved) else {
+        let Some(&master) = joint_index.get(&resolved) else {
             return Err(ModelError::BadJoint {
                 path: path.to_path_buf(),
                 joint: joints[ji].name.clone(),
@@ -449,7 +531,7 @@ pub fn hand_from_urdf_str(
         }
     }
     for name in desc.locked.keys() {
-        match joints.iter().position(|j| &j.name == name) {
+        match joint_index.get(name).copied() {
             None => {
                 return Err(ModelError::Description {
                     path: desc_path.clone(),
@@ -490,14 +572,6 @@ pub fn hand_from_urdf_str(
         q_joint,
         warnings,
     })
-}
-
-fn robot_mimic<'a>(robot: &'a urdf_rs::Robot, joint: &str) -> Option<&'a urdf_rs::Mimic> {
-    robot
-        .joints
-        .iter()
-        .find(|j| j.name == joint)
-        .and_then(|j| j.mimic.as_ref())
 }
 
 fn locked_value(desc: &HandDesc, j: &Joint) -> f64 {
@@ -666,6 +740,12 @@ fn convert_geometry(
                     tried,
                 }
             })?;
+            if std::fs::metadata(&p).is_ok_and(|m| m.len() == 0) {
+                return Err(bad(format!(
+                    "collision mesh '{filename}' ({}) is an empty file",
+                    p.display()
+                )));
+            }
             GeometryDesc::Mesh {
                 path: p,
                 uri: filename.clone(),

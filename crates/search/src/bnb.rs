@@ -369,7 +369,9 @@ impl Table {
     fn new(opts: &SearchOptions) -> Self {
         Table {
             k: opts.top_k,
-            entries: Vec::with_capacity(opts.top_k + 1),
+            // Not `top_k`: a huge `--top` must not allocate; the table
+            // grows with the grasps it holds.
+            entries: Vec::new(),
             observer: opts.on_table.clone(),
             groups: opts.groups.clone(),
         }
@@ -739,21 +741,32 @@ pub fn exhaustive<E: Evaluator + ?Sized>(eval: &E, opts: &SearchOptions) -> Resu
             backend: opts.solver.clone(),
             ..SolverPool::default()
         };
-        let outs: Vec<_> = (0..n)
-            .into_par_iter()
-            .map_init(
-                || pool.take(),
-                |p, k| {
-                    let r = sub1(p.get(), eval, k, &Sub1Options::default());
-                    opts.progress.add(1);
-                    r
-                },
-            )
-            .collect();
-        for (k, out) in outs.into_iter().enumerate() {
-            let out = out?;
-            st.sub2_sub1 += out.solves;
-            record(k, out.result, &mut st, &mut table)?;
+        // In chunks, inserting each chunk's results into the table before
+        // the next starts: the table (and its checkpoint) grows as the run
+        // goes, so an interrupted run keeps what it finished. A chunk is a
+        // few candidates per worker; the order of insertion is the index
+        // order, so the table does not depend on the chunk size.
+        let chunk = (rayon::current_num_threads() * 16).max(1);
+        let mut start = 0;
+        while start < n {
+            let end = (start + chunk).min(n);
+            let outs: Vec<_> = (start..end)
+                .into_par_iter()
+                .map_init(
+                    || pool.take(),
+                    |p, k| {
+                        let r = sub1(p.get(), eval, k, &Sub1Options::default());
+                        opts.progress.add(1);
+                        r
+                    },
+                )
+                .collect();
+            for (i, out) in outs.into_iter().enumerate() {
+                let out = out?;
+                st.sub2_sub1 += out.solves;
+                record(start + i, out.result, &mut st, &mut table)?;
+            }
+            start = end;
         }
     }
     st.time_sub1 = t.elapsed();
@@ -791,6 +804,64 @@ mod tests {
             top_k,
             ..SearchOptions::default()
         }
+    }
+
+    /// An evaluator that counts its pose data loads.
+    struct Counting<'a> {
+        inner: &'a CandidateSet,
+        loads: std::sync::atomic::AtomicUsize,
+    }
+
+    impl Evaluator for Counting<'_> {
+        fn n_candidates(&self) -> usize {
+            self.inner.n_candidates()
+        }
+        fn vertices(&self) -> &crate::sub1::TaskVertices {
+            self.inner.vertices()
+        }
+        fn pose_data(
+            &self,
+            candidate: usize,
+            pose: usize,
+        ) -> Result<std::borrow::Cow<'_, crate::sub1::PoseData>> {
+            self.loads
+                .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            self.inner.pose_data(candidate, pose)
+        }
+    }
+
+    #[test]
+    fn full_exhaustive_fills_the_table_as_it_goes() {
+        // Without early exit the candidates are evaluated in chunks and the
+        // table (so the checkpoint) changes after each chunk, not only at
+        // the end: the first change sees a fraction of the final work.
+        let seen = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let s2 = seen.clone();
+        let eval_ref: &'static Counting<'static> = Box::leak(Box::new(Counting {
+            inner: set200(),
+            loads: Default::default(),
+        }));
+        let o = SearchOptions {
+            early_exit: false,
+            on_table: TableObserver(Some(std::sync::Arc::new(move |_t: &[Ranked]| {
+                s2.lock()
+                    .unwrap()
+                    .push(eval_ref.loads.load(std::sync::atomic::Ordering::Relaxed));
+            }))),
+            ..opts(5)
+        };
+        let res = in_pool(2, || exhaustive(eval_ref, &o)).unwrap();
+        let total = eval_ref.loads.load(std::sync::atomic::Ordering::Relaxed);
+        let seen = seen.lock().unwrap();
+        assert!(!seen.is_empty());
+        assert!(
+            seen[0] * 2 < total,
+            "first table change after {} of {total} pose loads",
+            seen[0]
+        );
+        // Same table as the reference run.
+        let reference = exhaustive(set200(), &opts(5)).unwrap();
+        assert_eq!(res.table, reference.table);
     }
 
     #[test]

@@ -387,6 +387,7 @@ fn checkpoint_observer(progress: &Progress, kept: &[Candidate]) -> crate::bnb::T
             )
         })
         .collect();
+    let warned = std::sync::atomic::AtomicBool::new(false);
     crate::bnb::TableObserver(Some(std::sync::Arc::new(
         move |table: &[crate::bnb::Ranked]| {
             let grasps: Vec<serde_json::Value> = table
@@ -407,9 +408,18 @@ fn checkpoint_observer(progress: &Progress, kept: &[Candidate]) -> crate::bnb::T
                 "note": "best grasps found so far by a run that has not finished; table.json replaces this file when it does",
                 "grasps": grasps,
             });
-            // A failed checkpoint must not stop the search; the final table is
-            // written (and its errors reported) by the caller.
-            let _ = crate::io::write_atomic(&path, format!("{doc:#}\n").as_bytes());
+            // A failed checkpoint must not stop the search (the final table is
+            // written, and its errors reported, by the caller), but it is
+            // reported, once per run, on stderr.
+            if let Err(e) = crate::io::write_atomic(&path, format!("{doc:#}\n").as_bytes()) {
+                if !warned.swap(true, Ordering::Relaxed) {
+                    eprintln!(
+                        "warning: cannot write the checkpoint {}: {e} (the run goes on; \
+                         an interruption would lose its results)",
+                        path.display()
+                    );
+                }
+            }
         },
     )))
 }

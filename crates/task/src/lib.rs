@@ -17,6 +17,7 @@
 
 pub mod fingerprint;
 mod schema;
+pub mod size;
 
 pub use fingerprint::{fingerprint, InputFile};
 

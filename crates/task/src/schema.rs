@@ -534,6 +534,17 @@ impl Default for GenerationSpec {
     }
 }
 
+/// `[limits]`: how large a run may be.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LimitsSpec {
+    /// Run even when the plan estimates a large run (long or memory-hungry,
+    /// see `graspsynth check --plan`); default false, the run is refused
+    /// with the estimate. Sets that cannot fit in memory are refused anyway.
+    #[serde(default)]
+    pub accept_large: bool,
+}
+
 /// A task file as written (see `docs/tasks.md`).
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -569,6 +580,9 @@ pub struct TaskFile {
     /// Spatial candidate generation knobs.
     #[serde(default)]
     pub generation: GenerationSpec,
+    /// Size limits.
+    #[serde(default)]
+    pub limits: LimitsSpec,
 }
 
 /// A REFS vertex: the required wrench and the gravity the fingers feel.
@@ -723,6 +737,22 @@ impl Task {
             }
             (Some(m), None) => m,
             (None, Some(w)) => {
+                if !(w.is_finite() && w > 0.0) {
+                    return Err(wrap(TaskError::key(
+                        "object.weight",
+                        format!("must be > 0 N (got {w})"),
+                    )));
+                }
+                if let Some(g) = g_norm {
+                    if !(g.is_finite() && g > 0.0) {
+                        return Err(wrap(TaskError::key(
+                            "gravity",
+                            format!(
+                                "is zero, so object.weight = {w} N gives no mass: give object.mass (kg) instead, or a non-zero gravity"
+                            ),
+                        )));
+                    }
+                }
                 // The weight is measured in the gravity the task states;
                 // with a gravitational REFS part, use the standard 9.81.
                 w / g_norm.unwrap_or(9.81)
@@ -737,7 +767,11 @@ impl Task {
         };
         if !(object_mass.is_nan() || (object_mass.is_finite() && object_mass > 0.0)) {
             return Err(wrap(TaskError::key(
-                "object.mass",
+                if o.mass.is_none() && o.weight.is_some() {
+                    "object.weight"
+                } else {
+                    "object.mass"
+                },
                 format!("must be > 0 (got {object_mass})"),
             )));
         }
@@ -780,10 +814,13 @@ impl Task {
                 "must be >= 1".into(),
             )));
         }
-        if !(c.mu.is_finite() && c.mu >= 0.0) {
+        if !(c.mu.is_finite() && c.mu > 0.0) {
             return Err(wrap(TaskError::key(
                 "contacts.mu",
-                format!("must be >= 0 (got {})", c.mu),
+                format!(
+                    "must be > 0 (got {}): without friction a point contact pushes only along the normal and no grasp of this method can hold the object",
+                    c.mu
+                ),
             )));
         }
         if !(c.start_offset.is_finite() && c.start_offset >= 0.0) {
@@ -900,6 +937,12 @@ impl Task {
                         "a planar task has no z".into(),
                     )));
                 }
+                if x.is_empty() && y.is_empty() && z.is_empty() {
+                    return Err(wrap(TaskError::key(
+                        "poses",
+                        "kind = \"translations\" with every list (x, y, z) empty: give the offsets, including 0 for B_r, or use kind = \"reference\"".into(),
+                    )));
+                }
             }
             PoseSetSpec::List { poses } => {
                 if poses.is_empty() {
@@ -959,6 +1002,8 @@ impl Task {
                 }
             }
         }
+        // Sizes: refuse sets that cannot fit in memory before building any.
+        check_set_sizes(&file, d).map_err(wrap)?;
         // REFS.
         let refs = build_refs(&file, object_mass, gravity, d).map_err(wrap)?;
         let s = &file.search;
@@ -1144,6 +1189,45 @@ fn validate_generation(g: &GenerationSpec) -> Result<(), TaskError> {
             "generation.approach_angle",
             format!("must be in [0, pi] rad (got {})", g.approach_angle),
         ));
+    }
+    Ok(())
+}
+
+/// Refuse a task whose sets (palm poses, object poses, contact points,
+/// RAS and REFS vertices) would not fit in this machine's memory, naming
+/// the keys and the estimate. Nothing is allocated before this check.
+fn check_set_sizes(f: &TaskFile, d: usize) -> Result<(), TaskError> {
+    use crate::size::{human_bytes, memory_budget_bytes, TaskCounts};
+    let c = TaskCounts::of(f);
+    let budget = memory_budget_bytes() as f64;
+    // Bytes per element as stored by the setup (pose, point, vertex), with
+    // the generator's per-element working data.
+    let (b_palm, b_pose, b_point) = if d == 3 {
+        (24.0, 24.0, 48.0)
+    } else {
+        (128.0, 64.0, 64.0)
+    };
+    let b_vertex = (d * 8 + 48) as f64;
+    let poses = c.object_poses.n as f64;
+    for (count, per, what) in [
+        (&c.palm_poses, b_palm, "palm poses"),
+        (&c.object_poses, b_pose, "object poses"),
+        (&c.contact_points, b_point, "contact points"),
+        (&c.ras_vertices, b_vertex * poses, "RAS vertices"),
+        (&c.refs_vertices, b_vertex, "REFS vertices"),
+    ] {
+        let bytes = count.n as f64 * per;
+        if bytes > budget {
+            return Err(TaskError::key(
+                &count.keys,
+                format!(
+                    "{} {what} would need about {} of memory, more than this machine has ({}); make the set smaller",
+                    count.n,
+                    human_bytes(bytes),
+                    human_bytes(budget)
+                ),
+            ));
+        }
     }
     Ok(())
 }

@@ -1,0 +1,1 @@
+<robot name="c"><link name="a"/><link name="b"/><joint name="j" type="revolute"><parent link="a"/><chi
