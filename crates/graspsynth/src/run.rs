@@ -772,7 +772,7 @@ fn run_check_spatial(a: &RunArgs) -> Result<CheckOutput> {
             "pruned.csv: {listed} of {total} per-finger rejections listed (cap {PRUNED_FINGER_ROWS_CAP}; the last row counts the rest)"
         );
     }
-    let path = out_dir(a, &s.task.name).join("pruned.csv");
+    let path = dir.join("pruned.csv");
     write_atomic(&path, csv.as_bytes()).context("pruned.csv")?;
     Ok(CheckOutput {
         report: r,
