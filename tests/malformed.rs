@@ -326,7 +326,10 @@ fn mesh_err(name: &str, bytes: &[u8]) -> String {
     std::fs::write(&p, bytes).unwrap();
     let r = geometry::load_mesh(&p, nalgebra::Vector3::repeat(1.0));
     std::fs::remove_file(&p).ok();
-    format!("{}", r.err().expect("mesh loads"))
+    match r {
+        Ok(_) => panic!("{name}: the malformed mesh loads"),
+        Err(e) => e.to_string(),
+    }
 }
 
 fn binary_stl(n_header: u32, tris: &[[[f32; 3]; 3]]) -> Vec<u8> {
