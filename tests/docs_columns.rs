@@ -55,17 +55,20 @@ fn header(path: &std::path::Path) -> String {
 }
 
 /// Keys of the documented table.json key table (first column of the
-/// table under "## `table.json`").
-fn documented_keys() -> Vec<String> {
+/// table under "## `table.json`"), each with whether it is conditional
+/// (its description starts with "only", e.g. "only with `solve --bound`").
+fn documented_keys() -> Vec<(String, bool)> {
     let text = std::fs::read_to_string(root().join("docs/table.md")).unwrap();
     let start = text.find("## `table.json`").unwrap();
     let end = text[start..].find("Each grasp:").unwrap() + start;
     let mut keys = Vec::new();
     for l in text[start..end].lines() {
         if let Some(cell) = l.strip_prefix("| `") {
-            let first = cell.split(" |").next().unwrap();
+            let mut cells = cell.split(" |");
+            let first = cells.next().unwrap();
+            let conditional = cells.next().is_some_and(|d| d.trim().starts_with("only"));
             for k in first.split(", ") {
-                keys.push(k.trim_matches('`').to_string());
+                keys.push((k.trim_matches('`').to_string(), conditional));
             }
         }
     }
@@ -116,12 +119,12 @@ fn documented_columns_match_real_headers_planar_and_spatial() {
         let keys: Vec<String> = js.as_object().unwrap().keys().cloned().collect();
         for k in &keys {
             assert!(
-                doc_keys.contains(k),
+                doc_keys.iter().any(|(d, _)| d == k),
                 "{mode}: key `{k}` not in docs/table.md"
             );
         }
-        for k in &doc_keys {
-            if !(k == "generation" && mode == "planar") {
+        for (k, conditional) in &doc_keys {
+            if !(*conditional || (k == "generation" && mode == "planar")) {
                 assert!(keys.contains(k), "{mode}: documented key `{k}` not written");
             }
         }

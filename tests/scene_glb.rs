@@ -47,10 +47,23 @@ fn glb_scene_is_valid_gltf_and_holds_the_grasp() {
         return;
     }
     let script = root().join("tools/gltf/validate.js");
-    assert!(
-        root().join("tools/gltf/node_modules/gltf-validator").is_dir(),
-        "the glTF validator is not installed: run `npm ci --prefix tools/gltf` (as .ci/run does), or set GRASPSYNTH_SKIP_NODE=1"
-    );
+    if !root()
+        .join("tools/gltf/node_modules/gltf-validator")
+        .is_dir()
+    {
+        // A fresh clone: install the pinned validator (tools/gltf/package-lock.json)
+        // from the npm registry, as .ci/run does, so the README's test command
+        // needs no extra step.
+        let st = std::process::Command::new("npm")
+            .args(["ci", "--no-audit", "--no-fund", "--prefix"])
+            .arg(root().join("tools/gltf"))
+            .status()
+            .expect("npm (Node.js) must be on PATH to install the glTF validator; or set GRASPSYNTH_SKIP_NODE=1");
+        assert!(
+            st.success(),
+            "`npm ci --prefix tools/gltf` failed; or set GRASPSYNTH_SKIP_NODE=1"
+        );
+    }
     let o = std::process::Command::new("node")
         .arg(&script)
         .arg(&path)
