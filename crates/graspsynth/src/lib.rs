@@ -26,6 +26,7 @@ pub mod render;
 pub mod render_pruned;
 pub mod run;
 pub mod table;
+pub mod view;
 pub mod why;
 
 /// A requested exit status without an error message (e.g. `solve
@@ -64,6 +65,8 @@ pub enum Command {
     Check(CheckArgs),
     /// Draw a grasp of a table (planar: SVG; spatial: an OBJ+MTL scene).
     Render(RenderArgs),
+    /// Write a self-contained HTML page of a table's top grasps (3D scenes with three.js, pose slider, numbers; no network needed).
+    View(ViewArgs),
     /// Print a starting hand description (TOML) estimated from a URDF.
     Describe(DescribeArgs),
     /// Solve a task template for every (hand, object) pair of a manifest; index.json / index.csv.
@@ -251,6 +254,20 @@ pub struct RenderArgs {
     /// glb default: every pose.
     #[arg(long)]
     pub pose: Option<usize>,
+}
+
+/// Arguments of `view`.
+#[derive(Debug, clap::Args)]
+pub struct ViewArgs {
+    /// A table.json written by `solve` (or `merge`).
+    pub table: PathBuf,
+    /// Output directory: index.html, view.min.js, view-three-LICENSE.txt
+    /// (default: `view/` next to the table).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Show only the best N grasps (default: every grasp of the table).
+    #[arg(long)]
+    pub top: Option<usize>,
 }
 
 /// Arguments of `inspect`.
@@ -500,6 +517,25 @@ pub fn run(cli: Cli) -> Result<()> {
                 table::write_atomic(&mtl, mtl_text.as_bytes())?;
                 outln!("wrote {} and {}", path.display(), mtl.display());
             }
+        }
+        Command::View(a) => {
+            let out = match a.out {
+                Some(o) => o,
+                None => a
+                    .table
+                    .parent()
+                    .map(|p| p.join("view"))
+                    .unwrap_or_else(|| PathBuf::from("view")),
+            };
+            let w = view::write_view(&a.table, &out, a.top)?;
+            outln!(
+                "wrote {} ({} grasps, {:.1} MB) with {} and {}; open it in a browser (no network needed)",
+                w.page.display(),
+                w.grasps,
+                w.bytes as f64 / 1e6,
+                out.join(view::VIEWER_FILES[0]).display(),
+                out.join(view::VIEWER_FILES[1]).display()
+            );
         }
         Command::Bench(a) => {
             let tasks = if a.tasks.is_empty() {

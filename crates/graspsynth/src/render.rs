@@ -483,7 +483,8 @@ pub const MATERIALS: [(&str, [f64; 3], f64); 11] = [
     ("cone", [0.95, 0.85, 0.2], 0.35),
 ];
 
-const FINGER_MATERIALS: [&str; 5] = ["finger0", "finger1", "finger2", "finger3", "finger4"];
+/// The material of finger `f` of a hand is `FINGER_MATERIALS[f % 5]`.
+pub const FINGER_MATERIALS: [&str; 5] = ["finger0", "finger1", "finger2", "finger3", "finger4"];
 
 /// A friction cone at `p` around the unit normal `n` (the finger's force
 /// direction), half angle atan(mu), `height` m long: apex at the contact.
