@@ -53,7 +53,7 @@ fn page_embeds_each_grasp_scene_and_numbers() {
     }
     let js = std::fs::read_to_string(dir.join("view.min.js")).unwrap();
     assert!(js.contains("three.js") && js.contains("SPDX-License-Identifier: MIT"));
-    let html = std::fs::read_to_string(&page).unwrap();
+    let html = std::fs::read_to_string(page).unwrap();
     // No network: nothing is loaded from anywhere but the directory.
     assert!(!html.contains("http://") && !html.contains("https://"));
     assert!(html.contains(r#"<script src="view.min.js"></script>"#));
@@ -353,12 +353,12 @@ fn headless_chromium_screenshot_shows_object_and_hand() {
         s.spawn(|| {
             screenshot(
                 &chromium,
-                &page,
+                page,
                 &blank,
                 &["--disable-webgl", "--disable-3d-apis"],
             )
         });
-        screenshot(&chromium, &page, &png, &[]);
+        screenshot(&chromium, page, &png, &[]);
     });
     let img = read_png(&png);
     assert_eq!((img.0, img.1), (1200, 800));
