@@ -93,7 +93,17 @@ pub fn view_page(table: &TableFile, source: &str, top: Option<usize>) -> Result<
         m => anyhow::bail!("{source}: mode '{m}' is neither planar nor spatial"),
     };
     let mut grasps = Vec::with_capacity(n);
+    // Progress on a terminal (stderr; hidden otherwise): each grasp's scene
+    // re-loads the task and poses the hand at every object pose.
+    let bar = indicatif::ProgressBar::new(n as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "[{elapsed_precise}] {bar:30} {pos}/{len} grasps: {msg}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
     for g in &table.grasps[..n] {
+        bar.set_message(format!("the scene of grasp #{}", g.rank));
         let scene = if spatial {
             let glb = crate::render::render_glb(table, g.rank, None)
                 .with_context(|| format!("{source}: the scene of grasp #{}", g.rank))?;
@@ -106,7 +116,9 @@ pub fn view_page(table: &TableFile, source: &str, top: Option<usize>) -> Result<
         let mut v = scene;
         v["binding_joints"] = json!(binding_joints(&g.worst_torque));
         grasps.push(v);
+        bar.inc(1);
     }
+    bar.finish_and_clear();
     let mut legend: Vec<Value> = Vec::new();
     if spatial {
         legend.push(json!({"label": "object", "color": material_hex("object")}));
@@ -118,16 +130,16 @@ pub fn view_page(table: &TableFile, source: &str, top: Option<usize>) -> Result<
         legend.push(json!({"label": "force at the binding vertex (0.02 m/N)", "color": material_hex("force")}));
         legend.push(json!({"label": "friction cone", "color": material_hex("cone")}));
     }
-    let shown: Vec<Value> = table.grasps[..n]
+    let shown = table.grasps[..n]
         .iter()
         .map(|g| {
-            let mut v = serde_json::to_value(g).expect("a grasp serialises");
+            let mut v = serde_json::to_value(g)?;
             if let Some(o) = v.as_object_mut() {
                 o.remove("sub2_values");
             }
-            v
+            Ok(v)
         })
-        .collect();
+        .collect::<Result<Vec<Value>>>()?;
     let data = json!({
         "format": VIEW_FORMAT,
         "source": source,

@@ -210,6 +210,7 @@ function selectGrasp(i) {
   graspNumbers();
   if (t.mode === 'planar') {
     $('svg').innerHTML = data.grasps[i].svg;
+    status('');
     poseNumbers();
     document.body.dataset.ready = '1';
     return Promise.resolve();
