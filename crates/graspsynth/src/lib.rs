@@ -322,16 +322,36 @@ pub fn load_hand_cli(
     Ok(model::load_hand(urdf, &opts)?)
 }
 
-/// Run `inspect`, returning what it prints.
-pub fn run_inspect(a: &InspectArgs) -> Result<String> {
-    let hand = load_hand_cli(&a.urdf, a.hand.as_deref(), &a.package_path)?;
+/// The `inspect` report of a hand (loaded as [`load_hand_cli`]) at `q`:
+/// `name=value,...` assignments (rad or m) over [`inspect::default_q`],
+/// gravity `g` in the palm frame (m/s^2). The CLI's and the Python
+/// bindings' `inspect`.
+pub fn inspect_hand(
+    urdf: &std::path::Path,
+    hand: Option<&std::path::Path>,
+    package_path: &[PathBuf],
+    q: Option<&str>,
+    g: model::math::Vec3,
+) -> Result<inspect::InspectReport> {
+    let hand = load_hand_cli(urdf, hand, package_path)?;
     let base = inspect::default_q(&hand);
-    let q = match &a.q {
+    let q = match q {
         Some(t) => model::parse_q_assignments(&hand, t, &base)?,
         None => base,
     };
+    inspect::inspect(&hand, &q, g)
+}
+
+/// Run `inspect`, returning what it prints.
+pub fn run_inspect(a: &InspectArgs) -> Result<String> {
     let g = inspect::parse_vec3(&a.gravity).context("--gravity")?;
-    let r = inspect::inspect(&hand, &q, g)?;
+    let r = inspect_hand(
+        &a.urdf,
+        a.hand.as_deref(),
+        &a.package_path,
+        a.q.as_deref(),
+        g,
+    )?;
     Ok(if a.json {
         serde_json::to_string_pretty(&r)? + "\n"
     } else {

@@ -15,8 +15,11 @@ use anyhow::{bail, Context, Result};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// Merge shard tables (each with its path, for the messages).
+/// Merge shard tables (each with its path, for the messages). The merged
+/// table's `timings_s` are the shards' sums plus `merge` (this merge's wall
+/// time, s).
 pub fn merge_tables(tables: &[(PathBuf, TableFile)]) -> Result<TableFile> {
+    let clock = std::time::Instant::now();
     let Some((p0, t0)) = tables.first() else {
         bail!("merge: no tables given");
     };
@@ -178,6 +181,8 @@ pub fn merge_tables(tables: &[(PathBuf, TableFile)]) -> Result<TableFile> {
     if let Some(b) = &mut out.bound {
         b.exact = search::bnb::seed_exact(kth, b.seed, by_seed);
     }
+    out.timings_s
+        .insert("merge".into(), clock.elapsed().as_secs_f64());
     Ok(out)
 }
 
@@ -188,11 +193,7 @@ pub fn run_merge(paths: &[PathBuf], out: &Path) -> Result<(TableFile, PathBuf)> 
         .iter()
         .map(|p| Ok((p.clone(), crate::render::read_table(p)?)))
         .collect::<Result<Vec<_>>>()?;
-    let t0 = std::time::Instant::now();
-    let mut merged = merge_tables(&tables)?;
-    merged
-        .timings_s
-        .insert("merge".into(), t0.elapsed().as_secs_f64());
+    let merged = merge_tables(&tables)?;
     crate::run::write_table(out, &merged)?;
     Ok((merged, out.to_path_buf()))
 }

@@ -15,12 +15,16 @@ use task::RasSpec;
 pub fn read_table(path: &Path) -> Result<TableFile> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let t: TableFile = serde_json::from_str(&text)
-        .with_context(|| format!("{}: not a graspsynth table", path.display()))?;
+    parse_table(&text, &path.display().to_string())
+}
+
+/// Parse table.json's text (`name` names it in errors), checking its format.
+pub fn parse_table(text: &str, name: &str) -> Result<TableFile> {
+    let t: TableFile =
+        serde_json::from_str(text).with_context(|| format!("{name}: not a graspsynth table"))?;
     anyhow::ensure!(
         crate::table::TABLE_FORMATS_READ.contains(&t.format.as_str()),
-        "{}: format '{}' is not one of {}",
-        path.display(),
+        "{name}: format '{}' is not one of {}",
         t.format,
         crate::table::TABLE_FORMATS_READ.join(", ")
     );

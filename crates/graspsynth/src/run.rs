@@ -115,11 +115,10 @@ fn check_threads(cli: Option<usize>, t: &Task) -> Result<usize> {
 /// Check a run before any work: threads and top bounded, the plan not
 /// too big (or large and not accepted), the output directory writable.
 /// Prints the plan on stderr for an accepted large run.
-fn preflight(a: &RunArgs, top: Option<usize>) -> Result<PathBuf> {
-    let t = Task::from_file(&a.task)?;
+fn preflight(a: &RunArgs, t: &Task, top: Option<usize>) -> Result<PathBuf> {
     let dir = out_dir(a, &t.name);
-    let threads = check_threads(a.threads, &t)?;
-    let plan = candidates::plan::plan_task(&t, threads)?;
+    let threads = check_threads(a.threads, t)?;
+    let plan = candidates::plan::plan_task(t, threads)?;
     plan.check_memory()?;
     if let Some(why) = plan.large() {
         if a.accept_large || t.file.limits.accept_large {
@@ -127,8 +126,8 @@ fn preflight(a: &RunArgs, top: Option<usize>) -> Result<PathBuf> {
         } else {
             bail!(
                 "{}: a large run: {why}. Run `graspsynth check {} --plan` for the estimate; accept it with `[limits] accept_large = true` in the task or --accept-large",
-                a.task.display(),
-                a.task.display()
+                t.path.display(),
+                t.path.display()
             );
         }
     }
@@ -171,32 +170,36 @@ pub fn check_out_dir(dir: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Load the planar setup of a task.
+/// Load the planar setup of a task file.
 pub fn load_setup(task: &Path) -> Result<PlanarSetup> {
-    let t = Task::from_file(task)?;
+    setup_of(&Task::from_file(task)?)
+}
+
+/// The planar setup of a loaded task (an error for a spatial one).
+fn setup_of(t: &Task) -> Result<PlanarSetup> {
     if t.file.mode != TaskMode::Planar {
         bail!(
             "{}: a spatial task (mode = \"spatial\") where a planar one is needed",
-            task.display()
+            t.path.display()
         );
     }
-    Ok(planar_setup(&t)?)
+    Ok(planar_setup(t)?)
 }
 
-/// Load the spatial setup of a task.
+/// Load the spatial setup of a task file.
 pub fn load_spatial_setup(task: &Path) -> Result<SpatialSetup> {
-    let t = Task::from_file(task)?;
+    spatial_setup_of(&Task::from_file(task)?)
+}
+
+/// The spatial setup of a loaded task (an error for a planar one).
+fn spatial_setup_of(t: &Task) -> Result<SpatialSetup> {
     if t.file.mode != TaskMode::Spatial {
         bail!(
             "{}: a planar task (mode = \"planar\") where a spatial one is needed",
-            task.display()
+            t.path.display()
         );
     }
-    Ok(spatial_setup(&t)?)
-}
-
-fn task_mode(task: &Path) -> Result<TaskMode> {
-    Ok(Task::from_file(task)?.file.mode)
+    Ok(spatial_setup(t)?)
 }
 
 /// Seconds between two progress lines when stderr is not a terminal.
@@ -315,14 +318,24 @@ fn with_progress<T>(show: bool, progress: &Progress, f: impl FnOnce() -> T) -> T
     })
 }
 
-/// Run `solve`: returns the table and where it was written.
+/// Run `solve` on the task file `a.task`: returns the table and where it
+/// was written.
 pub fn run_solve(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
-    if task_mode(&a.task)? == TaskMode::Spatial {
-        return run_solve_spatial(a);
+    run_solve_task(&Task::from_file(&a.task)?, a)
+}
+
+/// Run `solve` on a loaded task (`a.task` is not read: `t.path` names the
+/// task in messages and in the table, and its file is hashed into the
+/// fingerprint). Writes table.json / table.csv into the output directory
+/// and returns the table and that directory. One path for the CLI and the
+/// Python bindings.
+pub fn run_solve_task(t: &Task, a: &RunArgs) -> Result<(TableFile, PathBuf)> {
+    if t.file.mode == TaskMode::Spatial {
+        return run_solve_spatial(t, a);
     }
     let t0 = Instant::now();
-    let dir = preflight(a, a.top)?;
-    let s = load_setup(&a.task)?;
+    let dir = preflight(a, t, a.top)?;
+    let s = setup_of(t)?;
     print_warnings(&s.warnings());
     let sp = &s.task.file.search;
     let method = if a.exhaustive {
@@ -454,10 +467,10 @@ pub fn write_table(dir: &Path, table: &TableFile) -> Result<()> {
 }
 
 /// `solve` of a spatial task.
-fn run_solve_spatial(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
+fn run_solve_spatial(t: &Task, a: &RunArgs) -> Result<(TableFile, PathBuf)> {
     let t0 = Instant::now();
-    let dir = preflight(a, a.top)?;
-    let s = load_spatial_setup(&a.task)?;
+    let dir = preflight(a, t, a.top)?;
+    let s = spatial_setup_of(t)?;
     print_warnings(&s.warnings());
     let sp = &s.task.file.search;
     let method = if a.exhaustive {
@@ -647,13 +660,19 @@ fn why_check(
     })
 }
 
-/// Run `check` (see [`CheckOutput`]).
+/// Run `check` on the task file `a.task` (see [`CheckOutput`]).
 pub fn run_check_full(a: &RunArgs) -> Result<CheckOutput> {
-    if task_mode(&a.task)? == TaskMode::Spatial {
-        return run_check_spatial(a);
+    run_check_task(&Task::from_file(&a.task)?, a)
+}
+
+/// Run `check` on a loaded task (as [`run_solve_task`]: `a.task` is not
+/// read). Writes pruned.csv into the output directory.
+pub fn run_check_task(t: &Task, a: &RunArgs) -> Result<CheckOutput> {
+    if t.file.mode == TaskMode::Spatial {
+        return run_check_spatial(t, a);
     }
-    let dir = preflight(a, None)?;
-    let s = load_setup(&a.task)?;
+    let dir = preflight(a, t, None)?;
+    let s = setup_of(t)?;
     print_warnings(&s.warnings());
     let opts = check_options(a, &s.task.file.search);
     let progress = Progress::default();
@@ -740,9 +759,9 @@ pub const PRUNED_FINGER_ROWS_CAP: usize = 20_000;
 /// `check` of a spatial task: the generator's stage counts, the kinematic
 /// test, and pruned.csv (combinations pruned by finger/finger, the final
 /// check or the kinematic test).
-fn run_check_spatial(a: &RunArgs) -> Result<CheckOutput> {
-    let dir = preflight(a, None)?;
-    let s = load_spatial_setup(&a.task)?;
+fn run_check_spatial(t: &Task, a: &RunArgs) -> Result<CheckOutput> {
+    let dir = preflight(a, t, None)?;
+    let s = spatial_setup_of(t)?;
     print_warnings(&s.warnings());
     let opts = check_options(a, &s.task.file.search);
     let progress = Progress::default();
