@@ -3,7 +3,8 @@
 //! the page in headless Chromium (Debian's `chromium`, installed by
 //! tools/view/install-chromium.sh when missing) that must show the object
 //! and the hand in their colours — while the same page without WebGL (a
-//! blank canvas) must fail that check.
+//! blank canvas) must fail that check — and the page's DOM in Chromium
+//! opened at a chosen grasp and pose (its numbers against the table).
 
 mod common;
 
@@ -205,9 +206,10 @@ fn chromium() -> Option<PathBuf> {
     }
 }
 
-/// Screenshot `page` (1200 x 800 CSS px) with `extra` Chromium flags.
-fn screenshot(chromium: &Path, page: &Path, png: &Path, extra: &[&str]) {
-    let profile = png.with_extension("profile");
+/// Run headless Chromium on `url` (1200 x 800 CSS px, software WebGL) with
+/// `extra` flags (`--screenshot=...` or `--dump-dom`); returns stdout.
+/// `profile` is a fresh profile directory (removed after).
+fn chromium_run(chromium: &Path, url: &str, profile: &Path, extra: &[String]) -> String {
     let o = Command::new(chromium)
         .args([
             "--headless",
@@ -224,16 +226,37 @@ fn screenshot(chromium: &Path, page: &Path, png: &Path, extra: &[&str]) {
         ])
         .args(extra)
         .arg(format!("--user-data-dir={}", profile.display()))
-        .arg(format!("--screenshot={}", png.display()))
-        .arg(format!("file://{}", page.canonicalize().unwrap().display()))
+        .arg(url)
         .output()
         .expect("run chromium");
     assert!(
-        o.status.success() && png.is_file(),
+        o.status.success(),
         "chromium failed: {}",
         String::from_utf8_lossy(&o.stderr)
     );
-    std::fs::remove_dir_all(&profile).ok();
+    std::fs::remove_dir_all(profile).ok();
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn file_url(page: &Path) -> String {
+    format!("file://{}", page.canonicalize().unwrap().display())
+}
+
+/// Screenshot `page` with `extra` Chromium flags into `png`.
+fn screenshot(chromium: &Path, page: &Path, png: &Path, extra: &[&str]) {
+    let mut flags: Vec<String> = extra.iter().map(|s| s.to_string()).collect();
+    flags.push(format!("--screenshot={}", png.display()));
+    chromium_run(
+        chromium,
+        &file_url(page),
+        &png.with_extension("profile"),
+        &flags,
+    );
+    assert!(
+        png.is_file(),
+        "chromium wrote no screenshot {}",
+        png.display()
+    );
 }
 
 /// RGB pixels of a PNG, (width, height, rgb).
@@ -319,13 +342,13 @@ fn count_colours(img: &(usize, usize, Vec<[u8; 3]>), fingers: usize) -> (usize, 
 }
 
 /// The screenshot shows the object and the hand: at least 1% of the 3D
-/// view in the object's colour and 1% in the fingers' colours (every
-/// finger at least 0.1%).
+/// view in the object's colour and 1% in the fingers' colours, every finger
+/// seen (0.01%: a finger may be mostly behind the object).
 fn shows_object_and_hand(obj: usize, fingers: &[usize], region: usize) -> bool {
     let min = region / 100;
     obj >= min
         && fingers.iter().sum::<usize>() >= min
-        && fingers.iter().all(|&f| f >= region / 1000)
+        && fingers.iter().all(|&f| f >= region / 10_000)
 }
 
 #[test]
@@ -347,8 +370,14 @@ fn headless_chromium_screenshot_shows_object_and_hand() {
     let out = tmpdir("view_shot");
     let nf = table.fingers.len();
     let png = out.join("view.png");
-    // The same page without WebGL (a blank 3D view), shot at the same time.
     let blank = out.join("blank.png");
+    // The page opened at the last grasp's B_r (the hash a pose slider
+    // change writes): its screenshot and its DOM after the script ran (the
+    // numbers it shows); at the same time the page without WebGL (a blank
+    // 3D view).
+    let last = table.grasps.last().unwrap();
+    let url = format!("{}#grasp={}&pose=0", file_url(page), last.rank);
+    let mut dom = String::new();
     std::thread::scope(|s| {
         s.spawn(|| {
             screenshot(
@@ -358,7 +387,15 @@ fn headless_chromium_screenshot_shows_object_and_hand() {
                 &["--disable-webgl", "--disable-3d-apis"],
             )
         });
-        screenshot(&chromium, page, &png, &[]);
+        dom = chromium_run(
+            &chromium,
+            &url,
+            &out.join("view.profile"),
+            &[
+                "--dump-dom".into(),
+                format!("--screenshot={}", png.display()),
+            ],
+        );
     });
     let img = read_png(&png);
     assert_eq!((img.0, img.1), (1200, 800));
@@ -372,6 +409,50 @@ fn headless_chromium_screenshot_shows_object_and_hand() {
         "the screenshot {} does not show the object ({o} px) and the hand ({f:?} px) of {r}",
         png.display()
     );
+    // The DOM: the grasp and pose asked for, the glTF scene of that pose on
+    // screen, and the grasp's numbers.
+    let body = &dom[dom.find("<body").expect("a body")..];
+    let body = &body[..body.find('>').unwrap()];
+    for attr in [
+        "data-ready=\"1\"".to_string(),
+        format!("data-grasp=\"{}\"", last.rank),
+        "data-pose=\"0\"".into(),
+        "data-scene=\"pose_0\"".into(),
+    ] {
+        assert!(body.contains(&attr), "{attr} not in {body}");
+    }
+    let n_poses = last.poses.len();
+    assert!(dom.contains(&format!("pose 0 of {} (B_r)", n_poses - 1)));
+    assert!(dom.contains(&format!("<th>rank</th><td>{}</td>", last.rank)));
+    assert!(dom.contains(&format!("<th>rho</th><td>{:.6} N m", last.rho)));
+    let at_rho: Vec<&str> = (0..table.joints.len())
+        .filter(|&k| (last.worst_torque[k] - last.rho).abs() <= 1e-6 * last.rho)
+        .map(|k| table.joints[k].as_str())
+        .collect();
+    assert!(
+        dom.contains(&format!("</th><td>{}</td>", at_rho.join(", "))),
+        "binding joints {at_rho:?}"
+    );
+    let b = &last.binding;
+    assert!(dom.contains(&format!(
+        "pose {}, acceleration vertex {}, force vertex {}",
+        b.pose, b.acc, b.force
+    )));
+    let f4 = |v: &[f64; 3]| format!("[{:.4}, {:.4}, {:.4}]", v[0], v[1], v[2]);
+    for (i, c) in last.poses[0].contacts.iter().enumerate() {
+        let row = format!(
+            "<tr><td>{i}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>",
+            c.finger,
+            c.link,
+            c.kind,
+            f4(&c.p_w)
+        );
+        assert!(dom.contains(&row), "contact row {row}");
+    }
+    assert!(!dom.contains(&format!(
+        "<tr><td>{}</td><td>",
+        last.poses[0].contacts.len()
+    )));
     // Without WebGL the page draws nothing in the view: the check fails.
     let (o, f, r) = count_colours(&read_png(&blank), nf);
     assert!(

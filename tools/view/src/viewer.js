@@ -174,15 +174,31 @@ function frame(view, root) {
   view.controls.update();
 }
 
+// Where the page is: the body's data-grasp (rank), data-pose and, when the
+// 3D view is drawn, data-scene (the glTF scene's name, pose_<I>); the URL
+// hash #grasp=<rank>&pose=<I> (a link opens the same view).
+function mark() {
+  const g = data.table.grasps[state.grasp];
+  document.body.dataset.grasp = String(g.rank);
+  document.body.dataset.pose = String(state.pose);
+  try {
+    history.replaceState(null, '', `#grasp=${g.rank}&pose=${state.pose}`);
+  } catch (e) {
+    // some browsers refuse history changes on file:// pages; the hash is a convenience
+  }
+}
+
 function showPose(reframe) {
   const view = state.view;
   poseNumbers();
+  mark();
   if (!view) return;
   const gltf = state.gltf[state.grasp];
   if (!gltf) return;
   if (view.root) view.scene.remove(view.root);
   view.root = gltf.scenes[Math.min(state.pose, gltf.scenes.length - 1)];
   view.scene.add(view.root);
+  document.body.dataset.scene = view.root.name;
   if (reframe) frame(view, view.root);
   view.render();
 }
@@ -198,25 +214,28 @@ function loadGrasp(i) {
   });
 }
 
-function selectGrasp(i) {
+// Select grasp i (index into the table's grasps) at object pose `pose`
+// (default: its binding pose).
+function selectGrasp(i, pose) {
   state.grasp = i;
   const t = data.table;
   const g = t.grasps[i];
   document.querySelectorAll('#grasps button').forEach((b, k) => b.classList.toggle('on', k === i));
   const slider = $('pose');
   slider.max = String(g.poses.length - 1);
-  state.pose = Math.min(g.binding.pose, g.poses.length - 1);
+  const p = Number.isInteger(pose) && pose >= 0 && pose < g.poses.length ? pose : g.binding.pose;
+  state.pose = Math.min(p, g.poses.length - 1);
   slider.value = String(state.pose);
   graspNumbers();
   if (t.mode === 'planar') {
     $('svg').innerHTML = data.grasps[i].svg;
     status('');
-    poseNumbers();
+    showPose(false);
     document.body.dataset.ready = '1';
     return Promise.resolve();
   }
   if (!state.view) {
-    poseNumbers();
+    showPose(false);
     status(state.fatal || 'no 3D view', true);
     document.body.dataset.ready = '1';
     return Promise.resolve();
@@ -227,6 +246,15 @@ function selectGrasp(i) {
     showPose(true);
     document.body.dataset.ready = '1';
   }, (e) => status('cannot read the scene of grasp #' + g.rank + ': ' + e, true));
+}
+
+// The grasp (index) and pose asked for by the URL hash #grasp=<rank>&pose=<I>.
+function fromHash() {
+  const h = new URLSearchParams(location.hash.replace(/^#/, ''));
+  const rank = Number(h.get('grasp'));
+  const i = data.table.grasps.findIndex((g) => g.rank === rank);
+  const pose = h.has('pose') ? Number(h.get('pose')) : undefined;
+  return { grasp: i >= 0 ? i : 0, pose };
 }
 
 function main() {
@@ -246,7 +274,8 @@ function main() {
     state.pose = Number(e.target.value);
     showPose(false);
   });
-  selectGrasp(0);
+  const h = fromHash();
+  selectGrasp(h.grasp, h.pose);
 }
 
 main();
