@@ -5,6 +5,7 @@ run by the tests)."""
 import json
 import os
 import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -239,3 +240,11 @@ def test_the_gil_is_released_while_rust_works(small):
     th.join()
     assert not err
     assert ticks >= 20
+
+
+def test_ray_stays_optional():
+    # The package works without importing Ray (only graspsynth.ray needs it).
+    code = ("import sys, graspsynth; t = graspsynth.solve(sys.argv[1], top=1, threads=1); "
+            "print(len(t.grasps), 'ray' in sys.modules)")
+    r = subprocess.run([sys.executable, "-c", code, str(CASE1)], capture_output=True, text=True, check=True)
+    assert r.stdout.split() == ["1", "False"]
