@@ -3,10 +3,21 @@
 //! `[T; S]`.
 //!
 //! Cyclic sweeps over column pairs `(p, q)`, `p < q`, rotate `W = A V`
-//! until every pair is orthogonal to `1e-16` relative (at most 60 sweeps);
+//! until every pair is orthogonal to `sqrt(r) eps` relative (the rounding
+//! level of their dot product; at most 60 sweeps);
 //! the singular values are the column norms of `W`. Accuracy is a few ulps
 //! relative to the largest singular value, and the fixed sweep order makes
 //! the result deterministic.
+//!
+//! A pair with a *negligible* column (squared norm at most `NEGLIGIBLE^2`
+//! times `||A||_F^2`) is not rotated: such a column stays negligible under
+//! every rotation (a rotation changes it by at most its own size times the
+//! angle), its singular value is classified as zero by any caller
+//! (`NEGLIGIBLE` is far below the reduction's `RANK_ZERO`), and `A v = w`
+//! holds for its `V` column to that size. Without this rule a wide matrix
+//! (every grasp matrix `G`, `3 x 4` to `6 x 12`) never passes the
+//! orthogonality test: its `c - r` surplus columns shrink to rounding noise,
+//! whose mutual cosines are random, and the sweep ran all 60 rounds.
 
 use nalgebra::DMatrix;
 
@@ -17,9 +28,25 @@ use nalgebra::DMatrix;
 /// matrices with two nearly equal singular values, too coarse here), and
 /// deterministic (fixed cyclic sweep order).
 pub(crate) fn jacobi_svd(a: &DMatrix<f64>) -> (Vec<f64>, DMatrix<f64>, DMatrix<f64>) {
+    let (sv, w, v, _) = jacobi_svd_counted(a);
+    (sv, w, v)
+}
+
+/// A column whose norm is at most this times `||A||_F` is negligible (see
+/// the module docs).
+const NEGLIGIBLE: f64 = 1e-15;
+
+/// [`jacobi_svd`], also returning the number of sweeps that rotated.
+fn jacobi_svd_counted(a: &DMatrix<f64>) -> (Vec<f64>, DMatrix<f64>, DMatrix<f64>, usize) {
     let (r, c) = a.shape();
     let mut w = a.clone();
     let mut v = DMatrix::identity(c, c);
+    let tiny = NEGLIGIBLE * NEGLIGIBLE * a.norm_squared();
+    let mut sweeps = 0;
+    // Orthogonality test at the rounding level of an r-term dot product
+    // (LAPACK's dgesvj uses sqrt(m) eps): a tighter test can fail forever on
+    // rows >= 9 (a 9 x 12 Jacobian ran all 60 sweeps at 1e-16).
+    let orth = f64::EPSILON * (r as f64).sqrt();
     for _sweep in 0..60 {
         let mut rotated = false;
         for p in 0..c {
@@ -31,7 +58,7 @@ pub(crate) fn jacobi_svd(a: &DMatrix<f64>) -> (Vec<f64>, DMatrix<f64>, DMatrix<f
                     be += y * y;
                     ga += x * y;
                 }
-                if ga == 0.0 || ga.abs() <= 1e-16 * (al * be).sqrt() {
+                if ga == 0.0 || ga.abs() <= orth * (al * be).sqrt() || al.min(be) <= tiny {
                     continue;
                 }
                 rotated = true;
@@ -55,7 +82,86 @@ pub(crate) fn jacobi_svd(a: &DMatrix<f64>) -> (Vec<f64>, DMatrix<f64>, DMatrix<f
         if !rotated {
             break;
         }
+        sweeps += 1;
     }
     let sv = (0..c).map(|j| w.column(j).norm()).collect();
-    (sv, w, v)
+    (sv, w, v, sweeps)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Deterministic pseudo-random entries in [-1, 1).
+    fn matrix(r: usize, c: usize, seed: u64) -> DMatrix<f64> {
+        let mut s = seed;
+        DMatrix::from_fn(r, c, |_, _| {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        })
+    }
+
+    /// Checks `A V = W`, `V` orthogonal, the non-negligible columns of `W`
+    /// mutually orthogonal, and the sorted singular values against
+    /// nalgebra's bidiagonal SVD (an independent method).
+    fn check(a: &DMatrix<f64>) -> usize {
+        let (sv, w, v, sweeps) = jacobi_svd_counted(a);
+        let (r, c) = a.shape();
+        let scale = a.norm();
+        assert!((a * &v - &w).norm() <= 1e-13 * scale);
+        assert!((v.transpose() * &v - DMatrix::identity(c, c)).norm() <= 1e-13);
+        let mut ours = sv.clone();
+        ours.sort_by(|x, y| y.total_cmp(x));
+        let mut theirs: Vec<f64> = a
+            .clone()
+            .svd(false, false)
+            .singular_values
+            .iter()
+            .copied()
+            .collect();
+        theirs.sort_by(|x, y| y.total_cmp(x));
+        for (k, x) in ours.iter().enumerate() {
+            let t = theirs.get(k).copied().unwrap_or(0.0);
+            assert!((x - t).abs() <= 1e-12 * scale, "{r}x{c} sv {k}: {x} vs {t}");
+        }
+        for p in 0..c {
+            for q in p + 1..c {
+                if sv[p] > 1e-10 * scale && sv[q] > 1e-10 * scale {
+                    let cos = w.column(p).dot(&w.column(q)) / (sv[p] * sv[q]);
+                    assert!(cos.abs() <= 1e-13, "{r}x{c} columns {p},{q}: cos {cos}");
+                }
+            }
+        }
+        sweeps
+    }
+
+    #[test]
+    fn every_shape_converges_in_a_few_sweeps() {
+        // Wide: the shapes of grasp matrices G and of 4-joint finger
+        // Jacobians (60 sweeps before the negligible-column rule); square and
+        // tall: J of 3-joint fingers and the column-normalised [T; S].
+        let shapes = [
+            (3, 4),
+            (3, 8),
+            (6, 9),
+            (6, 12),
+            (9, 12),
+            (4, 4),
+            (8, 4),
+            (18, 3),
+            (21, 6),
+            (9, 9),
+        ];
+        for (k, &(r, c)) in shapes.iter().enumerate() {
+            let sweeps = check(&matrix(r, c, 11 + k as u64));
+            assert!(sweeps <= 12, "{r}x{c}: {sweeps} sweeps");
+        }
+        // Rank 2 in 5 x 6: four zero singular values.
+        let b = matrix(5, 2, 7) * matrix(2, 6, 8);
+        check(&b);
+        let (sv, _, _, _) = jacobi_svd_counted(&b);
+        assert_eq!(sv.iter().filter(|&&x| x <= 1e-12 * b.norm()).count(), 4);
+    }
 }
