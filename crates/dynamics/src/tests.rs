@@ -1,21 +1,11 @@
 //! Invariants and closed forms for the dynamics (Pinocchio-style checks).
 
 use super::*;
-use model::testutil::{r1_hand, shared_data, test_hand};
+use model::testutil::{r1_hand, shared_data, spread_configs, test_hand};
 use model::{angular_jacobian, com_position, forward_kinematics, point_jacobian};
 
 fn configs(hand: &Hand, n: usize) -> Vec<Vec<f64>> {
-    (0..n)
-        .map(|k| {
-            (0..hand.nq())
-                .map(|i| {
-                    let (lo, hi) = (hand.q_lower[i].max(-3.0), hand.q_upper[i].min(3.0));
-                    let s = ((k * 5 + i * 11 + 3) as f64 * 0.7548776662).fract();
-                    lo + s * (hi - lo)
-                })
-                .collect()
-        })
-        .collect()
+    spread_configs(hand, n, [5, 11, 3], 0.7548776662)
 }
 
 /// M_r from its definition: sum_l m J_v^T J_v + J_w^T I_P J_w.

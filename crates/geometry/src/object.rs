@@ -268,10 +268,8 @@ fn urdf_geometry_mesh(
     Ok(m)
 }
 
-/// The mesh files an object URDF names (collision and visual elements, in
-/// that order, each once): the URI as written and the resolved path. What a
-/// table records as the object's input files (with their hashes).
-pub fn object_urdf_files(path: &Path) -> Result<Vec<(String, PathBuf)>, GeometryError> {
+/// Reads and parses the URDF file `path`.
+fn read_urdf(path: &Path) -> Result<urdf_rs::Robot, GeometryError> {
     let text = std::fs::read_to_string(path).map_err(|source| GeometryError::Io {
         path: path.to_path_buf(),
         source,
@@ -281,6 +279,14 @@ pub fn object_urdf_files(path: &Path) -> Result<Vec<(String, PathBuf)>, Geometry
         format: "URDF",
         message: e.to_string(),
     })?;
+    Ok(robot)
+}
+
+/// The mesh files an object URDF names (collision and visual elements, in
+/// that order, each once): the URI as written and the resolved path. What a
+/// table records as the object's input files (with their hashes).
+pub fn object_urdf_files(path: &Path) -> Result<Vec<(String, PathBuf)>, GeometryError> {
+    let robot = read_urdf(path)?;
     let dir = path.parent().unwrap_or(Path::new("."));
     let mut out: Vec<(String, PathBuf)> = Vec::new();
     for link in &robot.links {
@@ -311,15 +317,7 @@ pub fn load_object_urdf(
     path: &Path,
     opts: &UrdfObjectOptions,
 ) -> Result<ObjectModel, GeometryError> {
-    let text = std::fs::read_to_string(path).map_err(|source| GeometryError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let robot = urdf_rs::read_from_string(&text).map_err(|e| GeometryError::Parse {
-        path: path.to_path_buf(),
-        format: "URDF",
-        message: e.to_string(),
-    })?;
+    let robot = read_urdf(path)?;
     if robot.links.len() != 1 {
         return Err(urdf_err(
             path,

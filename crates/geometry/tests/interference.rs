@@ -1,8 +1,10 @@
 //! Interference and link contacts against analytic answers, on a small
 //! synthetic hand (two 2-link fingers: a box link and a ball tip).
 
+mod common;
+
 use approx::assert_relative_eq;
-use geometry::mesh::{MeshReport, TriMeshData, V3};
+use geometry::mesh::{TriMeshData, V3};
 use geometry::*;
 use model::math::Iso3;
 use model::{FingerDesc, Hand, HandData, HandDesc, PackagePaths};
@@ -43,18 +45,7 @@ fn hand() -> Hand {
 
 /// A 0.04 m cube object.
 fn cube() -> ObjectModel {
-    let mut rep = MeshReport::default();
-    let m = TriMeshData::cuboid(V3::repeat(0.04)).repaired(&mut rep);
-    ObjectModel::from_mesh(
-        "cube",
-        Path::new("<cube>"),
-        m,
-        rep,
-        None,
-        &MassSpec::default(),
-        None,
-    )
-    .unwrap()
+    common::object_named("cube", TriMeshData::cuboid(V3::repeat(0.04)))
 }
 
 struct Rig {
@@ -276,7 +267,6 @@ fn r1_urdf_links_are_segments() {
 
 /// Two 0.04 m cubes (two object pieces) centred at `a` and `b`.
 fn two_cubes(a: V3, b: V3) -> ObjectModel {
-    let mut rep = MeshReport::default();
     let one = TriMeshData::cuboid(V3::repeat(0.04));
     let mut m = TriMeshData {
         vertices: vec![],
@@ -291,17 +281,7 @@ fn two_cubes(a: V3, b: V3) -> ObjectModel {
                 .map(|t| [t[0] + off, t[1] + off, t[2] + off]),
         );
     }
-    let m = m.repaired(&mut rep);
-    ObjectModel::from_mesh(
-        "two cubes",
-        Path::new("<two cubes>"),
-        m,
-        rep,
-        None,
-        &MassSpec::default(),
-        None,
-    )
-    .unwrap()
+    common::object_named("two cubes", m)
 }
 
 #[test]

@@ -3,6 +3,7 @@
 use approx::assert_relative_eq;
 use geometry::planar::*;
 use nalgebra::Vector2;
+use LinkRole::{Proximal, Tip};
 
 fn v(x: f64, y: f64) -> Vector2<f64> {
     Vector2::new(x, y)
@@ -16,6 +17,24 @@ fn r1() -> Vec<Vector2<f64>> {
         v(0.025, 0.05),
         v(-0.025, 0.05),
     ]
+}
+
+/// `classify_link` of the segment `[ax, ay, bx, by]` with the R1 rules of
+/// this file.
+fn classify(
+    seg: [f64; 4],
+    poly: &[Vector2<f64>],
+    centre: Vector2<f64>,
+    role: LinkRole,
+) -> LinkClass {
+    classify_link(
+        v(seg[0], seg[1]),
+        v(seg[2], seg[3]),
+        poly,
+        centre,
+        role,
+        &RULES,
+    )
 }
 
 const RULES: PlanarRules = PlanarRules {
@@ -123,14 +142,7 @@ fn link_cutting_a_corner_by_1mm_is_a_vertex_contact() {
     let p = r1();
     let c = v(0.0, 0.0);
     // Horizontal link 1 mm above the bottom, cutting the lower-left corner by 1 mm.
-    let cls = classify_link(
-        v(-0.07, -0.049),
-        v(-0.02, -0.049),
-        &p,
-        c,
-        LinkRole::Proximal,
-        &RULES,
-    );
+    let cls = classify([-0.07, -0.049, -0.02, -0.049], &p, c, Proximal);
     match cls {
         LinkClass::VertexContact {
             vertex,
@@ -149,14 +161,7 @@ fn link_cutting_a_corner_by_1mm_is_a_vertex_contact() {
     // Diagonal cut, depth 1 mm (vertex 1.41 mm from the link).
     let k = 0.002;
     let cc = -0.075 + k;
-    let cls = classify_link(
-        v(-0.06, cc + 0.06),
-        v(cc + 0.06, -0.06),
-        &p,
-        c,
-        LinkRole::Proximal,
-        &RULES,
-    );
+    let cls = classify([-0.06, cc + 0.06, cc + 0.06, -0.06], &p, c, Proximal);
     match cls {
         LinkClass::VertexContact {
             vertex,
@@ -172,27 +177,13 @@ fn link_cutting_a_corner_by_1mm_is_a_vertex_contact() {
         other => panic!("expected a vertex contact, got {other:?}"),
     }
     // Passing 1 mm outside the corner (not entering) is also a contact (within delta).
-    let cls = classify_link(
-        v(-0.07, -0.051),
-        v(-0.02, -0.051),
-        &p,
-        c,
-        LinkRole::Proximal,
-        &RULES,
-    );
+    let cls = classify([-0.07, -0.051, -0.02, -0.051], &p, c, Proximal);
     assert!(
         matches!(cls, LinkClass::VertexContact { vertex: 0, depth, .. } if depth == 0.0),
         "{cls:?}"
     );
     // Normal toward the centre even when the link runs the other way.
-    let cls = classify_link(
-        v(-0.02, -0.049),
-        v(-0.07, -0.049),
-        &p,
-        c,
-        LinkRole::Proximal,
-        &RULES,
-    );
+    let cls = classify([-0.02, -0.049, -0.07, -0.049], &p, c, Proximal);
     assert!(
         matches!(cls, LinkClass::VertexContact { normal, .. } if normal.y > 0.99),
         "{cls:?}"
@@ -202,27 +193,18 @@ fn link_cutting_a_corner_by_1mm_is_a_vertex_contact() {
 #[test]
 fn link_cutting_a_corner_by_3mm_is_interference() {
     let p = r1();
-    let cls = classify_link(
-        v(-0.07, -0.047),
-        v(-0.02, -0.047),
-        &p,
-        v(0.0, 0.0),
-        LinkRole::Proximal,
-        &RULES,
-    );
+    let cls = classify([-0.07, -0.047, -0.02, -0.047], &p, v(0.0, 0.0), Proximal);
     assert!(
         matches!(cls, LinkClass::Interference { depth } if (depth - 0.003).abs() < 1e-15),
         "{cls:?}"
     );
     let k = 0.006;
     let cc = -0.075 + k;
-    let cls = classify_link(
-        v(-0.06, cc + 0.06),
-        v(cc + 0.06, -0.06),
+    let cls = classify(
+        [-0.06, cc + 0.06, cc + 0.06, -0.06],
         &p,
         v(0.0, 0.0),
-        LinkRole::Proximal,
-        &RULES,
+        Proximal,
     );
     assert!(
         matches!(cls, LinkClass::Interference { depth } if (depth - 0.003).abs() < 1e-15),
@@ -234,34 +216,13 @@ fn link_cutting_a_corner_by_3mm_is_interference() {
 fn link_crossing_an_edge_away_from_corners_is_interference() {
     let p = r1();
     // Enters the bottom edge at x = 0, 1 mm deep: no vertex within delta.
-    let cls = classify_link(
-        v(-0.01, -0.06),
-        v(0.0, -0.049),
-        &p,
-        v(0.0, 0.0),
-        LinkRole::Proximal,
-        &RULES,
-    );
+    let cls = classify([-0.01, -0.06, 0.0, -0.049], &p, v(0.0, 0.0), Proximal);
     assert!(matches!(cls, LinkClass::Interference { .. }), "{cls:?}");
     // Lying flat on the bottom edge: touching, not entering: free.
-    let cls = classify_link(
-        v(-0.01, -0.05),
-        v(0.01, -0.05),
-        &p,
-        v(0.0, 0.0),
-        LinkRole::Proximal,
-        &RULES,
-    );
+    let cls = classify([-0.01, -0.05, 0.01, -0.05], &p, v(0.0, 0.0), Proximal);
     assert_eq!(cls, LinkClass::Free);
     // Far away: free.
-    let cls = classify_link(
-        v(-0.1, -0.1),
-        v(-0.05, -0.1),
-        &p,
-        v(0.0, 0.0),
-        LinkRole::Proximal,
-        &RULES,
-    );
+    let cls = classify([-0.1, -0.1, -0.05, -0.1], &p, v(0.0, 0.0), Proximal);
     assert_eq!(cls, LinkClass::Free);
 }
 
@@ -269,34 +230,13 @@ fn link_crossing_an_edge_away_from_corners_is_interference() {
 fn tip_link_touches_only_at_the_tip() {
     let p = r1();
     // Tip exactly on the bottom edge (a sampled point), link coming from below.
-    let cls = classify_link(
-        v(-0.03, -0.09),
-        v(-0.01, -0.05),
-        &p,
-        v(0.0, 0.0),
-        LinkRole::Tip,
-        &RULES,
-    );
+    let cls = classify([-0.03, -0.09, -0.01, -0.05], &p, v(0.0, 0.0), Tip);
     assert_eq!(cls, LinkClass::Free);
     // Tip 0.5 um inside: still within 1e-6.
-    let cls = classify_link(
-        v(-0.03, -0.09),
-        v(-0.01, -0.0499995),
-        &p,
-        v(0.0, 0.0),
-        LinkRole::Tip,
-        &RULES,
-    );
+    let cls = classify([-0.03, -0.09, -0.01, -0.0499995], &p, v(0.0, 0.0), Tip);
     assert_eq!(cls, LinkClass::Free);
     // Cutting the corner by 1 mm is a contact for link 1 but interference for link 2.
-    let cls = classify_link(
-        v(-0.07, -0.049),
-        v(-0.02, -0.049),
-        &p,
-        v(0.0, 0.0),
-        LinkRole::Tip,
-        &RULES,
-    );
+    let cls = classify([-0.07, -0.049, -0.02, -0.049], &p, v(0.0, 0.0), Tip);
     assert!(matches!(cls, LinkClass::Interference { .. }), "{cls:?}");
 }
 

@@ -1,25 +1,16 @@
 //! Contact candidates: planar perimeter rule, spatial sampling density,
 //! spread, normals, determinism, edge exclusion.
 
+mod common;
+
 use approx::assert_relative_eq;
-use geometry::mesh::{MeshReport, TriMeshData, V3};
+use geometry::mesh::{TriMeshData, V3};
 use geometry::sample::{area_weighted_points, SampleOptions};
 use geometry::*;
 use std::path::Path;
 
 fn object(mesh: TriMeshData) -> ObjectModel {
-    let mut rep = MeshReport::default();
-    let mesh = mesh.repaired(&mut rep);
-    ObjectModel::from_mesh(
-        "test",
-        Path::new("<test>"),
-        mesh,
-        rep,
-        None,
-        &MassSpec::default(),
-        None,
-    )
-    .unwrap()
+    common::object_named("test", mesh)
 }
 
 #[test]

@@ -112,6 +112,20 @@ pub fn point_position(data: &HandData, link: usize, p_L: &Vec3) -> Vec3 {
     data.X_PL[link].transform_point(&(*p_L).into()).coords
 }
 
+/// Calls `f(joint, coordinate, coefficient)` for every moving joint from
+/// `link` up to the palm, with the coordinate that drives it and its
+/// coupling coefficient (mimic joints: the multiplier).
+fn for_each_driving_joint(hand: &Hand, link: usize, mut f: impl FnMut(usize, usize, f64)) {
+    let mut k = link;
+    while let Some(ji) = hand.links[k].joint {
+        let j = &hand.joints[ji];
+        if let Some((qi, c)) = j.coupling() {
+            f(ji, qi, c);
+        }
+        k = j.parent;
+    }
+}
+
 /// Positional Jacobian (3 x M) of point `p_L` fixed on `link`, written into
 /// `out` (resized only if its shape is wrong). Uses the last FK.
 #[allow(non_snake_case)]
@@ -119,40 +133,30 @@ pub fn point_jacobian(hand: &Hand, data: &HandData, link: usize, p_L: &Vec3, out
     let p = point_position(data, link, p_L);
     ensure_shape(out, 3, hand.nq());
     out.fill(0.0);
-    let mut k = link;
-    while let Some(ji) = hand.links[k].joint {
-        let j = &hand.joints[ji];
-        if let Some((qi, c)) = j.coupling() {
-            let a = data.a_P[ji];
-            let col = match j.kind {
-                JointKind::Prismatic => a,
-                _ => a.cross(&(p - data.p_PJ[ji])),
-            };
-            for r in 0..3 {
-                out[(r, qi)] += c * col[r];
-            }
+    for_each_driving_joint(hand, link, |ji, qi, c| {
+        let a = data.a_P[ji];
+        let col = match hand.joints[ji].kind {
+            JointKind::Prismatic => a,
+            _ => a.cross(&(p - data.p_PJ[ji])),
+        };
+        for r in 0..3 {
+            out[(r, qi)] += c * col[r];
         }
-        k = j.parent;
-    }
+    });
 }
 
 /// Angular Jacobian (3 x M) of `link`, written into `out`. Uses the last FK.
 pub fn angular_jacobian(hand: &Hand, data: &HandData, link: usize, out: &mut DMat) {
     ensure_shape(out, 3, hand.nq());
     out.fill(0.0);
-    let mut k = link;
-    while let Some(ji) = hand.links[k].joint {
-        let j = &hand.joints[ji];
-        if let Some((qi, c)) = j.coupling() {
-            if j.kind != JointKind::Prismatic {
-                let a = data.a_P[ji];
-                for r in 0..3 {
-                    out[(r, qi)] += c * a[r];
-                }
+    for_each_driving_joint(hand, link, |ji, qi, c| {
+        if hand.joints[ji].kind != JointKind::Prismatic {
+            let a = data.a_P[ji];
+            for r in 0..3 {
+                out[(r, qi)] += c * a[r];
             }
         }
-        k = j.parent;
-    }
+    });
 }
 
 /// Centre of mass of `link` in P (m), from the last FK.
@@ -181,21 +185,10 @@ fn ensure_shape(m: &mut DMat, r: usize, c: usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::{r1_hand, test_hand};
+    use crate::testutil::{r1_hand, spread_configs, test_hand};
 
     fn configs(hand: &Hand, n: usize) -> Vec<Vec<f64>> {
-        // Deterministic spread of configurations inside the limits.
-        (0..n)
-            .map(|k| {
-                (0..hand.nq())
-                    .map(|i| {
-                        let (lo, hi) = (hand.q_lower[i].max(-3.0), hand.q_upper[i].min(3.0));
-                        let s = ((k * 7 + i * 13) as f64 * 0.61803).fract();
-                        lo + s * (hi - lo)
-                    })
-                    .collect()
-            })
-            .collect()
+        spread_configs(hand, n, [7, 13, 0], 0.61803)
     }
 
     #[test]

@@ -147,3 +147,22 @@ pub fn r1_hand() -> crate::Hand {
     )
     .expect("R1 hand loads")
 }
+
+/// `n` deterministic configurations spread inside the joint limits (clipped
+/// to +-3 rad for unlimited joints): coordinate `i` of configuration `k` is
+/// at the fraction `frac((k * step[0] + i * step[1] + step[2]) * ratio)` of
+/// its range. Tests of different invariants use different `step`/`ratio` so
+/// they do not all see the same configurations.
+pub fn spread_configs(hand: &crate::Hand, n: usize, step: [usize; 3], ratio: f64) -> Vec<Vec<f64>> {
+    (0..n)
+        .map(|k| {
+            (0..hand.nq())
+                .map(|i| {
+                    let (lo, hi) = (hand.q_lower[i].max(-3.0), hand.q_upper[i].min(3.0));
+                    let s = ((k * step[0] + i * step[1] + step[2]) as f64 * ratio).fract();
+                    lo + s * (hi - lo)
+                })
+                .collect()
+        })
+        .collect()
+}

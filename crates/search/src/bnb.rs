@@ -486,26 +486,75 @@ impl Drop for Pooled<'_> {
     }
 }
 
+/// Records the Subproblem 1 outcome `res` of candidate `k`: its fate, the
+/// counters of `st` (an early exit counts as the seed's when `by_seed`), and,
+/// when feasible and admissible, its table entry. Returns the binding vertex
+/// of an evaluated candidate and whether the table changed.
+fn record<E: Evaluator + ?Sized>(
+    eval: &E,
+    k: usize,
+    res: Sub1Result,
+    by_seed: bool,
+    fate: &mut Fate,
+    st: &mut SearchStats,
+    table: &mut Table,
+) -> Result<Option<(VertexIdx, bool)>> {
+    match res {
+        Sub1Result::Feasible { rho, argmax } if !eval.admit(k, rho, argmax)? => {
+            *fate = Fate::Inadmissible;
+            st.pruned_inadmissible += 1;
+        }
+        Sub1Result::Feasible { rho, argmax } => {
+            *fate = Fate::Evaluated;
+            st.evaluated += 1;
+            let changed = table.insert(Ranked {
+                candidate: k,
+                rho,
+                argmax,
+            });
+            return Ok(Some((argmax, changed)));
+        }
+        Sub1Result::Infeasible { .. } => {
+            *fate = Fate::Sub1Infeasible;
+            st.pruned_sub1_infeasible += 1;
+        }
+        Sub1Result::Exceeded { .. } => {
+            *fate = Fate::Sub1Exceeded;
+            st.pruned_early_exit += 1;
+            st.pruned_by_seed += usize::from(by_seed);
+        }
+    }
+    Ok(None)
+}
+
+/// The state every search starts from: validated inputs, its start time,
+/// counters with the candidate count, every candidate live, an empty table.
+fn start<E: Evaluator + ?Sized>(
+    eval: &E,
+    opts: &SearchOptions,
+) -> Result<(Instant, SearchStats, Vec<Fate>, Table)> {
+    let n = eval.n_candidates();
+    opts.validate_for(n)?;
+    eval.vertices().validate()?;
+    let st = SearchStats {
+        candidates: n,
+        ..SearchStats::default()
+    };
+    Ok((Instant::now(), st, vec![Fate::Live; n], Table::new(opts)))
+}
+
 /// The paper's branch and bound (see the module docs). Returns the same table
 /// as [`exhaustive`].
 pub fn branch_and_bound<E: Evaluator + ?Sized>(
     eval: &E,
     opts: &SearchOptions,
 ) -> Result<SearchResult> {
-    opts.validate_for(eval.n_candidates())?;
-    eval.vertices().validate()?;
-    let t_total = Instant::now();
-    let n = eval.n_candidates();
-    let mut st = SearchStats {
-        candidates: n,
-        ..SearchStats::default()
-    };
-    let mut fate = vec![Fate::Live; n];
+    let (t_total, mut st, mut fate, mut table) = start(eval, opts)?;
+    let n = fate.len();
     let mut lb = vec![f64::NEG_INFINITY; n];
     let mut last_probe = vec![f64::INFINITY; n];
     let mut known: Vec<Vec<(VertexIdx, f64)>> = vec![Vec::new(); n];
     let mut swept: Vec<VertexIdx> = Vec::new();
-    let mut table = Table::new(opts);
     let pool = SolverPool {
         backend: opts.solver.clone(),
         ..SolverPool::default()
@@ -527,31 +576,10 @@ pub fn branch_and_bound<E: Evaluator + ?Sized>(
         };
         let out = sub1(&mut ws, eval, k, &first)?;
         st.sub2_first += out.solves;
-        match out.result {
-            Sub1Result::Feasible { rho, argmax } if !eval.admit(k, rho, argmax)? => {
-                *fk = Fate::Inadmissible;
-                st.pruned_inadmissible += 1;
-            }
-            Sub1Result::Feasible { rho, argmax } => {
-                *fk = Fate::Evaluated;
-                st.evaluated += 1;
-                table.insert(Ranked {
-                    candidate: k,
-                    rho,
-                    argmax,
-                });
-                pending = Some(argmax);
-                break;
-            }
-            Sub1Result::Infeasible { .. } => {
-                *fk = Fate::Sub1Infeasible;
-                st.pruned_sub1_infeasible += 1;
-            }
-            Sub1Result::Exceeded { .. } => {
-                *fk = Fate::Sub1Exceeded;
-                st.pruned_early_exit += 1;
-                st.pruned_by_seed += 1;
-            }
+        // Only the seed bounds this first evaluation.
+        if let Some((argmax, _)) = record(eval, k, out.result, true, fk, &mut st, &mut table)? {
+            pending = Some(argmax);
+            break;
         }
     }
     st.time_first = t.elapsed();
@@ -636,31 +664,17 @@ pub fn branch_and_bound<E: Evaluator + ?Sized>(
         };
         let out = sub1(&mut ws, eval, k, &sopts)?;
         st.sub2_sub1 += out.solves;
-        match out.result {
-            Sub1Result::Feasible { rho, argmax } if !eval.admit(k, rho, argmax)? => {
-                fate[k] = Fate::Inadmissible;
-                st.pruned_inadmissible += 1;
-            }
-            Sub1Result::Feasible { rho, argmax } => {
-                fate[k] = Fate::Evaluated;
-                st.evaluated += 1;
-                if table.insert(Ranked {
-                    candidate: k,
-                    rho,
-                    argmax,
-                }) {
-                    pending = Some(argmax);
-                }
-            }
-            Sub1Result::Infeasible { .. } => {
-                fate[k] = Fate::Sub1Infeasible;
-                st.pruned_sub1_infeasible += 1;
-            }
-            Sub1Result::Exceeded { .. } => {
-                fate[k] = Fate::Sub1Exceeded;
-                st.pruned_early_exit += 1;
-                st.pruned_by_seed += usize::from(by_seed);
-            }
+        let rec = record(
+            eval,
+            k,
+            out.result,
+            by_seed,
+            &mut fate[k],
+            &mut st,
+            &mut table,
+        )?;
+        if let Some((argmax, true)) = rec {
+            pending = Some(argmax);
         }
         st.time_sub1 += t.elapsed();
         // Step 7: loop.
@@ -681,43 +695,8 @@ pub fn branch_and_bound<E: Evaluator + ?Sized>(
 /// current top-K bound (`opts.threshold`), for comparisons with
 /// [`branch_and_bound`]. Both return the same table.
 pub fn exhaustive<E: Evaluator + ?Sized>(eval: &E, opts: &SearchOptions) -> Result<SearchResult> {
-    opts.validate_for(eval.n_candidates())?;
-    eval.vertices().validate()?;
-    let t_total = Instant::now();
-    let n = eval.n_candidates();
-    let mut st = SearchStats {
-        candidates: n,
-        ..SearchStats::default()
-    };
-    let mut fate = vec![Fate::Live; n];
-    let mut table = Table::new(opts);
-    let mut record =
-        |k: usize, res: Sub1Result, st: &mut SearchStats, table: &mut Table| -> Result<()> {
-            match res {
-                Sub1Result::Feasible { rho, argmax } if !eval.admit(k, rho, argmax)? => {
-                    fate[k] = Fate::Inadmissible;
-                    st.pruned_inadmissible += 1;
-                }
-                Sub1Result::Feasible { rho, argmax } => {
-                    fate[k] = Fate::Evaluated;
-                    st.evaluated += 1;
-                    table.insert(Ranked {
-                        candidate: k,
-                        rho,
-                        argmax,
-                    });
-                }
-                Sub1Result::Infeasible { .. } => {
-                    fate[k] = Fate::Sub1Infeasible;
-                    st.pruned_sub1_infeasible += 1;
-                }
-                Sub1Result::Exceeded { .. } => {
-                    fate[k] = Fate::Sub1Exceeded;
-                    st.pruned_early_exit += 1;
-                }
-            }
-            Ok(())
-        };
+    let (t_total, mut st, mut fate, mut table) = start(eval, opts)?;
+    let n = fate.len();
     let t = Instant::now();
     opts.progress.start("exhaustive: candidates", n);
     if opts.early_exit {
@@ -731,10 +710,15 @@ pub fn exhaustive<E: Evaluator + ?Sized>(eval: &E, opts: &SearchOptions) -> Resu
             };
             let out = sub1(&mut ws, eval, k, &sopts)?;
             st.sub2_sub1 += out.solves;
-            if by_seed && matches!(out.result, Sub1Result::Exceeded { .. }) {
-                st.pruned_by_seed += 1;
-            }
-            record(k, out.result, &mut st, &mut table)?;
+            record(
+                eval,
+                k,
+                out.result,
+                by_seed,
+                &mut fate[k],
+                &mut st,
+                &mut table,
+            )?;
         }
     } else {
         let pool = SolverPool {
@@ -747,10 +731,10 @@ pub fn exhaustive<E: Evaluator + ?Sized>(eval: &E, opts: &SearchOptions) -> Resu
         // few candidates per worker; the order of insertion is the index
         // order, so the table does not depend on the chunk size.
         let chunk = (rayon::current_num_threads() * 16).max(1);
-        let mut start = 0;
-        while start < n {
-            let end = (start + chunk).min(n);
-            let outs: Vec<_> = (start..end)
+        let mut lo = 0;
+        while lo < n {
+            let end = (lo + chunk).min(n);
+            let outs: Vec<_> = (lo..end)
                 .into_par_iter()
                 .map_init(
                     || pool.take(),
@@ -764,9 +748,18 @@ pub fn exhaustive<E: Evaluator + ?Sized>(eval: &E, opts: &SearchOptions) -> Resu
             for (i, out) in outs.into_iter().enumerate() {
                 let out = out?;
                 st.sub2_sub1 += out.solves;
-                record(start + i, out.result, &mut st, &mut table)?;
+                let k = lo + i;
+                record(
+                    eval,
+                    k,
+                    out.result,
+                    false,
+                    &mut fate[k],
+                    &mut st,
+                    &mut table,
+                )?;
             }
-            start = end;
+            lo = end;
         }
     }
     st.time_sub1 = t.elapsed();

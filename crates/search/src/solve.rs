@@ -356,15 +356,8 @@ fn run_planar_in_pool(
     let g = generate(&s.hand, &s.problem, opts.record_pruned)?;
     timings.generate = t.elapsed();
     let template = planar_evaluator(s, &[]);
-    search_generated(
-        g.candidates,
-        g.stats,
-        g.pruned,
-        &template,
-        opts,
-        progress,
-        timings,
-    )
+    let generated = (g.candidates, g.stats, g.pruned);
+    search_generated(generated, &template, opts, progress, timings)
 }
 
 /// The observer writing `progress.checkpoint` (if any) on every table change.
@@ -612,15 +605,8 @@ pub fn run_spatial(
             candidates::spatial_gen::generate_spatial_with(s, opts.record_pruned, &progress.work);
         timings.generate = t.elapsed();
         let template = spatial_evaluator(s, &[]);
-        let run = search_generated(
-            g.candidates,
-            g.stats,
-            g.pruned,
-            &template,
-            opts,
-            progress,
-            timings,
-        )?;
+        let generated = (g.candidates, g.stats, g.pruned);
+        let run = search_generated(generated, &template, opts, progress, timings)?;
         Ok(SpatialRunOutput {
             run,
             report: g.report,
@@ -648,9 +634,7 @@ fn with_candidates<'a>(t: &GraspEvaluator<'a>, candidates: &'a [Candidate]) -> G
 /// Kinematic test, search and table over generated candidates (the part of
 /// a run after generation, common to every generator).
 fn search_generated(
-    candidates: Vec<Candidate>,
-    mut gen: GenStats,
-    mut pruned: Vec<PruneRecord>,
+    (candidates, mut gen, mut pruned): (Vec<Candidate>, GenStats, Vec<PruneRecord>),
     template: &GraspEvaluator<'_>,
     opts: &RunOptions,
     progress: &Progress,

@@ -245,12 +245,26 @@ pub fn sub2_at<E: Evaluator + ?Sized>(
     )?)
 }
 
-/// Running maximum with the lexicographic tie rule.
-fn better(val: f64, v: VertexIdx, best: Option<(f64, VertexIdx)>) -> bool {
-    match best {
+/// Folds the value `val` at vertex `v` into the running maximum `best`
+/// (lexicographic tie rule); `Some` ends the evaluation because `val`
+/// exceeds the caller's bound.
+fn fold(
+    val: f64,
+    v: VertexIdx,
+    best: &mut Option<(f64, VertexIdx)>,
+    bound: Option<f64>,
+) -> Option<Sub1Result> {
+    if bound.is_some_and(|b| val > b) {
+        return Some(Sub1Result::Exceeded { at: v, value: val });
+    }
+    let better = match *best {
         None => true,
         Some((b, bv)) => val > b || (val == b && v < bv),
+    };
+    if better {
+        *best = Some((val, v));
     }
+    None
 }
 
 /// Subproblem 1 of candidate `candidate` (see the module docs for the
@@ -263,7 +277,6 @@ pub fn sub1<E: Evaluator + ?Sized>(
 ) -> Result<Sub1Outcome> {
     let tv = eval.vertices();
     tv.validate()?;
-    let exceeds = |val: f64| opts.bound.is_some_and(|b| val > b);
     let mut best: Option<(f64, VertexIdx)> = None;
     let mut solves = 0usize;
     for &(v, val) in opts.known {
@@ -272,14 +285,8 @@ pub fn sub1<E: Evaluator + ?Sized>(
                 "known vertex {v:?} is not in the task"
             )));
         }
-        if exceeds(val) {
-            return Ok(Sub1Outcome {
-                result: Sub1Result::Exceeded { at: v, value: val },
-                solves,
-            });
-        }
-        if better(val, v, best) {
-            best = Some((val, v));
+        if let Some(result) = fold(val, v, &mut best, opts.bound) {
+            return Ok(Sub1Outcome { result, solves });
         }
     }
     let is_known = |v: VertexIdx| opts.known.iter().any(|&(kv, _)| kv == v);
@@ -318,14 +325,8 @@ pub fn sub1<E: Evaluator + ?Sized>(
                     solves,
                 });
             };
-            if exceeds(val) {
-                return Ok(Sub1Outcome {
-                    result: Sub1Result::Exceeded { at: v, value: val },
-                    solves,
-                });
-            }
-            if better(val, v, best) {
-                best = Some((val, v));
+            if let Some(result) = fold(val, v, &mut best, opts.bound) {
+                return Ok(Sub1Outcome { result, solves });
             }
         }
     }
