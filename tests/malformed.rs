@@ -113,6 +113,38 @@ fn large_runs_need_acceptance_and_plan_prints_the_estimate() {
 }
 
 #[test]
+fn a_large_refs_set_is_refused_before_it_is_built() {
+    // Between a quarter and a half of this machine's memory at
+    // task::size::VERTEX_BYTES per vertex: not "cannot fit", but large; the
+    // loader must refuse it before building it (it used to build 10^8
+    // vertices, 20 GB and 6 minutes, before the plan said LARGE).
+    let budget = task::size::memory_budget_bytes() as f64;
+    let n = (budget * 0.375 / task::size::VERTEX_BYTES) as u64;
+    let edit = format!("count = {n}\n");
+    let edits = [("count = 4\n", edit.as_str())];
+    let e = solve_err("spatial_box.toml", &edits, "large_refs", |_| {});
+    has(
+        &e,
+        &[
+            "refs.gravitational.count",
+            "a large set",
+            "accept_large",
+            "--accept-large",
+        ],
+    );
+    let t = variant("spatial_box.toml", &edits, "large_refs_plan");
+    let plan = run_plan(&RunArgs {
+        task: t.clone(),
+        ..Default::default()
+    });
+    std::fs::remove_file(&t).ok();
+    has(
+        &format!("{:#}", plan.unwrap_err()),
+        &["refs.gravitational.count", "a large set"],
+    );
+}
+
+#[test]
 fn top_and_threads_are_bounded() {
     let e = solve_err("paper_case1.toml", &[], "top", |a| {
         a.top = Some(1_000_000_000)

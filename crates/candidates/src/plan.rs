@@ -165,7 +165,6 @@ impl Plan {
         let triples_per_candidate = vertex_pairs_per_pose.saturating_mul(counts.object_poses.n);
         let nq = hand.nq() as f64;
         let workers = effective_threads(threads);
-        let d = if planar { 3.0 } else { 6.0 };
         let option_bytes = p * (nq * 8.0 + if planar { 96.0 } else { 160.0 });
         let memory = vec![
             StageMemory {
@@ -181,7 +180,7 @@ impl Plan {
             StageMemory {
                 stage: "vertex sets (RAS per pose, REFS)",
                 bytes: (counts.ras_vertices.n as f64 * p + counts.refs_vertices.n as f64)
-                    * (d * 8.0 + 48.0),
+                    * task::size::VERTEX_BYTES,
                 keys: format!(
                     "{}, {}, {}",
                     counts.ras_vertices.keys, counts.object_poses.keys, counts.refs_vertices.keys

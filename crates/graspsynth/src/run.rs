@@ -82,12 +82,19 @@ pub fn parse_shard(text: &str, env: impl Fn(&str) -> Option<String>) -> Result<S
     Shard::new(i, n).map_err(|e| anyhow::anyhow!("--shard {text}: {e}"))
 }
 
+/// Load the task file `a.task`, accepting large task-fixed sets when
+/// `a.accept_large` says so (see [`task::size::set_accept_large`]).
+fn load_task(a: &RunArgs) -> Result<Task> {
+    task::size::set_accept_large(a.accept_large);
+    Ok(Task::from_file(&a.task)?)
+}
+
 /// Most worker threads per core a run may ask for.
 pub const THREADS_PER_CORE: usize = 4;
 
 /// The plan of a run (`check --plan`): stage sizes, memory, expected time.
 pub fn run_plan(a: &RunArgs) -> Result<String> {
-    let t = Task::from_file(&a.task)?;
+    let t = load_task(a)?;
     let threads = check_threads(a.threads, &t)?;
     let plan = candidates::plan::plan_task(&t, threads)?;
     Ok(plan.to_string())
@@ -321,7 +328,7 @@ fn with_progress<T>(show: bool, progress: &Progress, f: impl FnOnce() -> T) -> T
 /// Run `solve` on the task file `a.task`: returns the table and where it
 /// was written.
 pub fn run_solve(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
-    run_solve_task(&Task::from_file(&a.task)?, a)
+    run_solve_task(&load_task(a)?, a)
 }
 
 /// Run `solve` on a loaded task (`a.task` is not read: `t.path` names the
@@ -662,7 +669,7 @@ fn why_check(
 
 /// Run `check` on the task file `a.task` (see [`CheckOutput`]).
 pub fn run_check_full(a: &RunArgs) -> Result<CheckOutput> {
-    run_check_task(&Task::from_file(&a.task)?, a)
+    run_check_task(&load_task(a)?, a)
 }
 
 /// Run `check` on a loaded task (as [`run_solve_task`]: `a.task` is not

@@ -1197,7 +1197,7 @@ fn validate_generation(g: &GenerationSpec) -> Result<(), TaskError> {
 /// RAS and REFS vertices) would not fit in this machine's memory, naming
 /// the keys and the estimate. Nothing is allocated before this check.
 fn check_set_sizes(f: &TaskFile, d: usize) -> Result<(), TaskError> {
-    use crate::size::{human_bytes, memory_budget_bytes, TaskCounts};
+    use crate::size::{accept_large, human_bytes, memory_budget_bytes, TaskCounts, VERTEX_BYTES};
     let c = TaskCounts::of(f);
     let budget = memory_budget_bytes() as f64;
     // Bytes per element as stored by the setup (pose, point, vertex), with
@@ -1207,7 +1207,7 @@ fn check_set_sizes(f: &TaskFile, d: usize) -> Result<(), TaskError> {
     } else {
         (128.0, 64.0, 64.0)
     };
-    let b_vertex = (d * 8 + 48) as f64;
+    let b_vertex = VERTEX_BYTES;
     let poses = c.object_poses.n as f64;
     for (count, per, what) in [
         (&c.palm_poses, b_palm, "palm poses"),
@@ -1222,6 +1222,22 @@ fn check_set_sizes(f: &TaskFile, d: usize) -> Result<(), TaskError> {
                 &count.keys,
                 format!(
                     "{} {what} would need about {} of memory, more than this machine has ({}); make the set smaller",
+                    count.n,
+                    human_bytes(bytes),
+                    human_bytes(budget)
+                ),
+            ));
+        }
+        // Only the REFS are built at task load; a large set is refused
+        // before it is built (the plan's own large-run rule comes too late).
+        if what == "REFS vertices"
+            && bytes > budget / 4.0
+            && !(f.limits.accept_large || accept_large())
+        {
+            return Err(TaskError::key(
+                &count.keys,
+                format!(
+                    "{} {what} would need about {} of memory, more than a quarter of this machine's {}: a large set; accept it with [limits] accept_large = true or --accept-large, or make the set smaller",
                     count.n,
                     human_bytes(bytes),
                     human_bytes(budget)

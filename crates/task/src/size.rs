@@ -221,3 +221,29 @@ mod tests {
         assert_eq!(human_seconds(3.0 * 3600.0), "3.0 h");
     }
 }
+
+/// Bytes one REFS or RAS vertex takes at the peak of building it (its
+/// `w_d` vector on the heap, the finger gravity, and the W_g / W_o lists it
+/// is summed from): measured 200 MB of peak RSS for 10^6 spatial REFS
+/// vertices (`graspsynth check --plan`, cone of count 10^6 on spatial_mug).
+pub const VERTEX_BYTES: f64 = 200.0;
+
+thread_local! {
+    /// Whether large task-fixed sets (more than a quarter of the memory,
+    /// see [`crate::schema::Task::from_file`]) are accepted by loads on this
+    /// thread, besides a task's own `[limits] accept_large` (the CLI's
+    /// `--accept-large`). Per thread, so that concurrent runs in one process
+    /// (tests, bindings) do not see each other's choice.
+    static ACCEPT_LARGE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Accept (or not) large task-fixed sets in every task this thread loads
+/// from now on (what a run with `--accept-large` sets before it loads).
+pub fn set_accept_large(accept: bool) {
+    ACCEPT_LARGE.with(|c| c.set(accept));
+}
+
+/// See [`set_accept_large`].
+pub fn accept_large() -> bool {
+    ACCEPT_LARGE.with(|c| c.get())
+}
