@@ -701,7 +701,7 @@ pub fn exhaustive<E: Evaluator + ?Sized>(eval: &E, opts: &SearchOptions) -> Resu
     opts.progress.start("exhaustive: candidates", n);
     if opts.early_exit {
         let mut ws = Sub2Solver::with_backend(opts.solver.clone());
-        for k in 0..n {
+        for (k, fk) in fate.iter_mut().enumerate() {
             opts.progress.set_done(k);
             let (bound, by_seed) = table.bound_with(opts.seed);
             let sopts = Sub1Options {
@@ -710,15 +710,7 @@ pub fn exhaustive<E: Evaluator + ?Sized>(eval: &E, opts: &SearchOptions) -> Resu
             };
             let out = sub1(&mut ws, eval, k, &sopts)?;
             st.sub2_sub1 += out.solves;
-            record(
-                eval,
-                k,
-                out.result,
-                by_seed,
-                &mut fate[k],
-                &mut st,
-                &mut table,
-            )?;
+            record(eval, k, out.result, by_seed, fk, &mut st, &mut table)?;
         }
     } else {
         let pool = SolverPool {
