@@ -7,7 +7,6 @@ use approx::assert_relative_eq;
 use geometry::mesh::{TriMeshData, V3};
 use geometry::sample::{area_weighted_points, SampleOptions};
 use geometry::*;
-use std::path::Path;
 
 fn object(mesh: TriMeshData) -> ObjectModel {
     common::object_named("test", mesh)
