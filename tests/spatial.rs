@@ -82,7 +82,7 @@ fn recheck(table: &TableFile) {
             );
             let mut tips: Vec<Option<TipContact>> = vec![None; hand.fingers.len()];
             for c in pg.contacts.iter() {
-                if let candidates::candidate::ContactKind::Tip { .. } = c.kind {
+                if c.kind.is_tip() {
                     let t = TipContact {
                         p_W: c.p_W,
                         n_W: -c.n_W,
@@ -248,7 +248,7 @@ fn first_interference(fixture: &str, task: &Path) -> Option<(usize, geometry::Pr
         forward_kinematics(&s.hand, &mut data, &pg.q);
         let mut tips: Vec<Option<TipContact>> = vec![None; s.hand.fingers.len()];
         for c in &pg.contacts {
-            if let candidates::candidate::ContactKind::Tip { .. } = c.kind {
+            if c.kind.is_tip() {
                 tips[c.finger] = Some(TipContact {
                     p_W: c.p_W,
                     n_W: -c.n_W,

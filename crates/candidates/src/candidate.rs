@@ -21,6 +21,21 @@ pub enum ContactKind {
     },
     /// A non-tip link touching the object surface (spatial, geometric).
     Surface,
+    /// The fingertip ball touching the object where a joint-space sweep
+    /// found it (`generation.mode = "sweep"`): the object point comes from
+    /// the geometry, not from the sampled candidates. `sample` numbers the
+    /// touching configurations of that finger at that palm pose, in sweep order.
+    SweptTip {
+        /// Number of the sweep's touching configuration (per palm pose and finger).
+        sample: usize,
+    },
+}
+
+impl ContactKind {
+    /// Whether this is a fingertip (tip ball) contact, sampled or swept.
+    pub fn is_tip(self) -> bool {
+        matches!(self, ContactKind::Tip { .. } | ContactKind::SweptTip { .. })
+    }
 }
 
 /// One contact of a grasp at one object pose.
@@ -88,7 +103,7 @@ impl Candidate {
 /// Group candidates that are one grasp (issue 11, `search.distinct =
 /// "contacts"`): same base pose and the same contacts at the reference pose
 /// (pose 0) — same fingers and links in the same order, same tip candidate
-/// points and vertices, and each surface contact's object point within
+/// points and vertices, and each surface or swept-tip contact's object point within
 /// `tol` (m) of the group's first member's. Returns a group id per
 /// candidate; ids are numbered in order of first appearance, so the result
 /// is deterministic. Candidates without poses are each their own group.
@@ -114,6 +129,12 @@ pub fn grasp_groups(cands: &[Candidate], tol: f64) -> Vec<u32> {
                 ContactKind::Surface => {
                     surf.push(k.p_O);
                     (2, 0)
+                }
+                // A swept tip's point comes from the geometry: the same
+                // grasp when it lies within `tol`, like a link contact.
+                ContactKind::SweptTip { .. } => {
+                    surf.push(k.p_O);
+                    (3, 0)
                 }
             };
             key.push((k.finger, k.link, kind, idx));

@@ -39,11 +39,13 @@ use crate::spatial_setup::SpatialSetup;
 use geometry::interference::CheckScratch;
 use geometry::{HandShapes, LinkContact, PruneReason as GeoPrune, TipContact};
 use model::ik::{dls_seeds, dls_solutions, dls_tip_ik, DlsOptions, DlsOutcome};
+use model::kinematics::{forward_kinematics_finger, point_jacobian};
 use model::math::{DMat, Iso3, Vec3};
 use model::{forward_kinematics, tip_position, Hand, HandData};
 use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
 use rayon::prelude::*;
 use serde::Serialize;
+use task::{ContactGeneration, GenerationSpec};
 
 /// Stage counts of one finger (summed over bases).
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
@@ -74,6 +76,25 @@ pub struct FingerStage {
     pub kept: u64,
     /// Kept options with at least one link contact (enveloping fingers).
     pub with_link_contacts: u64,
+    /// How the finger's tip contacts were generated: `"sweep"` (joint-space
+    /// sweep); absent for IK.
+    #[serde(skip_serializing_if = "is_ik")]
+    pub generation: &'static str,
+    /// Sweep: grid cells scanned (one scan of the swept coordinate each).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub sweep_cells: u64,
+    /// Sweep: touching configurations found (tip ball on the surface,
+    /// refined by bisection), before the approach and interference checks.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub sweep_touching: u64,
+}
+
+fn is_ik(s: &&'static str) -> bool {
+    s.is_empty()
+}
+
+fn is_zero(v: &u64) -> bool {
+    *v == 0
 }
 
 impl FingerStage {
@@ -90,6 +111,11 @@ impl FingerStage {
         self.thinned += o.thinned;
         self.kept += o.kept;
         self.with_link_contacts += o.with_link_contacts;
+        self.sweep_cells += o.sweep_cells;
+        self.sweep_touching += o.sweep_touching;
+        if self.generation.is_empty() {
+            self.generation = o.generation;
+        }
     }
 }
 
@@ -177,11 +203,20 @@ pub struct SpatialGenerated {
     pub finger_pruned: Vec<FingerPruneRecord>,
 }
 
-/// One finger's option: a contact point and an IK branch, held at every pose.
+/// One finger's option: a contact point and an IK branch (or a swept
+/// touching configuration), held at every pose.
+#[allow(non_snake_case)]
 #[derive(Debug, Clone)]
 struct FingerOpt {
+    /// Contact candidate (IK) or sweep sample number (swept).
     point: usize,
     branch: u8,
+    /// Found by the joint-space sweep (the tip point comes from the geometry).
+    swept: bool,
+    /// Tip contact (object point, outward normal; W) per pose.
+    tip: Vec<TipContact>,
+    /// Tip contact's object point in O per pose.
+    p_O: Vec<Vec3>,
     /// Finger coordinates per pose.
     q: Vec<Vec<f64>>,
     /// Link contacts per pose.
@@ -262,6 +297,8 @@ struct Prep {
     seeds: Vec<Vec<Vec<f64>>>,
     ik: DlsOptions,
     cos_approach: f64,
+    /// Per finger: `Some` when its tip contacts come from the sweep.
+    sweep: Vec<Option<SweepPlan>>,
 }
 
 /// Generate the spatial candidates of `s` (see the module docs).
@@ -308,6 +345,12 @@ pub fn generate_spatial_with(
             ..DlsOptions::default()
         },
         cos_approach: s.gen.approach_angle.cos(),
+        sweep: (0..nf)
+            .map(|f| {
+                (finger_generation(hand, f, &s.gen) == ContactGeneration::Sweep)
+                    .then(|| SweepPlan::new(hand, f, &s.gen))
+            })
+            .collect(),
     };
     work.start(
         "generation: palm poses x fingers",
@@ -534,7 +577,20 @@ fn generate_base(
         let mut stage = std::mem::take(&mut out.fingers[f]);
         let st = &mut stage;
         let mut opts: Vec<FingerOpt> = Vec::new();
-        for point in 0..s.points.len() {
+        if let Some(plan) = &prep.sweep[f] {
+            st.generation = "sweep";
+            let mut rejected = Vec::new();
+            opts = sweep_options(s, prep, plan, f, x_wp, sc, st, &mut out.work, &mut rejected);
+            for (reason, sample, pose) in rejected {
+                reject(&mut out, Some(f), Some(sample), None, reason, pose);
+            }
+        }
+        let ik_points = if prep.sweep[f].is_some() {
+            0
+        } else {
+            s.points.len()
+        };
+        for point in 0..ik_points {
             st.targets += 1;
             let tip0 = tip_target(s, &s.poses[0], point);
             let centre_w = geometry::tip_center(&tip0.p_W, &tip0.n_W, fi.tip_radius);
@@ -569,6 +625,9 @@ fn generate_base(
                 let mut o = FingerOpt {
                     point,
                     branch: b8,
+                    swept: false,
+                    tip: Vec::with_capacity(np),
+                    p_O: Vec::with_capacity(np),
                     q: Vec::with_capacity(np),
                     links: Vec::with_capacity(np),
                     shapes: Vec::with_capacity(np),
@@ -680,6 +739,8 @@ fn generate_base(
                     o.q.push(prev.clone());
                     o.links.push(links);
                     o.shapes.push(sh);
+                    o.tip.push(tip);
+                    o.p_O.push(s.points[point].p_O);
                 }
                 opts.push(o);
             }
@@ -740,7 +801,8 @@ fn generate_base(
             let mut ok = true;
             'a: for f in 0..nf {
                 for g in f + 1..nf {
-                    if out.options[f][idx[f]].point == out.options[g][idx[g]].point {
+                    let (a, b) = (&out.options[f][idx[f]], &out.options[g][idx[g]]);
+                    if !a.swept && !b.swept && a.point == b.point {
                         ok = false;
                         break 'a;
                     }
@@ -858,9 +920,7 @@ fn build_candidate(
             q[hand.fingers[f].q_range.clone()].copy_from_slice(&opts[f].q[pi]);
         }
         forward_kinematics(hand, &mut sc.data, &q);
-        let tc: Vec<Option<TipContact>> = (0..nf)
-            .map(|f| Some(tip_target(s, x_wo, tips[f])))
-            .collect();
+        let tc: Vec<Option<TipContact>> = (0..nf).map(|f| Some(opts[f].tip[pi])).collect();
         let res = s.shapes.check(
             hand,
             &sc.data,
@@ -911,11 +971,15 @@ fn build_candidate(
             contacts.push(GraspContact {
                 finger: f,
                 link: fi.tip_link,
-                kind: ContactKind::Tip { point: tips[f] },
+                kind: if opts[f].swept {
+                    ContactKind::SweptTip { sample: tips[f] }
+                } else {
+                    ContactKind::Tip { point: tips[f] }
+                },
                 p_L: x_wl.inverse_transform_point(&t.p_W.into()).coords,
                 p_W: t.p_W,
                 n_W: -t.n_W,
-                p_O: s.points[tips[f]].p_O,
+                p_O: opts[f].p_O[pi],
             });
             for lc in links.iter().filter(|l| l.finger == f) {
                 contacts.push(GraspContact {
@@ -942,4 +1006,624 @@ fn build_candidate(
         branches,
         poses,
     })
+}
+
+/// Number of independent directions in which finger `f`'s tip point can
+/// move (the rank of its 3 x n position Jacobian, largest over the
+/// mid-range configuration and 15 Halton points inside the limits;
+/// singular values below 1e-9 of the largest count as zero). A planar
+/// chain gives 2, a dexterous finger 3.
+pub fn tip_mobility(hand: &Hand, f: usize) -> usize {
+    let fi = &hand.fingers[f];
+    let mut d = HandData::new(hand);
+    let mut jac = DMat::zeros(3, hand.nq());
+    let mut q = hand.q_mid();
+    let mut best = 0;
+    for seed in dls_seeds(hand, f, 16) {
+        q[fi.q_range.clone()].copy_from_slice(&seed);
+        forward_kinematics(hand, &mut d, &q);
+        point_jacobian(hand, &d, fi.tip_link, &fi.p_LT, &mut jac);
+        let jf = jac.columns(fi.q_range.start, fi.q_range.len()).into_owned();
+        let sv = jf.singular_values();
+        let max = sv.iter().copied().fold(0.0, f64::max);
+        let rank = sv.iter().filter(|&&v| v > 1e-9 * max && max > 0.0).count();
+        best = best.max(rank);
+    }
+    best
+}
+
+/// How finger `f`'s tip contacts are generated under `gen`
+/// (`generation.fingers` by name, else `generation.mode`), with `auto`
+/// resolved: sweep when [`tip_mobility`] < 3 and the finger has a tip ball
+/// (radius > 0; the sweep touches with the ball), IK otherwise. Never
+/// returns `Auto`.
+pub fn finger_generation(hand: &Hand, f: usize, gen: &GenerationSpec) -> ContactGeneration {
+    let m = gen
+        .fingers
+        .get(&hand.fingers[f].name)
+        .copied()
+        .unwrap_or(gen.mode);
+    match m {
+        ContactGeneration::Auto
+            if hand.fingers[f].tip_radius > 0.0 && tip_mobility(hand, f) < 3 =>
+        {
+            ContactGeneration::Sweep
+        }
+        ContactGeneration::Auto => ContactGeneration::Ik,
+        m => m,
+    }
+}
+
+/// The joint-space sweep of one finger: which coordinate is swept, the
+/// grid of the others, the samples of the swept one.
+#[derive(Debug, Clone)]
+struct SweepPlan {
+    /// Index in q of the swept coordinate.
+    swept: usize,
+    /// Its limits (rad or m).
+    lo: f64,
+    hi: f64,
+    /// Its samples, `lo` to `hi` inclusive.
+    samples: Vec<f64>,
+    /// The other coordinates of the finger: (index in q, grid values).
+    grid: Vec<(usize, Vec<f64>)>,
+    /// Number of grid cells (product of the grid sizes).
+    cells: usize,
+}
+
+impl SweepPlan {
+    /// The plan of finger `f`: the swept coordinate is the one moving the
+    /// tip point fastest at mid-range (the largest column of the tip
+    /// Jacobian: the proximal flexion of a finger, its closing motion);
+    /// every other coordinate takes `gen.sweep_steps` values at the centres
+    /// of equal slices of its range; the swept one `gen.sweep_samples`
+    /// values from its lower to its upper limit. Infinite limits are
+    /// taken as [-pi, pi]. Mimic joints are not coordinates: they follow
+    /// their masters through the kinematics.
+    fn new(hand: &Hand, f: usize, gen: &GenerationSpec) -> Self {
+        let fi = &hand.fingers[f];
+        let mut d = HandData::new(hand);
+        let q = hand.q_mid();
+        forward_kinematics(hand, &mut d, &q);
+        let mut jac = DMat::zeros(3, hand.nq());
+        point_jacobian(hand, &d, fi.tip_link, &fi.p_LT, &mut jac);
+        let limits = |i: usize| {
+            let lo = if hand.q_lower[i].is_finite() {
+                hand.q_lower[i]
+            } else {
+                -std::f64::consts::PI
+            };
+            let hi = if hand.q_upper[i].is_finite() {
+                hand.q_upper[i]
+            } else {
+                std::f64::consts::PI
+            };
+            (lo, hi)
+        };
+        let mut swept = fi.q_range.start;
+        let mut best = -1.0;
+        for i in fi.q_range.clone() {
+            let n = jac.column(i).norm();
+            if n > best * (1.0 + 1e-9) {
+                best = n;
+                swept = i;
+            }
+        }
+        let (lo, hi) = limits(swept);
+        let m = gen.sweep_samples.max(2);
+        let samples = (0..m)
+            .map(|j| lo + (hi - lo) * j as f64 / (m - 1) as f64)
+            .collect();
+        let k = gen.sweep_steps.max(1);
+        let grid: Vec<(usize, Vec<f64>)> = fi
+            .q_range
+            .clone()
+            .filter(|&i| i != swept)
+            .map(|i| {
+                let (a, b) = limits(i);
+                (
+                    i,
+                    (0..k)
+                        .map(|j| a + (b - a) * (j as f64 + 0.5) / k as f64)
+                        .collect(),
+                )
+            })
+            .collect();
+        let cells = grid.iter().map(|(_, v)| v.len()).product();
+        SweepPlan {
+            swept,
+            lo,
+            hi,
+            samples,
+            grid,
+            cells,
+        }
+    }
+
+    /// Set the grid coordinates of cell `cell` (mixed radix, the finger's
+    /// first gridded coordinate slowest) in `q`.
+    fn set_cell(&self, cell: usize, q: &mut [f64]) {
+        let mut c = cell;
+        for (i, vals) in self.grid.iter().rev() {
+            q[*i] = vals[c % vals.len()];
+            c /= vals.len();
+        }
+    }
+}
+
+/// Distance beyond which the sweep does not need the exact gap (m): the
+/// sign is all that matters there.
+const SWEEP_FAR: f64 = 0.01;
+
+/// Tip-ball gap of finger `f` at hand coordinates `q` (m): signed distance
+/// of its tip-ball centre to the object surface minus the radius (negative:
+/// the ball penetrates), with the surface query when the centre is within
+/// [`SWEEP_FAR`] of the ball's touching distance. `x_op` is X_OP (palm in
+/// the object frame). Only the finger's chain is updated in `data`.
+fn tip_gap(
+    s: &SpatialSetup,
+    f: usize,
+    x_op: &Iso3,
+    q: &[f64],
+    data: &mut HandData,
+) -> (f64, Option<geometry::SurfaceDistance>) {
+    let hand = &s.hand;
+    let r = hand.fingers[f].tip_radius;
+    forward_kinematics_finger(hand, data, q, f);
+    let c_o = x_op
+        .transform_point(&tip_position(hand, data, f).into())
+        .coords;
+    match s.object.signed_distance(&c_o, r + SWEEP_FAR) {
+        Some(d) => (d.distance - r, Some(d)),
+        None => (SWEEP_FAR, None),
+    }
+}
+
+/// Bisection of the gap along coordinate `k` of `q` between `a` (gap `ga`)
+/// and `b` (gap of the other sign) to |gap| <= `tol`; `q[k]` holds the
+/// root on success. At most 80 halvings; `None` when the gap jumps (a
+/// discontinuity of the surface query) instead of crossing zero.
+#[allow(clippy::too_many_arguments)]
+fn bisect_gap(
+    s: &SpatialSetup,
+    f: usize,
+    x_op: &Iso3,
+    q: &mut [f64],
+    k: usize,
+    mut a: f64,
+    ga: f64,
+    mut b: f64,
+    tol: f64,
+    data: &mut HandData,
+) -> Option<geometry::SurfaceDistance> {
+    let pos = ga > 0.0;
+    for _ in 0..80 {
+        let m = 0.5 * (a + b);
+        q[k] = m;
+        let (g, d) = tip_gap(s, f, x_op, q, data);
+        if g.abs() <= tol {
+            return d;
+        }
+        if (g > 0.0) == pos {
+            a = m;
+        } else {
+            b = m;
+        }
+        if (b - a).abs() <= 1e-15 * (1.0 + a.abs()) {
+            break;
+        }
+    }
+    None
+}
+
+/// Root of the gap along the swept coordinate nearest `start` (within two
+/// sample spacings, searched outward in quarter spacings alternately up
+/// and down), with the grid coordinates of `q` held: how a closing finger
+/// follows the object from one pose to the next.
+fn track_gap(
+    s: &SpatialSetup,
+    f: usize,
+    plan: &SweepPlan,
+    x_op: &Iso3,
+    q: &mut [f64],
+    tol: f64,
+    data: &mut HandData,
+) -> Option<geometry::SurfaceDistance> {
+    let k = plan.swept;
+    let start = q[k];
+    let (g0, d0) = tip_gap(s, f, x_op, q, data);
+    if g0.abs() <= tol {
+        return d0;
+    }
+    let h = (plan.hi - plan.lo) / (plan.samples.len() - 1) as f64 / 4.0;
+    let mut last = [(start, g0); 2];
+    for step in 1..=8 {
+        for (side, dir) in [1.0, -1.0].into_iter().enumerate() {
+            let x = (start + dir * step as f64 * h).clamp(plan.lo, plan.hi);
+            let (xa, ga) = last[side];
+            if x == xa {
+                continue;
+            }
+            q[k] = x;
+            let (g, _) = tip_gap(s, f, x_op, q, data);
+            if (g > 0.0) != (ga > 0.0) {
+                return bisect_gap(s, f, x_op, q, k, xa, ga, x, tol, data);
+            }
+            last[side] = (x, g);
+        }
+    }
+    q[k] = start;
+    None
+}
+
+/// Finger `f`'s options at palm pose `x_wp` by the joint-space sweep: for
+/// every grid cell, the swept coordinate scanned over its samples; every
+/// sign change of the tip-ball gap refined by bisection to a touching
+/// configuration (|gap| <= `generation.ik_tolerance`), whose contact point
+/// and outward normal come from the surface query. Each must pass the
+/// approach test and the finger's interference check at B_r; then at every
+/// later pose the swept coordinate follows the object ([`track_gap`]), the
+/// contact's object point may move by at most `generation.link_contact_drift`
+/// (it slides/rolls with the closing motion), and the finger's check and
+/// contact set must hold as for IK options. Rejections go to `rejected`
+/// as (stage, sample, pose).
+#[allow(clippy::too_many_arguments)]
+fn sweep_options(
+    s: &SpatialSetup,
+    prep: &Prep,
+    plan: &SweepPlan,
+    f: usize,
+    x_wp: &Iso3,
+    sc: &mut Scratch,
+    st: &mut FingerStage,
+    work: &mut GenWork,
+    rejected: &mut Vec<(&'static str, usize, usize)>,
+) -> Vec<FingerOpt> {
+    let hand = &s.hand;
+    let nf = hand.fingers.len();
+    let np = s.poses.len();
+    let range = hand.fingers[f].q_range.clone();
+    let tol = s.gen.ik_tolerance;
+    let x_ops: Vec<Iso3> = s.poses.iter().map(|x_wo| x_wo.inv_mul(x_wp)).collect();
+    let q_mid = hand.q_mid();
+    let mut opts = Vec::new();
+    let mut sample = 0usize;
+    let mut roots: Vec<(Vec<f64>, geometry::SurfaceDistance)> = Vec::new();
+    for cell in 0..plan.cells {
+        st.sweep_cells += 1;
+        sc.q.copy_from_slice(&q_mid);
+        plan.set_cell(cell, &mut sc.q);
+        roots.clear();
+        let mut prev: Option<(f64, f64)> = None;
+        for &x in &plan.samples {
+            sc.q[plan.swept] = x;
+            let (g, _) = tip_gap(s, f, &x_ops[0], &sc.q, &mut sc.data);
+            if let Some((xa, ga)) = prev {
+                if (ga > 0.0) != (g > 0.0) {
+                    let mut q = sc.q.clone();
+                    if let Some(d) = bisect_gap(
+                        s,
+                        f,
+                        &x_ops[0],
+                        &mut q,
+                        plan.swept,
+                        xa,
+                        ga,
+                        x,
+                        tol,
+                        &mut sc.data,
+                    ) {
+                        roots.push((q, d));
+                    }
+                }
+            }
+            prev = Some((x, g));
+        }
+        'root: for (q0, d0) in roots.drain(..) {
+            st.sweep_touching += 1;
+            let this = sample;
+            sample += 1;
+            let mut o = FingerOpt {
+                point: this,
+                branch: 0,
+                swept: true,
+                tip: Vec::with_capacity(np),
+                p_O: Vec::with_capacity(np),
+                q: Vec::with_capacity(np),
+                links: Vec::with_capacity(np),
+                shapes: Vec::with_capacity(np),
+            };
+            sc.q.copy_from_slice(&q0);
+            let mut d = d0;
+            for (pi, x_wo) in s.poses.iter().enumerate() {
+                if pi > 0 {
+                    match track_gap(s, f, plan, &x_ops[pi], &mut sc.q, tol, &mut sc.data) {
+                        Some(dd) => d = dd,
+                        None => {
+                            st.later_unreachable += 1;
+                            rejected.push(("later_unreachable", this, pi));
+                            continue 'root;
+                        }
+                    }
+                    if (d.p_O - o.p_O[0]).norm() > s.gen.link_contact_drift {
+                        st.later_contact_set += 1;
+                        rejected.push(("later_contact_set", this, pi));
+                        continue 'root;
+                    }
+                }
+                let tip = TipContact {
+                    p_W: x_wo.transform_point(&d.p_O.into()).coords,
+                    n_W: x_wo.rotation * d.n_O,
+                };
+                forward_kinematics(hand, &mut sc.data, &sc.q);
+                if pi == 0 {
+                    let dist = tip_position(hand, &sc.data, f) - sc.data.p_PJ[prep.last_joint[f]];
+                    let dw = x_wp.rotation * dist;
+                    let c = -dw.dot(&tip.n_W) / dw.norm().max(1e-300);
+                    if c < prep.cos_approach {
+                        st.approach += 1;
+                        rejected.push(("approach", this, 0));
+                        continue 'root;
+                    }
+                }
+                let mut tips: Vec<Option<TipContact>> = vec![None; nf];
+                tips[f] = Some(tip);
+                work.interference_checks += 1;
+                let res = prep.finger_shapes[f].check(
+                    hand,
+                    &sc.data,
+                    x_wp,
+                    &s.object,
+                    x_wo,
+                    &tips,
+                    &s.tol,
+                    &mut sc.finger_scratch[f],
+                );
+                let links: Vec<LinkContact> = match res {
+                    Ok(l) => l.to_vec(),
+                    Err(_) if pi > 0 => {
+                        st.later_finger_object += 1;
+                        rejected.push(("later_finger_object", this, pi));
+                        continue 'root;
+                    }
+                    Err(_) => {
+                        st.finger_object += 1;
+                        rejected.push(("finger_object", this, 0));
+                        continue 'root;
+                    }
+                };
+                if pi > 0 && !same_contacts(&o.links[0], &s.poses[0], &links, x_wo, s) {
+                    st.later_contact_set += 1;
+                    rejected.push(("later_contact_set", this, pi));
+                    continue 'root;
+                }
+                let sh: Vec<(usize, Iso3, Aabb)> = s
+                    .shapes
+                    .shapes
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, ls)| s.shapes.finger[ls.link] == Some(f))
+                    .map(|(k, ls)| {
+                        let x = sc.data.X_PL[ls.link] * ls.X_LS;
+                        (k, x, ls.local_aabb.transform_by(&x))
+                    })
+                    .collect();
+                o.q.push(sc.q[range.clone()].to_vec());
+                o.links.push(links);
+                o.shapes.push(sh);
+                o.tip.push(tip);
+                o.p_O.push(d.p_O);
+            }
+            opts.push(o);
+        }
+    }
+    opts
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::spatial_setup::spatial_setup;
+    use std::path::PathBuf;
+
+    const L1: f64 = 0.05;
+    const L2: f64 = 0.04;
+    const R: f64 = 0.008;
+    /// The box's face toward the finger: y = FACE (box on y > FACE).
+    const FACE: f64 = 0.06;
+
+    /// A planar 2R finger (joints about z at the palm origin and at (L1,0,0),
+    /// tip ball of radius R at (L2,0,0) on link 2) and a box, written to a
+    /// fresh directory; returns the task path.
+    fn planar_sweep_task(tag: &str, extra: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("gs_sweep_{tag}_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let inertial = r#"<inertial><mass value="0.02"/><inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial>"#;
+        let urdf = format!(
+            r#"<?xml version="1.0"?>
+<robot name="planar2">
+  <link name="palm">{inertial}<collision><origin xyz="0 -0.05 0"/><geometry><box size="0.02 0.02 0.02"/></geometry></collision></link>
+  <link name="l1">{inertial}</link>
+  <link name="l2">{inertial}</link>
+  <joint name="j1" type="revolute"><parent link="palm"/><child link="l1"/><origin xyz="0 0 0"/><axis xyz="0 0 1"/><limit lower="-1" upper="2" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="{L1} 0 0"/><axis xyz="0 0 1"/><limit lower="0" upper="1.5" effort="1" velocity="1"/></joint>
+</robot>"#
+        );
+        std::fs::write(dir.join("planar2.urdf"), urdf).unwrap();
+        std::fs::write(
+            dir.join("planar2.toml"),
+            format!("palm = \"palm\"\n[[finger]]\nname = \"f\"\ntip_link = \"l2\"\ntip_point = [{L2}, 0.0, 0.0]\ntip_radius = {R}\n"),
+        )
+        .unwrap();
+        // Box x in [-0.1, 0.1], y in [FACE, FACE + 0.1], z in [-0.05, 0.05].
+        let (x0, x1, y0, y1, z0, z1) = (-0.1, 0.1, FACE, FACE + 0.1, -0.05, 0.05);
+        let v = [
+            [x0, y0, z0],
+            [x1, y0, z0],
+            [x1, y1, z0],
+            [x0, y1, z0],
+            [x0, y0, z1],
+            [x1, y0, z1],
+            [x1, y1, z1],
+            [x0, y1, z1],
+        ];
+        let quads = [
+            [0, 3, 2, 1],
+            [4, 5, 6, 7],
+            [0, 1, 5, 4],
+            [2, 3, 7, 6],
+            [1, 2, 6, 5],
+            [0, 4, 7, 3],
+        ];
+        let mut stl = String::from("solid box\n");
+        for q in quads {
+            for t in [[q[0], q[1], q[2]], [q[0], q[2], q[3]]] {
+                stl.push_str("facet normal 0 0 0\nouter loop\n");
+                for k in t {
+                    stl.push_str(&format!("vertex {} {} {}\n", v[k][0], v[k][1], v[k][2]));
+                }
+                stl.push_str("endloop\nendfacet\n");
+            }
+        }
+        stl.push_str("endsolid box\n");
+        std::fs::write(dir.join("box.stl"), stl).unwrap();
+        let task = format!(
+            r#"name = "planar_sweep"
+mode = "spatial"
+[hand]
+urdf = "planar2.urdf"
+description = "planar2.toml"
+[object]
+mesh = "box.stl"
+mass = 0.1
+[contacts]
+rule = "surface"
+count = 10
+seed = 1
+mu = 0.5
+[link_contacts]
+rule = "geometric"
+tolerance = 0.001
+[base]
+kind = "list"
+poses = [[0.0, 0.0, 0.0, 0.0, 0.0, 0.0]]
+[poses]
+kind = "translations"
+y = [0.0, 0.001]
+[ras]
+kind = "linear_box"
+half = [0.1, 0.1, 0.1]
+[refs.gravitational]
+kind = "cone"
+magnitude = 0.981
+half_angle = 0.5
+count = 3
+[generation]
+approach_angle = 3.141592653589793
+ik_tolerance = 1e-10
+sweep_steps = 3
+{extra}
+"#
+        );
+        let p = dir.join("task.toml");
+        std::fs::write(&p, task).unwrap();
+        p
+    }
+
+    /// Closed form: joint-1 angles in [-1, 2] where the tip-ball centre of the
+    /// 2R finger with joint 2 at `t2` reaches height `c`:
+    /// L1 sin t1 + L2 sin(t1 + t2) = R_ sin(t1 + phi) = c.
+    fn analytic_roots(t2: f64, c: f64) -> Vec<f64> {
+        let (a, b) = (L1 + L2 * t2.cos(), L2 * t2.sin());
+        let (rr, phi) = ((a * a + b * b).sqrt(), b.atan2(a));
+        let s = (c / rr).asin();
+        let mut v: Vec<f64> = [s - phi, std::f64::consts::PI - s - phi]
+            .into_iter()
+            .filter(|t| (-1.0..=2.0).contains(t))
+            .collect();
+        v.sort_by(f64::total_cmp);
+        v
+    }
+
+    #[test]
+    fn planar_finger_is_swept_and_its_touching_configurations_are_the_closed_form_ones() {
+        let path = planar_sweep_task("auto", "");
+        let t = task::Task::from_file(&path).unwrap();
+        let s = spatial_setup(&t).unwrap();
+        assert_eq!(
+            tip_mobility(&s.hand, 0),
+            2,
+            "a planar chain has 2 tip directions"
+        );
+        assert_eq!(
+            finger_generation(&s.hand, 0, &s.gen),
+            ContactGeneration::Sweep
+        );
+        let g = generate_spatial(&s, false);
+        // Expected, independently: per grid value of joint 2 (centres of 3
+        // equal slices of [0, 1.5]), the closed-form roots at B_r (face at
+        // FACE) that are also roots at the +1 mm pose.
+        let mut expect = Vec::new();
+        for k in 0..3 {
+            let t2 = 1.5 * (k as f64 + 0.5) / 3.0;
+            let r0 = analytic_roots(t2, FACE - R);
+            let r1 = analytic_roots(t2, FACE + 0.001 - R);
+            assert_eq!(r0.len(), r1.len());
+            for (a, b) in r0.into_iter().zip(r1) {
+                expect.push((t2, a, b));
+            }
+        }
+        assert_eq!(expect.len(), 4, "the set-up has 1 + 1 + 2 roots");
+        assert_eq!(g.candidates.len(), expect.len(), "{:?}", g.report);
+        let st = &g.report.fingers[0];
+        assert_eq!(st.generation, "sweep");
+        assert_eq!(st.sweep_cells, 3);
+        assert_eq!(st.sweep_touching, 4);
+        for (c, (t2, a, b)) in g.candidates.iter().zip(&expect) {
+            for (pose, want, face) in [(0, *a, FACE), (1, *b, FACE + 0.001)] {
+                let p = &c.poses[pose];
+                assert!(
+                    (p.q[1] - t2).abs() < 1e-12,
+                    "joint 2 held on its grid value"
+                );
+                assert!(
+                    (p.q[0] - want).abs() < 1e-6,
+                    "pose {pose}: joint 1 {} vs closed form {want}",
+                    p.q[0]
+                );
+                let tip = &p.contacts[0];
+                assert!(matches!(tip.kind, ContactKind::SweptTip { .. }));
+                // Contact on the face, below the ball centre; force into the box (+y).
+                let cx = L1 * want.cos() + L2 * (want + t2).cos();
+                assert!((tip.p_W - Vec3::new(cx, face, 0.0)).norm() < 1e-6);
+                assert!((tip.n_W - Vec3::y()).norm() < 1e-9);
+                assert!((tip.p_O - Vec3::new(cx, FACE, 0.0)).norm() < 1e-6);
+            }
+        }
+        // Forcing IK on the same finger: a 2-DOF chain reaches the sampled
+        // points' ball centres only by accident.
+        let path = planar_sweep_task("ik", "mode = \"ik\"");
+        let s = spatial_setup(&task::Task::from_file(&path).unwrap()).unwrap();
+        assert_eq!(finger_generation(&s.hand, 0, &s.gen), ContactGeneration::Ik);
+        let g = generate_spatial(&s, false);
+        assert_eq!(g.report.fingers[0].generation, "");
+        assert_eq!(g.report.fingers[0].sweep_cells, 0);
+    }
+
+    #[test]
+    fn sweep_is_deterministic_and_unknown_finger_names_are_refused() {
+        let path = planar_sweep_task("det", "sweep_samples = 17");
+        let s = spatial_setup(&task::Task::from_file(&path).unwrap()).unwrap();
+        let a = generate_spatial(&s, true);
+        let b = generate_spatial(&s, true);
+        assert_eq!(a.candidates, b.candidates);
+        assert_eq!(a.report, b.report);
+        let path = planar_sweep_task("bad", "fingers = { thumb = \"sweep\" }");
+        let e = spatial_setup(&task::Task::from_file(&path).unwrap()).unwrap_err();
+        let m = e.to_string();
+        assert!(
+            m.contains("generation.fingers.thumb") && m.contains("no finger named"),
+            "{m}"
+        );
+    }
 }

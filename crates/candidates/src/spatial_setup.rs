@@ -225,6 +225,29 @@ pub fn spatial_setup(task: &Task) -> Result<SpatialSetup, SetupError> {
             f.hand.urdf.display()
         )));
     }
+    for name in f.generation.fingers.keys() {
+        if hand.finger_index(name).is_none() {
+            let names: Vec<&str> = hand.fingers.iter().map(|x| x.name.as_str()).collect();
+            return Err(key_err(
+                &task,
+                &format!("generation.fingers.{name}"),
+                format!("no finger named '{name}' (fingers: {})", names.join(", ")),
+            ));
+        }
+    }
+    for (i, fi) in hand.fingers.iter().enumerate() {
+        let g = crate::spatial_gen::finger_generation(&hand, i, &f.generation);
+        if g == task::ContactGeneration::Sweep && fi.tip_radius <= 0.0 {
+            return Err(key_err(
+                &task,
+                &format!("generation.fingers.{}", fi.name),
+                format!(
+                    "finger '{}' uses the joint-space sweep, which needs a tip ball: give its tip_radius (> 0) in the hand description, or generation.fingers.{} = \"ik\"",
+                    fi.name, fi.name
+                ),
+            ));
+        }
+    }
     crate::plan::Plan::new(&task, &hand, f.search.threads).check_memory()?;
     let shapes = HandShapes::new(&hand)?;
     // Object.

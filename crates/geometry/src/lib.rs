@@ -31,7 +31,7 @@ pub use interference::{
 pub use mesh::{load_mesh, MeshReport, TriMeshData};
 pub use object::{
     load_object_mesh, load_object_urdf, object_urdf_files, MassProps, MassSpec, ObjectModel, Piece,
-    PlanarOutline, Surface, SurfaceSource, UrdfObjectOptions,
+    PlanarOutline, Surface, SurfaceDistance, SurfaceSource, UrdfObjectOptions,
 };
 pub use planar::{
     classify_link, polygon_intersects_rect, segment_depth, segments_cross, LinkClass, LinkRole,

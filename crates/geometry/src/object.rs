@@ -14,6 +14,7 @@ use model::math::{iso_from_xyz_rpy, Iso3, Mat3};
 use nalgebra::Vector2;
 use parry3d_f64::bounding_volume::Aabb;
 use parry3d_f64::mass_properties::MassProperties;
+use parry3d_f64::query::PointQuery;
 use parry3d_f64::shape::{ConvexPolyhedron, SharedShape, TriMesh, TriMeshFlags};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -545,6 +546,62 @@ impl ObjectModel {
     pub fn convex_pieces(&self) -> usize {
         self.pieces.iter().filter(|p| p.convex).count()
     }
+
+    /// Signed distance (m) from point `p_O` (object frame) to the object's
+    /// surface — negative inside a closed piece — with the nearest surface
+    /// point and the outward unit normal there (from `p_O` away from the
+    /// object when outside, toward the surface point when inside). The
+    /// object is the union of its pieces: inside any closed piece is
+    /// inside (the deepest such piece gives the point); outside all, the
+    /// nearest piece does. Open pieces have no inside. Pieces whose box is
+    /// farther than `max` (m) are skipped; `None` when all are, i.e. the
+    /// distance exceeds `max`. No allocation.
+    #[allow(non_snake_case)]
+    pub fn signed_distance(&self, p_O: &V3, max: f64) -> Option<SurfaceDistance> {
+        let p = P3::from(*p_O);
+        let mut best: Option<SurfaceDistance> = None;
+        for piece in &self.pieces {
+            if piece.aabb.distance_to_local_point(&p, true) > max {
+                continue;
+            }
+            let proj = piece.shape.project_local_point(&p, false);
+            let d = proj.point - p;
+            let dn = d.norm();
+            let inside = proj.is_inside && piece.closed;
+            let dist = if inside { -dn } else { dn };
+            if best.as_ref().is_some_and(|b| b.distance <= dist) {
+                continue;
+            }
+            let n_O = if dn > 0.0 {
+                if inside {
+                    d / dn
+                } else {
+                    -d / dn
+                }
+            } else {
+                V3::zeros()
+            };
+            best = Some(SurfaceDistance {
+                distance: dist,
+                p_O: proj.point.coords,
+                n_O,
+            });
+        }
+        best
+    }
+}
+
+/// Result of [`ObjectModel::signed_distance`].
+#[allow(non_snake_case)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SurfaceDistance {
+    /// Signed distance (m), negative inside the object.
+    pub distance: f64,
+    /// Nearest point of the surface, in O (m).
+    pub p_O: V3,
+    /// Outward unit normal of the surface at `p_O` as seen from the query
+    /// point, in O (zero when the query point is on the surface).
+    pub n_O: V3,
 }
 
 #[allow(non_snake_case)]

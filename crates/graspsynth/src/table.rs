@@ -466,6 +466,9 @@ pub fn planar_table(
                                         ContactKind::Tip { point } => ("tip", Some(point)),
                                         ContactKind::Vertex { vertex } => ("vertex", Some(vertex)),
                                         ContactKind::Surface => ("surface", None),
+                                        ContactKind::SweptTip { sample } => {
+                                            ("swept_tip", Some(sample))
+                                        }
                                     };
                                     ContactOut {
                                         finger: hand.fingers[k.finger].name.clone(),
@@ -539,6 +542,7 @@ fn contact_out(hand: &model::Hand, k: &candidates::candidate::GraspContact) -> C
         ContactKind::Tip { point } => ("tip", Some(point)),
         ContactKind::Vertex { vertex } => ("vertex", Some(vertex)),
         ContactKind::Surface => ("surface", None),
+        ContactKind::SweptTip { sample } => ("swept_tip", Some(sample)),
     };
     ContactOut {
         finger: hand.fingers[k.finger].name.clone(),
@@ -575,12 +579,24 @@ pub fn generation_summary(g: &serde_json::Value) -> String {
                 .as_str()
                 .map(|n| format!("'{n}'"))
                 .unwrap_or_else(|| i.to_string());
+            let head = if f["generation"].as_str() == Some("sweep") {
+                format!(
+                    "\n  finger {name} (joint-space sweep): {} grid cells swept, {} touching configurations,",
+                    n(f, "sweep_cells"),
+                    n(f, "sweep_touching")
+                )
+            } else {
+                format!(
+                    "\n  finger {name}: {} targets, {} out of reach, {} no IK, {} IK solutions,",
+                    n(f, "targets"),
+                    n(f, "out_of_reach"),
+                    n(f, "no_ik"),
+                    n(f, "solutions"),
+                )
+            };
+            s += &head;
             s += &format!(
-                "\n  finger {name}: {} targets, {} out of reach, {} no IK, {} IK solutions, {} bad approach, {} finger/object at B_r, later poses: {} unreachable {} finger/object {} contact set; {} thinned, {} kept ({} with link contacts)",
-                n(f, "targets"),
-                n(f, "out_of_reach"),
-                n(f, "no_ik"),
-                n(f, "solutions"),
+                " {} bad approach, {} finger/object at B_r, later poses: {} unreachable {} finger/object {} contact set; {} thinned, {} kept ({} with link contacts)",
                 n(f, "approach"),
                 n(f, "finger_object"),
                 n(f, "later_unreachable"),
@@ -809,6 +825,7 @@ pub fn candidate_from_grasp(
                 ("tip", Some(point)) => ContactKind::Tip { point },
                 ("vertex", Some(vertex)) => ContactKind::Vertex { vertex },
                 ("surface", _) => ContactKind::Surface,
+                ("swept_tip", Some(sample)) => ContactKind::SweptTip { sample },
                 (k, _) => anyhow::bail!("pose {}: contact kind '{k}' without index", p.pose),
             };
             contacts.push(GraspContact {

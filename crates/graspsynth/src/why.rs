@@ -87,8 +87,14 @@ fn finger_line(f: &Value, i: usize) -> (String, Option<&'static str>, u64) {
         .filter(|s| !s.is_empty())
         .map(|s| s.to_string())
         .unwrap_or_else(|| i.to_string());
-    let targets = n("targets");
-    let sols = n("solutions");
+    // A swept finger (generation = "sweep") has touching configurations
+    // where an IK finger has targets and solutions.
+    let swept = f["generation"].as_str() == Some("sweep");
+    let (targets, sols) = if swept {
+        (n("sweep_touching"), n("sweep_touching"))
+    } else {
+        (n("targets"), n("solutions"))
+    };
     let mut parts = Vec::new();
     for k in ["no_ik", "out_of_reach"] {
         if n(k) > 0 {
@@ -119,7 +125,15 @@ fn finger_line(f: &Value, i: usize) -> (String, Option<&'static str>, u64) {
         }
     }
     let mut s = format!("finger '{name}': ");
-    if targets == 0 {
+    if swept && n("sweep_cells") == 0 {
+        s += "nothing swept (no palm pose survived the palm check)";
+    } else if swept && targets == 0 {
+        let _ = write!(
+            s,
+            "the sweep of {} grid cells found no configuration where the tip ball touches the object: bring the palm nearer (base.standoff) or sweep finer (generation.sweep_steps, sweep_samples)",
+            n("sweep_cells")
+        );
+    } else if targets == 0 {
         s += "no targets (no palm pose survived the palm check)";
     } else {
         s += &parts.join(", ");
@@ -127,7 +141,12 @@ fn finger_line(f: &Value, i: usize) -> (String, Option<&'static str>, u64) {
             if !parts.is_empty() {
                 s += "; ";
             }
-            let _ = write!(s, "of {sols} IK solutions {}", later.join(", "));
+            let what = if swept {
+                "touching configurations"
+            } else {
+                "IK solutions"
+            };
+            let _ = write!(s, "of {sols} {what} {}", later.join(", "));
         }
         let _ = write!(s, "; {} options kept", n("kept"));
     }
@@ -200,7 +219,9 @@ pub fn explain(w: &WhyInput<'_>) -> Option<String> {
             for (i, f) in fs.iter().enumerate() {
                 let (line, dom, kept) = finger_line(f, i);
                 let name = f["finger"].as_str().unwrap_or("").to_string();
-                if kept == 0 && f["targets"].as_u64().unwrap_or(0) > 0 {
+                let tried =
+                    f["targets"].as_u64().unwrap_or(0) + f["sweep_cells"].as_u64().unwrap_or(0);
+                if kept == 0 && tried > 0 {
                     empty_fingers.push(name.clone());
                     if best_dom.is_none() {
                         best_dom = dom.map(|d| (d, name.clone()));

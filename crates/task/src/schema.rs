@@ -502,6 +502,47 @@ pub struct GenerationSpec {
     /// ones are kept in their deterministic order.
     #[serde(default)]
     pub max_candidates: usize,
+    /// How every finger not named in `fingers` makes its tip contact,
+    /// default [`ContactGeneration::Auto`].
+    #[serde(default)]
+    pub mode: ContactGeneration,
+    /// Per-finger override of `mode`, by finger name.
+    #[serde(default)]
+    pub fingers: std::collections::BTreeMap<String, ContactGeneration>,
+    /// Joint-space sweep: values per gridded coordinate (every finger
+    /// coordinate but the swept one), in 1..=64, default 7.
+    #[serde(default = "default_sweep_steps")]
+    pub sweep_steps: usize,
+    /// Joint-space sweep: samples of the swept coordinate over its range
+    /// (between which touching is found by bisection), in 2..=10000, default 48.
+    #[serde(default = "default_sweep_samples")]
+    pub sweep_samples: usize,
+}
+
+/// How a finger's tip contact is generated (`generation.mode`,
+/// `generation.fingers`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactGeneration {
+    /// Tip ball centre on `p + r n` of each sampled contact point by IK
+    /// (fingers that reach arbitrary points: dexterous fingers).
+    Ik,
+    /// Joint-space sweep: the finger's coordinates on a grid, the swept
+    /// one scanned over its range and refined by bisection to where the tip
+    /// ball touches the object; the contact point comes from the geometry.
+    Sweep,
+    /// `sweep` for a finger whose tip position has fewer than 3
+    /// independent directions of motion (planar chains, 2-joint fingers),
+    /// `ik` otherwise.
+    #[default]
+    Auto,
+}
+
+fn default_sweep_steps() -> usize {
+    7
+}
+fn default_sweep_samples() -> usize {
+    48
 }
 
 fn default_seeds() -> usize {
@@ -530,6 +571,10 @@ impl Default for GenerationSpec {
             link_contact_drift: default_drift(),
             max_options_per_finger: 0,
             max_candidates: 0,
+            mode: ContactGeneration::default(),
+            fingers: Default::default(),
+            sweep_steps: default_sweep_steps(),
+            sweep_samples: default_sweep_samples(),
         }
     }
 }
@@ -1183,6 +1228,18 @@ fn validate_generation(g: &GenerationSpec) -> Result<(), TaskError> {
         if !(v.is_finite() && v > 0.0) {
             return Err(TaskError::key(k, format!("must be > 0 (got {v})")));
         }
+    }
+    if !(1..=64).contains(&g.sweep_steps) {
+        return Err(TaskError::key(
+            "generation.sweep_steps",
+            format!("must be in 1..=64 (got {})", g.sweep_steps),
+        ));
+    }
+    if !(2..=10_000).contains(&g.sweep_samples) {
+        return Err(TaskError::key(
+            "generation.sweep_samples",
+            format!("must be in 2..=10000 (got {})", g.sweep_samples),
+        ));
     }
     if !(g.approach_angle.is_finite() && (0.0..=std::f64::consts::PI).contains(&g.approach_angle)) {
         return Err(TaskError::key(
