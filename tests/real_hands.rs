@@ -1,0 +1,197 @@
+//! The shipped real-hand tasks (issue 11), reduced: Barrett and Robotiq
+//! (joint-space sweep contacts) and the whole Allegro (IK) on the YCB soup
+//! can. Each reduced task must give a non-empty table, the branch and bound
+//! must equal the exhaustive search, and every swept tip contact must be
+//! the tip ball touching its contact point (checked from the forward
+//! kinematics, not from the generator) with the whole hand passing the
+//! interference check at every pose.
+
+use candidates::candidate::ContactKind;
+use candidates::spatial_setup::{spatial_setup, SpatialSetup};
+use common::{root, run_options};
+use geometry::{CheckScratch, TipContact};
+use model::{forward_kinematics, tip_position, HandData};
+use search::solve::{run_spatial, Progress, RunOptions, SpatialRunOutput};
+use task::{Method, Task};
+
+mod common;
+
+/// Shipped task `name` with text replacements (each must apply), or `None`
+/// when the third-party data is turned off.
+fn reduced(name: &str, edits: &[(&str, &str)]) -> Option<SpatialSetup> {
+    model::testutil::shared_data()?;
+    let path = root().join("tasks").join(format!("{name}.toml"));
+    let mut text = std::fs::read_to_string(&path).unwrap();
+    for (a, b) in edits {
+        assert!(text.contains(a), "{name}: '{a}' not in the shipped task");
+        text = text.replacen(a, b, 1);
+    }
+    Some(spatial_setup(&Task::from_toml_str(&text, &path).unwrap()).unwrap())
+}
+
+fn options(s: &SpatialSetup, method: Method) -> RunOptions {
+    RunOptions {
+        early_exit: method != Method::Exhaustive,
+        solver: search::solve::backend(s.task.file.search.solver),
+        ..run_options(method, 3, 2)
+    }
+}
+
+/// Branch and bound vs exhaustive (no early exit): same ranks, same rho.
+fn bnb_equals_exhaustive(s: &SpatialSetup) -> SpatialRunOutput {
+    let p = Progress::default();
+    let bnb = run_spatial(s, &options(s, Method::BranchAndBound), &p).unwrap();
+    let exh = run_spatial(s, &options(s, Method::Exhaustive), &p).unwrap();
+    assert!(!bnb.run.table.is_empty(), "{}: empty table", s.task.name);
+    assert_eq!(bnb.run.table.len(), exh.run.table.len());
+    for (a, b) in bnb.run.table.iter().zip(&exh.run.table) {
+        assert!(
+            (a.rho - b.rho).abs() <= 1e-9 * b.rho.max(1.0),
+            "{} rank {}: bnb {} vs exhaustive {}",
+            s.task.name,
+            a.rank,
+            a.rho,
+            b.rho
+        );
+        assert_eq!(a.candidate, b.candidate, "{} rank {}", s.task.name, a.rank);
+    }
+    assert_eq!(bnb.run.candidates, exh.run.candidates);
+    bnb
+}
+
+/// Every tip contact of every table row: the tip ball (centre from the
+/// forward kinematics of the row's q) touches its contact point from
+/// outside along the normal, |c - p| = r and (c - p) / r = -n (n into the
+/// object), and the whole hand passes the interference check. Returns the
+/// number of swept tip contacts seen.
+fn tips_touch(s: &SpatialSetup, out: &SpatialRunOutput) -> usize {
+    let hand = &s.hand;
+    let mut data = HandData::new(hand);
+    let mut scratch = CheckScratch::new(&s.shapes);
+    let mut swept = 0;
+    for row in &out.run.table {
+        let c = &out.run.candidates[row.candidate];
+        for (pi, pg) in c.poses.iter().enumerate() {
+            forward_kinematics(hand, &mut data, &pg.q);
+            let mut tips: Vec<Option<TipContact>> = vec![None; hand.fingers.len()];
+            for k in pg.contacts.iter().filter(|k| k.kind.is_tip()) {
+                let r = hand.fingers[k.finger].tip_radius;
+                let c_w = c
+                    .X_WP
+                    .transform_point(&tip_position(hand, &data, k.finger).into())
+                    .coords;
+                let d = c_w - k.p_W;
+                assert!(
+                    (d.norm() - r).abs() < 1e-6,
+                    "{} rank {} pose {pi}: ball centre {} m from its contact (radius {r})",
+                    s.task.name,
+                    row.rank,
+                    d.norm()
+                );
+                assert!((d / r + k.n_W).norm() < 1e-4, "normal off");
+                if matches!(k.kind, ContactKind::SweptTip { .. }) {
+                    swept += 1;
+                }
+                tips[k.finger] = Some(TipContact {
+                    p_W: k.p_W,
+                    n_W: -k.n_W,
+                });
+            }
+            s.shapes
+                .check(
+                    hand,
+                    &data,
+                    &c.X_WP,
+                    &s.object,
+                    &pg.X_WO,
+                    &tips,
+                    &s.tol,
+                    &mut scratch,
+                )
+                .unwrap_or_else(|e| panic!("{} rank {} pose {pi}: {e:?}", s.task.name, row.rank));
+        }
+    }
+    swept
+}
+
+#[test]
+fn barrett_soup_can_reduced_sweeps_every_finger_and_bnb_equals_exhaustive() {
+    let Some(s) = reduced(
+        "barrett_soup_can",
+        &[
+            ("standoff = [0.1, 0.11]", "standoff = [0.1]"),
+            ("max_options_per_finger = 8", "max_options_per_finger = 4"),
+        ],
+    ) else {
+        return;
+    };
+    let out = bnb_equals_exhaustive(&s);
+    for f in &out.report.fingers {
+        assert_eq!(f.generation, "sweep", "{}", f.finger);
+        assert!(f.sweep_touching > 0 && f.kept > 0, "{f:?}");
+    }
+    let n = tips_touch(&s, &out);
+    assert_eq!(
+        n,
+        out.run.table.len() * 3 * s.poses.len(),
+        "every tip is swept"
+    );
+}
+
+#[test]
+fn robotiq_soup_can_reduced_sweeps_the_middle_finger_and_bnb_equals_exhaustive() {
+    let Some(s) = reduced(
+        "robotiq_soup_can",
+        &[(
+            "standoff = [0.08, 0.085, 0.09, 0.095]",
+            "standoff = [0.085, 0.09]",
+        )],
+    ) else {
+        return;
+    };
+    let gens: Vec<&str> = s
+        .hand
+        .fingers
+        .iter()
+        .enumerate()
+        .map(
+            |(f, _)| match candidates::spatial_gen::finger_generation(&s.hand, f, &s.gen) {
+                task::ContactGeneration::Sweep => "sweep",
+                _ => "ik",
+            },
+        )
+        .collect();
+    assert_eq!(
+        gens,
+        ["ik", "ik", "sweep"],
+        "auto: only the planar middle finger"
+    );
+    let out = bnb_equals_exhaustive(&s);
+    let n = tips_touch(&s, &out);
+    assert_eq!(
+        n,
+        out.run.table.len() * s.poses.len(),
+        "one swept tip per pose"
+    );
+}
+
+#[test]
+fn allegro_four_fingers_soup_can_reduced_bnb_equals_exhaustive() {
+    let Some(s) = reduced(
+        "allegro_soup_can",
+        &[
+            ("standoff = [0.075, 0.09]", "standoff = [0.09]"),
+            (
+                "rolls = [0.0, 1.5707963267948966]",
+                "rolls = [1.5707963267948966]",
+            ),
+            ("max_options_per_finger = 5", "max_options_per_finger = 3"),
+        ],
+    ) else {
+        return;
+    };
+    assert_eq!(s.hand.fingers.len(), 4);
+    let out = bnb_equals_exhaustive(&s);
+    assert!(out.report.fingers.iter().all(|f| f.generation.is_empty()));
+    assert_eq!(tips_touch(&s, &out), 0);
+}
