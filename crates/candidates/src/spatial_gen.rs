@@ -666,75 +666,25 @@ fn generate_base(
                         }
                     }
                     forward_kinematics(hand, &mut sc.data, &sc.q);
-                    if pi == 0 {
-                        // Approach: distal direction against the inward normal.
-                        let dist =
-                            tip_position(hand, &sc.data, f) - sc.data.p_PJ[prep.last_joint[f]];
-                        let dw = x_wp.rotation * dist;
-                        let c = -dw.dot(&tip.n_W) / dw.norm().max(1e-300);
-                        if c < prep.cos_approach {
-                            st.approach += 1;
-                            reject(&mut out, Some(f), Some(point), Some(b8), "approach", 0);
-                            continue 'sol;
-                        }
-                    }
-                    let mut tips: Vec<Option<TipContact>> = vec![None; nf];
-                    tips[f] = Some(tip);
-                    out.work.interference_checks += 1;
-                    let res = prep.finger_shapes[f].check(
-                        hand,
-                        &sc.data,
+                    let (links, sh) = match option_checks(
+                        s,
+                        prep,
+                        f,
+                        pi,
                         x_wp,
-                        &s.object,
                         x_wo,
-                        &tips,
-                        &s.tol,
-                        &mut sc.finger_scratch[f],
-                    );
-                    let links: Vec<LinkContact> = match res {
-                        Ok(l) => l.to_vec(),
-                        Err(_) if pi > 0 => {
-                            st.later_finger_object += 1;
-                            reject(
-                                &mut out,
-                                Some(f),
-                                Some(point),
-                                Some(b8),
-                                "later_finger_object",
-                                pi,
-                            );
-                            continue 'sol;
-                        }
-                        Err(_) => {
-                            st.finger_object += 1;
-                            reject(&mut out, Some(f), Some(point), Some(b8), "finger_object", 0);
+                        &tip,
+                        o.links.first(),
+                        sc,
+                        st,
+                        &mut out.work,
+                    ) {
+                        Ok(v) => v,
+                        Err(stage) => {
+                            reject(&mut out, Some(f), Some(point), Some(b8), stage, pi);
                             continue 'sol;
                         }
                     };
-                    if pi > 0 && !same_contacts(&o.links[0], &s.poses[0], &links, x_wo, s) {
-                        st.later_contact_set += 1;
-                        reject(
-                            &mut out,
-                            Some(f),
-                            Some(point),
-                            Some(b8),
-                            "later_contact_set",
-                            pi,
-                        );
-                        continue 'sol;
-                    }
-                    // Finger shapes in P at this pose.
-                    let sh: Vec<(usize, Iso3, Aabb)> = s
-                        .shapes
-                        .shapes
-                        .iter()
-                        .enumerate()
-                        .filter(|(_, ls)| s.shapes.finger[ls.link] == Some(f))
-                        .map(|(k, ls)| {
-                            let x = sc.data.X_PL[ls.link] * ls.X_LS;
-                            (k, x, ls.local_aabb.transform_by(&x))
-                        })
-                        .collect();
                     prev = sc.q[range.clone()].to_vec();
                     o.q.push(prev.clone());
                     o.links.push(links);
@@ -851,6 +801,83 @@ fn generate_base(
     work.add(1);
     out.units_left -= 1;
     out
+}
+
+/// Finger shapes in P at one pose: (shape index, X_PS, AABB in P).
+type FingerShapesP = Vec<(usize, Iso3, Aabb)>;
+
+/// The checks of a finger option at object pose `pi` (`x_wo`), its
+/// configuration in `sc.data` (full FK done), tip contact `tip`: at B_r the
+/// approach angle (distal direction against the inward normal), then the
+/// finger's interference check (its shapes only), then at later poses the
+/// same link contacts as at B_r (`first`). Counts a rejection in `st` and
+/// names its stage; on success the link contacts and the finger's shapes in P.
+#[allow(clippy::too_many_arguments)]
+fn option_checks(
+    s: &SpatialSetup,
+    prep: &Prep,
+    f: usize,
+    pi: usize,
+    x_wp: &Iso3,
+    x_wo: &Iso3,
+    tip: &TipContact,
+    first: Option<&Vec<LinkContact>>,
+    sc: &mut Scratch,
+    st: &mut FingerStage,
+    work: &mut GenWork,
+) -> Result<(Vec<LinkContact>, FingerShapesP), &'static str> {
+    let hand = &s.hand;
+    if pi == 0 {
+        let dist = tip_position(hand, &sc.data, f) - sc.data.p_PJ[prep.last_joint[f]];
+        let dw = x_wp.rotation * dist;
+        let c = -dw.dot(&tip.n_W) / dw.norm().max(1e-300);
+        if c < prep.cos_approach {
+            st.approach += 1;
+            return Err("approach");
+        }
+    }
+    let mut tips: Vec<Option<TipContact>> = vec![None; hand.fingers.len()];
+    tips[f] = Some(*tip);
+    work.interference_checks += 1;
+    let res = prep.finger_shapes[f].check(
+        hand,
+        &sc.data,
+        x_wp,
+        &s.object,
+        x_wo,
+        &tips,
+        &s.tol,
+        &mut sc.finger_scratch[f],
+    );
+    let links: Vec<LinkContact> = match res {
+        Ok(l) => l.to_vec(),
+        Err(_) if pi > 0 => {
+            st.later_finger_object += 1;
+            return Err("later_finger_object");
+        }
+        Err(_) => {
+            st.finger_object += 1;
+            return Err("finger_object");
+        }
+    };
+    if let (true, Some(l0)) = (pi > 0, first) {
+        if !same_contacts(l0, &s.poses[0], &links, x_wo, s) {
+            st.later_contact_set += 1;
+            return Err("later_contact_set");
+        }
+    }
+    let sh: FingerShapesP = s
+        .shapes
+        .shapes
+        .iter()
+        .enumerate()
+        .filter(|(_, ls)| s.shapes.finger[ls.link] == Some(f))
+        .map(|(k, ls)| {
+            let x = sc.data.X_PL[ls.link] * ls.X_LS;
+            (k, x, ls.local_aabb.transform_by(&x))
+        })
+        .collect();
+    Ok((links, sh))
 }
 
 /// Same link-contact set: same links, object points within the drift tolerance.
@@ -1280,7 +1307,6 @@ fn sweep_options(
     rejected: &mut Vec<(&'static str, usize, usize)>,
 ) -> Vec<FingerOpt> {
     let hand = &s.hand;
-    let nf = hand.fingers.len();
     let np = s.poses.len();
     let range = hand.fingers[f].q_range.clone();
     let tol = s.gen.ik_tolerance;
@@ -1356,58 +1382,25 @@ fn sweep_options(
                     n_W: x_wo.rotation * d.n_O,
                 };
                 forward_kinematics(hand, &mut sc.data, &sc.q);
-                if pi == 0 {
-                    let dist = tip_position(hand, &sc.data, f) - sc.data.p_PJ[prep.last_joint[f]];
-                    let dw = x_wp.rotation * dist;
-                    let c = -dw.dot(&tip.n_W) / dw.norm().max(1e-300);
-                    if c < prep.cos_approach {
-                        st.approach += 1;
-                        rejected.push(("approach", this, 0));
-                        continue 'root;
-                    }
-                }
-                let mut tips: Vec<Option<TipContact>> = vec![None; nf];
-                tips[f] = Some(tip);
-                work.interference_checks += 1;
-                let res = prep.finger_shapes[f].check(
-                    hand,
-                    &sc.data,
+                let (links, sh) = match option_checks(
+                    s,
+                    prep,
+                    f,
+                    pi,
                     x_wp,
-                    &s.object,
                     x_wo,
-                    &tips,
-                    &s.tol,
-                    &mut sc.finger_scratch[f],
-                );
-                let links: Vec<LinkContact> = match res {
-                    Ok(l) => l.to_vec(),
-                    Err(_) if pi > 0 => {
-                        st.later_finger_object += 1;
-                        rejected.push(("later_finger_object", this, pi));
-                        continue 'root;
-                    }
-                    Err(_) => {
-                        st.finger_object += 1;
-                        rejected.push(("finger_object", this, 0));
+                    &tip,
+                    o.links.first(),
+                    sc,
+                    st,
+                    work,
+                ) {
+                    Ok(v) => v,
+                    Err(stage) => {
+                        rejected.push((stage, this, pi));
                         continue 'root;
                     }
                 };
-                if pi > 0 && !same_contacts(&o.links[0], &s.poses[0], &links, x_wo, s) {
-                    st.later_contact_set += 1;
-                    rejected.push(("later_contact_set", this, pi));
-                    continue 'root;
-                }
-                let sh: Vec<(usize, Iso3, Aabb)> = s
-                    .shapes
-                    .shapes
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, ls)| s.shapes.finger[ls.link] == Some(f))
-                    .map(|(k, ls)| {
-                        let x = sc.data.X_PL[ls.link] * ls.X_LS;
-                        (k, x, ls.local_aabb.transform_by(&x))
-                    })
-                    .collect();
                 o.q.push(sc.q[range.clone()].to_vec());
                 o.links.push(links);
                 o.shapes.push(sh);
