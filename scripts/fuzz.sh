@@ -11,6 +11,13 @@
 # fuzz/out/TARGET/default/{crashes,hangs}; keep each fixed crash input as
 # tests/fuzz_regressions/TARGET/<name> (tests/fuzz_regressions.rs replays
 # them through the same entry points, fuzz/src/entry.rs). Prints execs/s.
+#
+# All five targets at once on a 2-core machine (each afl-fuzz otherwise
+# wants a free core of its own):
+#   for t in urdf stl obj task table; do AFL_NO_AFFINITY=1 scripts/fuzz.sh $t 600 & done; wait
+# Build note: cargo-afl builds with debug assertions and overflow checks on,
+# so an arithmetic overflow that wraps silently in release builds is a
+# crash here (the first finding, tests/fuzz_regressions/task/grid_step_*).
 set -euo pipefail
 target=${1:?usage: scripts/fuzz.sh urdf|stl|obj|task|table [SECONDS]}
 secs=${2:-600}

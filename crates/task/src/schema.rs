@@ -146,7 +146,9 @@ impl RangeSpec {
                 format!("need finite from <= to (got {} .. {})", self.from, self.to),
             ));
         }
-        let n = ((self.to - self.from) / self.step + 1e-9).floor() as usize + 1;
+        // Saturating: a step of 1e-34 m gives usize::MAX, refused below (a
+        // plain `+ 1` overflowed to 0 values in release builds).
+        let n = (((self.to - self.from) / self.step + 1e-9).floor() as usize).saturating_add(1);
         if n > 1_000_000 {
             return Err(TaskError::key(key, format!("{n} values is too many")));
         }
@@ -1543,5 +1545,25 @@ impl std::str::FromStr for SolverKind {
                 "unknown solver '{s}' (expected reduced or clarabel)"
             )),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn range_values_count_and_refuse_too_many() {
+        let r = RangeSpec {
+            from: -0.05,
+            to: 0.05,
+            step: 0.025,
+        };
+        assert_eq!(r.values("base.x").unwrap().len(), 5);
+        // A step so small that the count does not fit in usize (fuzzer
+        // finding: `+ 1` overflowed, giving 0 values in release builds).
+        let tiny = RangeSpec { step: 3e-34, ..r };
+        let e = tiny.values("base.x").unwrap_err().to_string();
+        assert!(e.contains("base.x") && e.contains("too many"), "{e}");
     }
 }
