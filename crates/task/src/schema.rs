@@ -1287,22 +1287,21 @@ fn check_set_sizes(f: &TaskFile, d: usize) -> Result<(), TaskError> {
                 ),
             ));
         }
-        // Only the REFS are built at task load; a large set is refused
-        // before it is built (the plan's own large-run rule comes too late).
-        if what == "REFS vertices"
-            && bytes > budget / 4.0
-            && !(f.limits.accept_large || accept_large())
-        {
-            return Err(TaskError::key(
-                &count.keys,
-                format!(
-                    "{} {what} would need about {} of memory, more than a quarter of this machine's {}: a large set; accept it with [limits] accept_large = true or --accept-large, or make the set smaller",
-                    count.n,
-                    human_bytes(bytes),
-                    human_bytes(budget)
-                ),
-            ));
-        }
+    }
+    // Only the REFS are built at task load; a large set is refused before
+    // it is built (the plan's own large-run rule comes too late).
+    let refs = &c.refs_vertices;
+    let bytes = refs.n as f64 * b_vertex;
+    if bytes > budget / 4.0 && !(f.limits.accept_large || accept_large()) {
+        return Err(TaskError::key(
+            &refs.keys,
+            format!(
+                "{} REFS vertices would need about {} of memory, more than a quarter of this machine's {}: a large set; accept it with [limits] accept_large = true or --accept-large, or make the set smaller",
+                refs.n,
+                human_bytes(bytes),
+                human_bytes(budget)
+            ),
+        ));
     }
     Ok(())
 }
