@@ -33,6 +33,11 @@ fn solve_err(task: &str, edits: &[(&str, &str)], name: &str, f: impl Fn(&mut Run
     }
 }
 
+/// [`solve_err`] of a task with one text edit, and the parts its message must name.
+fn refused(task: &str, edit: (&str, &str), name: &str, parts: &[&str]) {
+    has(&solve_err(task, &[edit], name, |_| {}), parts);
+}
+
 fn has(e: &str, parts: &[&str]) {
     for p in parts {
         assert!(e.contains(p), "expected '{p}' in: {e}");
@@ -43,43 +48,38 @@ fn has(e: &str, parts: &[&str]) {
 
 #[test]
 fn huge_sets_are_refused_before_allocating_naming_the_key() {
-    let e = solve_err(
+    refused(
         "paper_case1.toml",
-        &[("count = 40", "count = 1000000000")],
+        ("count = 40", "count = 1000000000"),
         "pc",
-        |_| {},
+        &["contacts.count", "memory", ".toml"],
     );
-    has(&e, &["contacts.count", "memory", ".toml"]);
-    let e = solve_err(
+    refused(
         "spatial_box.toml",
-        &[("count = 150", "count = 1000000000")],
+        ("count = 150", "count = 1000000000"),
         "sc",
-        |_| {},
+        &["contacts.count", "memory"],
     );
-    has(&e, &["contacts.count", "memory"]);
     // REFS arc (planar) and cone (spatial) with a huge count.
-    let e = solve_err(
+    refused(
         "paper_case1.toml",
-        &[("count = 33", "count = 1000000000")],
+        ("count = 33", "count = 1000000000"),
         "arc",
-        |_| {},
+        &["refs.gravitational.count", "REFS vertices", "memory"],
     );
-    has(&e, &["refs.gravitational.count", "REFS vertices", "memory"]);
-    let e = solve_err(
+    refused(
         "spatial_box.toml",
-        &[("count = 4\n", "count = 2000000000\n")],
+        ("count = 4\n", "count = 2000000000\n"),
         "cone",
-        |_| {},
+        &["refs.gravitational.count", "memory"],
     );
-    has(&e, &["refs.gravitational.count", "memory"]);
     // A base grid of ~1e11 points.
-    let e = solve_err(
+    refused(
         "paper_case1.toml",
-        &[("step = 0.005 }", "step = 0.0000003 }")],
+        ("step = 0.005 }", "step = 0.0000003 }"),
         "grid",
-        |_| {},
+        &["base.x, base.y", "palm poses", "memory"],
     );
-    has(&e, &["base.x, base.y", "palm poses", "memory"]);
 }
 
 #[test]
@@ -155,33 +155,30 @@ fn top_and_threads_are_bounded() {
         a.threads = Some(100_000)
     });
     has(&e, &["--threads", "at most"]);
-    let e = solve_err(
+    refused(
         "paper_case1.toml",
-        &[("threads = 0", "threads = 100000")],
+        ("threads = 0", "threads = 100000"),
         "thr_key",
-        |_| {},
+        &["search.threads", "at most"],
     );
-    has(&e, &["search.threads", "at most"]);
 }
 
 // ---- Task keys --------------------------------------------------------
 
 #[test]
 fn task_values_are_named_by_the_key_the_user_wrote() {
-    let e = solve_err(
+    refused(
         "paper_case1.toml",
-        &[("mu = 0.5", "mu = 0.0")],
+        ("mu = 0.5", "mu = 0.0"),
         "mu",
-        |_| {},
+        &["contacts.mu", "must be > 0", ".toml"],
     );
-    has(&e, &["contacts.mu", "must be > 0", ".toml"]);
-    let e = solve_err(
+    refused(
         "spatial_box.toml",
-        &[("mass = 0.1 ", "weight = -1.0 ")],
+        ("mass = 0.1 ", "weight = -1.0 "),
         "w",
-        |_| {},
+        &["object.weight", "> 0"],
     );
-    has(&e, &["object.weight", "> 0"]);
     let e = solve_err(
         "spatial_box.toml",
         &[

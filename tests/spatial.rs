@@ -195,12 +195,7 @@ fn allegro_three_fingers_on_the_ycb_mug() {
     );
     // tasks/allegro_mug.toml, made smaller for the dev profile; the shared
     // data folder may be elsewhere (GRASPSYNTH_SHARED_DATA).
-    let text = std::fs::read_to_string(root().join("tasks/allegro_mug.toml"))
-        .unwrap()
-        .replace(
-            "../../shared/data",
-            &data.canonicalize().unwrap().display().to_string(),
-        )
+    let text = common::shipped_task_text("allegro_mug.toml", &data)
         .replace(
             "directions = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]",
             "directions = [[0.0, -1.0, 0.0]]",
@@ -297,13 +292,7 @@ fn issue11_penetrating_grasps_of_the_old_rules_are_pruned() {
     let Some(data) = model::testutil::shared_data() else {
         return;
     };
-    let text = std::fs::read_to_string(root().join("tasks/allegro_mug.toml"))
-        .unwrap()
-        .replace(
-            "../../shared/data",
-            &data.canonicalize().unwrap().display().to_string(),
-        )
-        .replace("\"../robots/", &format!("\"{}/robots/", root().display()));
+    let text = common::shipped_task_text("allegro_mug.toml", &data);
     let dir = std::env::temp_dir().join(format!("graspsynth_issue11_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let task = dir.join("allegro_mug.toml");
@@ -403,13 +392,7 @@ fn dense_allegro_reduced_bnb_equals_exhaustive() {
     let Some(data) = model::testutil::shared_data() else {
         return;
     };
-    let text = std::fs::read_to_string(root().join("tasks/allegro_mug_dense.toml"))
-        .unwrap()
-        .replace(
-            "../../shared/data",
-            &data.canonicalize().unwrap().display().to_string(),
-        )
-        .replace("\"../robots/", &format!("\"{}/robots/", root().display()))
+    let text = common::shipped_task_text("allegro_mug_dense.toml", &data)
         .replace(
             "directions = 60",
             "directions = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0]]",

@@ -46,6 +46,19 @@ pub fn variant(task: &str, edits: &[(&str, &str)], name: &str) -> PathBuf {
     p
 }
 
+/// The text of a shipped task with its relative paths made absolute (the
+/// third-party data folder `data`, the workspace's robots/), so a test may
+/// write an edited copy anywhere.
+pub fn shipped_task_text(task: &str, data: &std::path::Path) -> String {
+    std::fs::read_to_string(root().join("tasks").join(task))
+        .unwrap()
+        .replace(
+            "../../shared/data",
+            &data.canonicalize().unwrap().display().to_string(),
+        )
+        .replace("\"../robots/", &format!("\"{}/robots/", root().display()))
+}
+
 /// Run options with early exit, the default solver and no pruned records.
 pub fn run_options(method: Method, top_k: usize, threads: usize) -> RunOptions {
     RunOptions {

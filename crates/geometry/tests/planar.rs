@@ -75,16 +75,7 @@ fn exact_depth_of_segments() {
         epsilon = 1e-15
     );
     // A non-convex polygon (U shape): a segment through both arms.
-    let u = vec![
-        v(0.0, 0.0),
-        v(3.0, 0.0),
-        v(3.0, 3.0),
-        v(2.0, 3.0),
-        v(2.0, 1.0),
-        v(1.0, 1.0),
-        v(1.0, 3.0),
-        v(0.0, 3.0),
-    ];
+    let u = u_shape();
     let (d, _) = segment_depth(v(-1.0, 2.0), v(4.0, 2.0), &u);
     assert_relative_eq!(d, 0.5, epsilon = 1e-12);
     // Along the bottom bar at y = 0.5, the deepest point is 0.5 from the boundary.
@@ -97,6 +88,20 @@ fn exact_depth_of_segments() {
     assert_relative_eq!(d, s2 / (1.0 + s2), epsilon = 1e-12);
 }
 
+/// A non-convex U-shaped polygon, 3 x 3 with a 1 x 2 notch from the top.
+fn u_shape() -> Vec<Vector2<f64>> {
+    vec![
+        v(0.0, 0.0),
+        v(3.0, 0.0),
+        v(3.0, 3.0),
+        v(2.0, 3.0),
+        v(2.0, 1.0),
+        v(1.0, 1.0),
+        v(1.0, 3.0),
+        v(0.0, 3.0),
+    ]
+}
+
 #[test]
 fn depth_matches_dense_sampling() {
     let p = vec![
@@ -106,16 +111,7 @@ fn depth_matches_dense_sampling() {
         v(1.0, 2.5),
         v(-0.5, 1.0),
     ];
-    let u = vec![
-        v(0.0, 0.0),
-        v(3.0, 0.0),
-        v(3.0, 3.0),
-        v(2.0, 3.0),
-        v(2.0, 1.0),
-        v(1.0, 1.0),
-        v(1.0, 3.0),
-        v(0.0, 3.0),
-    ];
+    let u = u_shape();
     let mut seed = 1u64;
     let mut rnd = || {
         seed = seed

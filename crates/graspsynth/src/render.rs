@@ -64,14 +64,19 @@ pub fn validate_grasp(
     let at = |what: String| format!("{}: grasp of rank {}: {what}", table.task, g.rank);
     let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
     let (nb, no) = if planar { (3, 3) } else { (6, 6) };
-    anyhow::ensure!(
-        g.base.len() == nb && finite(&g.base),
-        at(format!(
-            "`base` has {} values, a {} palm pose needs {nb} finite numbers",
-            g.base.len(),
-            table.mode
-        ))
-    );
+    // A pose vector `what` of `kind` (palm / object) needs `n` finite numbers.
+    let pose_vec = |what: &str, v: &[f64], n: usize, kind: &str| -> Result<()> {
+        anyhow::ensure!(
+            v.len() == n && finite(v),
+            at(format!(
+                "{what} has {} values, a {} {kind} pose needs {n} finite numbers",
+                v.len(),
+                table.mode
+            ))
+        );
+        Ok(())
+    };
+    pose_vec("`base`", &g.base, nb, "palm")?;
     anyhow::ensure!(
         !g.poses.is_empty(),
         at("`poses` is empty (a grasp has one entry per object pose, B_r first)".into())
@@ -101,14 +106,7 @@ pub fn validate_grasp(
                 hand.nq()
             ))
         );
-        anyhow::ensure!(
-            p.object.len() == no && finite(&p.object),
-            at(format!(
-                "poses[{i}].object has {} values, a {} object pose needs {no} finite numbers",
-                p.object.len(),
-                table.mode
-            ))
-        );
+        pose_vec(&format!("poses[{i}].object"), &p.object, no, "object")?;
         for (k, c) in p.contacts.iter().enumerate() {
             anyhow::ensure!(
                 finite(&c.p_w) && finite(&c.n_w) && finite(&c.p_o) && finite(&c.p_l),

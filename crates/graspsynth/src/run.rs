@@ -182,30 +182,35 @@ pub fn load_setup(task: &Path) -> Result<PlanarSetup> {
     setup_of(&Task::from_file(task)?)
 }
 
-/// The planar setup of a loaded task (an error for a spatial one).
-fn setup_of(t: &Task) -> Result<PlanarSetup> {
-    if t.file.mode != TaskMode::Planar {
-        bail!(
-            "{}: a spatial task (mode = \"spatial\") where a planar one is needed",
-            t.path.display()
-        );
-    }
-    Ok(planar_setup(t)?)
-}
-
 /// Load the spatial setup of a task file.
 pub fn load_spatial_setup(task: &Path) -> Result<SpatialSetup> {
     spatial_setup_of(&Task::from_file(task)?)
 }
 
-/// The spatial setup of a loaded task (an error for a planar one).
-fn spatial_setup_of(t: &Task) -> Result<SpatialSetup> {
-    if t.file.mode != TaskMode::Spatial {
+/// An error unless the loaded task is of `mode` (`needed` names it).
+fn require_mode(t: &Task, mode: TaskMode) -> Result<()> {
+    if t.file.mode != mode {
+        let (is, needed) = match mode {
+            TaskMode::Planar => ("spatial", "planar"),
+            TaskMode::Spatial => ("planar", "spatial"),
+        };
         bail!(
-            "{}: a planar task (mode = \"planar\") where a spatial one is needed",
+            "{}: a {is} task (mode = \"{is}\") where a {needed} one is needed",
             t.path.display()
         );
     }
+    Ok(())
+}
+
+/// The planar setup of a loaded task (an error for a spatial one).
+fn setup_of(t: &Task) -> Result<PlanarSetup> {
+    require_mode(t, TaskMode::Planar)?;
+    Ok(planar_setup(t)?)
+}
+
+/// The spatial setup of a loaded task (an error for a planar one).
+fn spatial_setup_of(t: &Task) -> Result<SpatialSetup> {
+    require_mode(t, TaskMode::Spatial)?;
     Ok(spatial_setup(t)?)
 }
 

@@ -346,6 +346,23 @@ mod tests {
         kv.iter().map(|(k, v)| (k.to_string(), *v)).collect()
     }
 
+    /// [`explain`] for a spatial run with generation report `g` whose
+    /// candidates never reached the search, `rows` table rows of `top_k`.
+    fn explain_unsearched(g: &Value, rows: usize, top_k: usize) -> Option<String> {
+        let counts = maps(&[("searched", 0), ("kept_geometric", 0)]);
+        let e = maps(&[]);
+        explain(&WhyInput {
+            mode: "spatial",
+            generation: Some(g),
+            counts: &counts,
+            pruned: &e,
+            search: &e,
+            rows: Some(rows),
+            top_k,
+            mu: 0.5,
+        })
+    }
+
     #[test]
     fn names_the_finger_and_its_dominant_reason() {
         let g: Value = serde_json::json!({
@@ -358,19 +375,7 @@ mod tests {
             ],
             "combinations": 0, "finger_finger": 0, "kept": 0
         });
-        let counts = maps(&[("searched", 0), ("kept_geometric", 0)]);
-        let e = maps(&[]);
-        let w = WhyInput {
-            mode: "spatial",
-            generation: Some(&g),
-            counts: &counts,
-            pruned: &e,
-            search: &e,
-            rows: Some(0),
-            top_k: 3,
-            mu: 0.5,
-        };
-        let t = explain(&w).expect("empty table");
+        let t = explain_unsearched(&g, 0, 3).expect("empty table");
         assert!(t.contains("finger options"), "{t}");
         assert!(
             t.contains("finger 'f3': 3228 of 4480 targets (72%) had no IK solution"),
@@ -381,38 +386,30 @@ mod tests {
             "{t}"
         );
         // A full table needs no explanation.
-        let full = WhyInput { rows: Some(3), ..w };
-        assert!(explain(&full).is_none());
+        assert!(explain_unsearched(&g, 3, 3).is_none());
     }
 
     #[test]
     fn palm_poses_and_search_stages() {
         let g: Value = serde_json::json!({"bases": 12, "bases_palm_object": 12, "fingers": [
             {"finger": "a", "targets": 0, "kept": 0}], "combinations": 0, "kept": 0});
-        let counts = maps(&[("searched", 0), ("kept_geometric", 0)]);
-        let e = maps(&[]);
-        let w = WhyInput {
-            mode: "spatial",
-            generation: Some(&g),
-            counts: &counts,
-            pruned: &e,
-            search: &e,
-            rows: Some(0),
-            top_k: 1,
-            mu: 0.5,
-        };
-        let t = explain(&w).unwrap();
+        let t = explain_unsearched(&g, 0, 1).unwrap();
         assert!(t.contains("all 12 palm poses put the palm"), "{t}");
         assert!(t.contains("base.standoff"), "{t}");
         let counts = maps(&[("searched", 6), ("kept_geometric", 6)]);
         let search = maps(&[("pruned_sub1_infeasible", 6), ("evaluated", 0)]);
         let g: Value = serde_json::json!({"bases": 12, "bases_palm_object": 0, "fingers": [
             {"finger": "a", "targets": 10, "kept": 3}], "combinations": 6, "kept": 6});
+        let e = maps(&[]);
         let w = WhyInput {
+            mode: "spatial",
             generation: Some(&g),
             counts: &counts,
+            pruned: &e,
             search: &search,
-            ..w
+            rows: Some(0),
+            top_k: 1,
+            mu: 0.5,
         };
         let t = explain(&w).unwrap();
         assert!(t.contains("6 statically infeasible"), "{t}");

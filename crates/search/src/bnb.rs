@@ -791,6 +791,14 @@ mod tests {
         }
     }
 
+    /// [`opts`] without early exit (every candidate evaluated in full).
+    fn no_early_exit(top_k: usize) -> SearchOptions {
+        SearchOptions {
+            early_exit: false,
+            ..opts(top_k)
+        }
+    }
+
     /// An evaluator that counts its pose data loads.
     struct Counting<'a> {
         inner: &'a CandidateSet,
@@ -853,16 +861,7 @@ mod tests {
     fn bnb_equals_exhaustive_top1_and_top5() {
         let set = set200();
         for k in [1, 5] {
-            let ex = in_pool(2, || {
-                exhaustive(
-                    set,
-                    &SearchOptions {
-                        early_exit: false,
-                        ..opts(k)
-                    },
-                )
-            })
-            .unwrap();
+            let ex = in_pool(2, || exhaustive(set, &no_early_exit(k))).unwrap();
             let ex_ee = exhaustive(set, &opts(k)).unwrap();
             let bb = in_pool(2, || branch_and_bound(set, &opts(k))).unwrap();
             let bb0 = in_pool(2, || {
@@ -876,16 +875,7 @@ mod tests {
                 )
             })
             .unwrap();
-            let bb_noee = in_pool(2, || {
-                branch_and_bound(
-                    set,
-                    &SearchOptions {
-                        early_exit: false,
-                        ..opts(k)
-                    },
-                )
-            })
-            .unwrap();
+            let bb_noee = in_pool(2, || branch_and_bound(set, &no_early_exit(k))).unwrap();
             assert_eq!(ex.table.len(), k);
             assert_eq!(ex.table, ex_ee.table, "exhaustive with early exit, K = {k}");
             assert_eq!(ex.table, bb.table, "branch and bound, K = {k}");
@@ -937,14 +927,7 @@ mod tests {
         // by (rho, index), the first candidate of each group kept.
         let set = set200();
         let n = set.candidates.len();
-        let all = exhaustive(
-            set,
-            &SearchOptions {
-                early_exit: false,
-                ..opts(n)
-            },
-        )
-        .unwrap();
+        let all = exhaustive(set, &no_early_exit(n)).unwrap();
         let mut groups: Vec<u32> = (0..n).map(|k| ((k * 7919) % 61) as u32).collect();
         // The plain ranks 1 and 2 are one grasp.
         groups[all.table[1].candidate] = groups[all.table[0].candidate];
@@ -996,26 +979,8 @@ mod tests {
             assert_eq!(a.fates, c.fates);
             assert_eq!(a.stats.counters(), b.stats.counters());
             assert_eq!(a.stats.counters(), c.stats.counters());
-            let e1 = in_pool(1, || {
-                exhaustive(
-                    set,
-                    &SearchOptions {
-                        early_exit: false,
-                        ..opts(k)
-                    },
-                )
-            })
-            .unwrap();
-            let e2 = in_pool(2, || {
-                exhaustive(
-                    set,
-                    &SearchOptions {
-                        early_exit: false,
-                        ..opts(k)
-                    },
-                )
-            })
-            .unwrap();
+            let e1 = in_pool(1, || exhaustive(set, &no_early_exit(k))).unwrap();
+            let e2 = in_pool(2, || exhaustive(set, &no_early_exit(k))).unwrap();
             assert_eq!(e1.table, e2.table);
             assert_eq!(e1.fates, e2.fates);
             assert_eq!(e1.stats.counters(), e2.stats.counters());
@@ -1081,14 +1046,7 @@ mod tests {
                 }
             }
         }
-        let ex = exhaustive(
-            &set,
-            &SearchOptions {
-                early_exit: false,
-                ..opts(2)
-            },
-        )
-        .unwrap();
+        let ex = exhaustive(&set, &no_early_exit(2)).unwrap();
         let bb = branch_and_bound(&set, &opts(2)).unwrap();
         assert!(ex.table.is_empty() && bb.table.is_empty());
         assert!(bb.fates.iter().all(|f| *f == Fate::Sub1Infeasible));

@@ -702,6 +702,8 @@ impl Task {
             message: e.to_string(),
         })?;
         let wrap = |e: TaskError| e.in_file(path);
+        // The error of key `key` of this file: `what` is wrong with it.
+        let bad = |key: &str, what: &str| wrap(TaskError::key(key, what.into()));
         let dir = path.parent().unwrap_or(Path::new("."));
         let rel = |p: &Path| {
             if p.is_absolute() {
@@ -751,23 +753,14 @@ impl Task {
             .filter(|b| **b)
             .count();
         if n_geo != 1 {
-            return Err(wrap(TaskError::key(
-                "object",
-                "give exactly one of outline, mesh, urdf".into(),
-            )));
+            return Err(bad("object", "give exactly one of outline, mesh, urdf"));
         }
         if file.mode == TaskMode::Planar && o.outline.is_none() {
-            return Err(wrap(TaskError::key(
-                "object.outline",
-                "a planar task needs an outline".into(),
-            )));
+            return Err(bad("object.outline", "a planar task needs an outline"));
         }
         if let Some(ol) = &o.outline {
             if ol.len() < 3 || ol.iter().flatten().any(|v| !v.is_finite()) {
-                return Err(wrap(TaskError::key(
-                    "object.outline",
-                    "need >= 3 finite vertices".into(),
-                )));
+                return Err(bad("object.outline", "need >= 3 finite vertices"));
             }
         }
         // Mass: from mass, weight, or (urdf) the file.
@@ -777,10 +770,7 @@ impl Task {
         };
         let object_mass = match (o.mass, o.weight) {
             (Some(_), Some(_)) => {
-                return Err(wrap(TaskError::key(
-                    "object.weight",
-                    "give mass or weight, not both".into(),
-                )))
+                return Err(bad("object.weight", "give mass or weight, not both"))
             }
             (Some(m), None) => m,
             (None, Some(w)) => {
@@ -806,10 +796,10 @@ impl Task {
             }
             (None, None) if o.urdf.is_some() => f64::NAN, // filled from the URDF by the loader
             (None, None) => {
-                return Err(wrap(TaskError::key(
+                return Err(bad(
                     "object.mass",
-                    "give the object's mass (kg) or weight (N)".into(),
-                )))
+                    "give the object's mass (kg) or weight (N)",
+                ))
             }
         };
         if !(object_mass.is_nan() || (object_mass.is_finite() && object_mass > 0.0)) {
@@ -856,10 +846,7 @@ impl Task {
             }
         }
         if c.count == 0 {
-            return Err(wrap(TaskError::key(
-                "contacts.count",
-                "must be >= 1".into(),
-            )));
+            return Err(bad("contacts.count", "must be >= 1"));
         }
         if !(c.mu.is_finite() && c.mu > 0.0) {
             return Err(wrap(TaskError::key(
@@ -871,10 +858,7 @@ impl Task {
             )));
         }
         if !(c.start_offset.is_finite() && c.start_offset >= 0.0) {
-            return Err(wrap(TaskError::key(
-                "contacts.start_offset",
-                "must be >= 0".into(),
-            )));
+            return Err(bad("contacts.start_offset", "must be >= 0"));
         }
         if let Some(s) = c.spacing {
             if !(s.is_finite() && s > 0.0) {
@@ -888,19 +872,11 @@ impl Task {
         match lc.rule.as_str() {
             "r1_vertex" => {
                 if file.mode != TaskMode::Planar {
-                    return Err(wrap(TaskError::key(
-                        "link_contacts.rule",
-                        "r1_vertex is a planar rule".into(),
-                    )));
+                    return Err(bad("link_contacts.rule", "r1_vertex is a planar rule"));
                 }
                 match lc.delta {
                     Some(dl) if dl.is_finite() && dl >= 0.0 => {}
-                    _ => {
-                        return Err(wrap(TaskError::key(
-                            "link_contacts.delta",
-                            "r1_vertex needs delta >= 0 (m)".into(),
-                        )))
-                    }
+                    _ => return Err(bad("link_contacts.delta", "r1_vertex needs delta >= 0 (m)")),
                 }
             }
             "geometric" => {}
@@ -913,10 +889,7 @@ impl Task {
         }
         if let Some(t) = lc.tolerance {
             if !(t.is_finite() && t >= 0.0) {
-                return Err(wrap(TaskError::key(
-                    "link_contacts.tolerance",
-                    "must be >= 0".into(),
-                )));
+                return Err(bad("link_contacts.tolerance", "must be >= 0"));
             }
         }
         // Base.
@@ -925,18 +898,15 @@ impl Task {
                 x.values("base.x").map_err(wrap)?;
                 y.values("base.y").map_err(wrap)?;
                 if !theta.is_finite() {
-                    return Err(wrap(TaskError::key("base.theta", "must be finite".into())));
+                    return Err(bad("base.theta", "must be finite"));
                 }
                 if file.mode != TaskMode::Planar {
-                    return Err(wrap(TaskError::key(
-                        "base.kind",
-                        "grid is planar; use list for spatial".into(),
-                    )));
+                    return Err(bad("base.kind", "grid is planar; use list for spatial"));
                 }
             }
             BaseSpec::List { poses } => {
                 if poses.is_empty() {
-                    return Err(wrap(TaskError::key("base.poses", "empty".into())));
+                    return Err(bad("base.poses", "empty"));
                 }
                 for (i, p) in poses.iter().enumerate() {
                     check_len(&format!("base.poses[{i}]"), p, d).map_err(wrap)?;
@@ -962,10 +932,7 @@ impl Task {
             } => {
                 check_len("poses.center", center, pdim).map_err(wrap)?;
                 if angles.is_empty() || angles.iter().any(|a| !a.is_finite()) {
-                    return Err(wrap(TaskError::key(
-                        "poses.angles",
-                        "need >= 1 finite angle".into(),
-                    )));
+                    return Err(bad("poses.angles", "need >= 1 finite angle"));
                 }
                 if let Some(a) = axis {
                     check_len("poses.axis", a, 3).map_err(wrap)?;
@@ -973,27 +940,18 @@ impl Task {
             }
             PoseSetSpec::Translations { x, y, z } => {
                 if x.iter().chain(y).chain(z).any(|v| !v.is_finite()) {
-                    return Err(wrap(TaskError::key(
-                        "poses",
-                        "offsets must be finite".into(),
-                    )));
+                    return Err(bad("poses", "offsets must be finite"));
                 }
                 if d == 3 && !z.is_empty() {
-                    return Err(wrap(TaskError::key(
-                        "poses.z",
-                        "a planar task has no z".into(),
-                    )));
+                    return Err(bad("poses.z", "a planar task has no z"));
                 }
                 if x.is_empty() && y.is_empty() && z.is_empty() {
-                    return Err(wrap(TaskError::key(
-                        "poses",
-                        "kind = \"translations\" with every list (x, y, z) empty: give the offsets, including 0 for B_r, or use kind = \"reference\"".into(),
-                    )));
+                    return Err(bad("poses", "kind = \"translations\" with every list (x, y, z) empty: give the offsets, including 0 for B_r, or use kind = \"reference\""));
                 }
             }
             PoseSetSpec::List { poses } => {
                 if poses.is_empty() {
-                    return Err(wrap(TaskError::key("poses.poses", "empty".into())));
+                    return Err(bad("poses.poses", "empty"));
                 }
                 for (i, p) in poses.iter().enumerate() {
                     check_len(&format!("poses.poses[{i}]"), p, d).map_err(wrap)?;
@@ -1004,10 +962,7 @@ impl Task {
                 rotation,
             } => {
                 if file.mode != TaskMode::Spatial {
-                    return Err(wrap(TaskError::key(
-                        "poses.kind",
-                        "perturbations is spatial".into(),
-                    )));
+                    return Err(bad("poses.kind", "perturbations is spatial"));
                 }
                 for (k, v) in [
                     ("poses.translation", translation),
@@ -1024,10 +979,10 @@ impl Task {
         match &file.ras {
             RasSpec::Vertices { vertices } => {
                 if vertices.is_empty() {
-                    return Err(wrap(TaskError::key(
+                    return Err(bad(
                         "ras.vertices",
-                        "empty (use [[0,0,0]] for a static task)".into(),
-                    )));
+                        "empty (use [[0,0,0]] for a static task)",
+                    ));
                 }
                 for (i, v) in vertices.iter().enumerate() {
                     check_len(&format!("ras.vertices[{i}]"), v, d).map_err(wrap)?;
@@ -1036,7 +991,7 @@ impl Task {
             RasSpec::AngularAboutPoint { point, alpha, axis } => {
                 check_len("ras.point", point, pdim).map_err(wrap)?;
                 if !(alpha.is_finite() && *alpha >= 0.0) {
-                    return Err(wrap(TaskError::key("ras.alpha", "must be >= 0".into())));
+                    return Err(bad("ras.alpha", "must be >= 0"));
                 }
                 if let Some(a) = axis {
                     check_len("ras.axis", a, 3).map_err(wrap)?;
@@ -1045,7 +1000,7 @@ impl Task {
             RasSpec::LinearBox { half } => {
                 check_len("ras.half", half, if d == 3 { 2 } else { 3 }).map_err(wrap)?;
                 if half.iter().any(|h| *h < 0.0) {
-                    return Err(wrap(TaskError::key("ras.half", "must be >= 0".into())));
+                    return Err(bad("ras.half", "must be >= 0"));
                 }
             }
         }
@@ -1055,7 +1010,7 @@ impl Task {
         let refs = build_refs(&file, object_mass, gravity, d).map_err(wrap)?;
         let s = &file.search;
         if s.top_k == 0 {
-            return Err(wrap(TaskError::key("search.top_k", "must be >= 1".into())));
+            return Err(bad("search.top_k", "must be >= 1"));
         }
         Ok(Task {
             name,
