@@ -1,10 +1,13 @@
 //! The shipped real-hand tasks (issue 11), reduced: Barrett and Robotiq
-//! (joint-space sweep contacts) and the whole Allegro (IK) on the YCB soup
-//! can. Each reduced task must give a non-empty table, the branch and bound
-//! must equal the exhaustive search, and every swept tip contact must be
-//! the tip ball touching its contact point (checked from the forward
-//! kinematics, not from the generator) with the whole hand passing the
-//! interference check at every pose.
+//! (joint-space sweep contacts) on the YCB soup can, Rubik's cube, mug
+//! (Barrett) and cracker box (Robotiq), and the whole Allegro (IK) on the
+//! soup can. Each reduced task must give a non-empty table, the branch and
+//! bound must equal the exhaustive search, every row's q must lie within
+//! the joint limits with every worst torque within the URDF effort limit
+//! (where the URDF gives one), and every swept tip contact must be the tip
+//! ball touching its contact point (checked from the forward kinematics,
+//! not from the generator) with the whole hand passing the interference
+//! check at every pose.
 
 use candidates::candidate::ContactKind;
 use candidates::spatial_setup::{spatial_setup, SpatialSetup};
@@ -57,6 +60,40 @@ fn bnb_equals_exhaustive(s: &SpatialSetup) -> SpatialRunOutput {
     }
     assert_eq!(bnb.run.candidates, exh.run.candidates);
     bnb
+}
+
+/// Every row: q within the joint limits at every pose, and every joint's
+/// worst torque within its URDF effort limit (Robotiq: 100 N m; the Barrett
+/// URDF gives none, effort 0 = no limit).
+fn within_limits(s: &SpatialSetup, out: &SpatialRunOutput) {
+    let hand = &s.hand;
+    for row in &out.run.table {
+        let c = &out.run.candidates[row.candidate];
+        for (pi, pg) in c.poses.iter().enumerate() {
+            for (k, &q) in pg.q.iter().enumerate() {
+                assert!(
+                    hand.q_lower[k] - 1e-9 <= q && q <= hand.q_upper[k] + 1e-9,
+                    "{} rank {} pose {pi}: {} = {q} outside [{}, {}]",
+                    s.task.name,
+                    row.rank,
+                    hand.q_names[k],
+                    hand.q_lower[k],
+                    hand.q_upper[k]
+                );
+            }
+        }
+        assert_eq!(row.worst_torque.len(), hand.nq());
+        for (k, &tau) in row.worst_torque.iter().enumerate() {
+            let effort = hand.joints[hand.q_joint[k]].effort;
+            assert!(
+                effort <= 0.0 || tau <= effort,
+                "{} rank {}: {} needs {tau} N m > effort {effort}",
+                s.task.name,
+                row.rank,
+                hand.q_names[k]
+            );
+        }
+    }
 }
 
 /// Every tip contact of every table row: the tip ball (centre from the
@@ -114,39 +151,32 @@ fn tips_touch(s: &SpatialSetup, out: &SpatialRunOutput) -> usize {
     swept
 }
 
-#[test]
-fn barrett_soup_can_reduced_sweeps_every_finger_and_bnb_equals_exhaustive() {
-    let Some(s) = reduced(
-        "barrett_soup_can",
-        &[
-            ("standoff = [0.1, 0.11]", "standoff = [0.1]"),
-            ("max_options_per_finger = 8", "max_options_per_finger = 4"),
-        ],
-    ) else {
+/// A reduced Barrett task: every finger swept (`mode = "sweep"`), a
+/// non-empty table equal to the exhaustive search, limits, every tip swept
+/// and touching.
+fn barrett_reduced(name: &str, edits: &[(&str, &str)]) {
+    let Some(s) = reduced(name, edits) else {
         return;
     };
     let out = bnb_equals_exhaustive(&s);
     for f in &out.report.fingers {
-        assert_eq!(f.generation, "sweep", "{}", f.finger);
-        assert!(f.sweep_touching > 0 && f.kept > 0, "{f:?}");
+        assert_eq!(f.generation, "sweep", "{name} {}", f.finger);
+        assert!(f.sweep_touching > 0 && f.kept > 0, "{name} {f:?}");
     }
+    within_limits(&s, &out);
     let n = tips_touch(&s, &out);
     assert_eq!(
         n,
         out.run.table.len() * 3 * s.poses.len(),
-        "every tip is swept"
+        "{name}: every tip is swept"
     );
 }
 
-#[test]
-fn robotiq_soup_can_reduced_sweeps_the_middle_finger_and_bnb_equals_exhaustive() {
-    let Some(s) = reduced(
-        "robotiq_soup_can",
-        &[(
-            "standoff = [0.08, 0.085, 0.09, 0.095]",
-            "standoff = [0.085, 0.09]",
-        )],
-    ) else {
+/// A reduced Robotiq task: `auto` sweeps only the planar middle finger, a
+/// non-empty table equal to the exhaustive search, limits, one swept tip
+/// per pose, every tip touching.
+fn robotiq_reduced(name: &str, edits: &[(&str, &str)]) {
+    let Some(s) = reduced(name, edits) else {
         return;
     };
     let gens: Vec<&str> = s
@@ -164,14 +194,81 @@ fn robotiq_soup_can_reduced_sweeps_the_middle_finger_and_bnb_equals_exhaustive()
     assert_eq!(
         gens,
         ["ik", "ik", "sweep"],
-        "auto: only the planar middle finger"
+        "{name}: auto: only the planar middle finger"
     );
     let out = bnb_equals_exhaustive(&s);
+    within_limits(&s, &out);
     let n = tips_touch(&s, &out);
     assert_eq!(
         n,
         out.run.table.len() * s.poses.len(),
-        "one swept tip per pose"
+        "{name}: one swept tip per pose"
+    );
+}
+
+#[test]
+fn barrett_soup_can_reduced_sweeps_every_finger_and_bnb_equals_exhaustive() {
+    barrett_reduced(
+        "barrett_soup_can",
+        &[
+            ("standoff = [0.1, 0.11]", "standoff = [0.1]"),
+            ("max_options_per_finger = 8", "max_options_per_finger = 4"),
+        ],
+    );
+}
+
+#[test]
+fn barrett_rubiks_cube_reduced_sweeps_every_finger_and_bnb_equals_exhaustive() {
+    barrett_reduced(
+        "barrett_rubiks_cube",
+        &[
+            ("standoff = [0.07, 0.08]", "standoff = [0.07]"),
+            ("max_options_per_finger = 8", "max_options_per_finger = 4"),
+        ],
+    );
+}
+
+#[test]
+fn barrett_mug_reduced_sweeps_every_finger_and_bnb_equals_exhaustive() {
+    barrett_reduced(
+        "barrett_mug",
+        &[
+            ("standoff = [0.08, 0.09]", "standoff = [0.09]"),
+            ("max_options_per_finger = 8", "max_options_per_finger = 4"),
+        ],
+    );
+}
+
+#[test]
+fn robotiq_soup_can_reduced_sweeps_the_middle_finger_and_bnb_equals_exhaustive() {
+    robotiq_reduced(
+        "robotiq_soup_can",
+        &[(
+            "standoff = [0.08, 0.085, 0.09, 0.095]",
+            "standoff = [0.085, 0.09]",
+        )],
+    );
+}
+
+#[test]
+fn robotiq_rubiks_cube_reduced_sweeps_the_middle_finger_and_bnb_equals_exhaustive() {
+    robotiq_reduced(
+        "robotiq_rubiks_cube",
+        &[
+            ("standoff = [0.05, 0.055, 0.06, 0.065]", "standoff = [0.05]"),
+            ("count = 120", "count = 60"),
+        ],
+    );
+}
+
+#[test]
+fn robotiq_cracker_box_reduced_sweeps_the_middle_finger_and_bnb_equals_exhaustive() {
+    robotiq_reduced(
+        "robotiq_cracker_box",
+        &[(
+            "standoff = [0.135, 0.14, 0.145, 0.15]",
+            "standoff = [0.135]",
+        )],
     );
 }
 
@@ -193,5 +290,6 @@ fn allegro_four_fingers_soup_can_reduced_bnb_equals_exhaustive() {
     assert_eq!(s.hand.fingers.len(), 4);
     let out = bnb_equals_exhaustive(&s);
     assert!(out.report.fingers.iter().all(|f| f.generation.is_empty()));
+    within_limits(&s, &out);
     assert_eq!(tips_touch(&s, &out), 0);
 }
