@@ -51,9 +51,11 @@ fn jacobi_svd_counted(a: &DMatrix<f64>) -> (Vec<f64>, DMatrix<f64>, DMatrix<f64>
         let mut rotated = false;
         for p in 0..c {
             for q in p + 1..c {
+                // Columns p < q of the column-major W (contiguous): the
+                // sums and rotations run over their rows in increasing i.
+                let (wp, wq) = column_pair(w.as_mut_slice(), r, p, q);
                 let (mut al, mut be, mut ga) = (0.0, 0.0, 0.0);
-                for i in 0..r {
-                    let (x, y) = (w[(i, p)], w[(i, q)]);
+                for (x, y) in wp.iter().zip(wq.iter()) {
                     al += x * x;
                     be += y * y;
                     ga += x * y;
@@ -67,16 +69,9 @@ fn jacobi_svd_counted(a: &DMatrix<f64>) -> (Vec<f64>, DMatrix<f64>, DMatrix<f64>
                 let t = if zeta == 0.0 { 1.0 } else { t };
                 let cs = 1.0 / (1.0 + t * t).sqrt();
                 let sn = cs * t;
-                for i in 0..r {
-                    let (x, y) = (w[(i, p)], w[(i, q)]);
-                    w[(i, p)] = cs * x - sn * y;
-                    w[(i, q)] = sn * x + cs * y;
-                }
-                for i in 0..c {
-                    let (x, y) = (v[(i, p)], v[(i, q)]);
-                    v[(i, p)] = cs * x - sn * y;
-                    v[(i, q)] = sn * x + cs * y;
-                }
+                rotate(wp, wq, cs, sn);
+                let (vp, vq) = column_pair(v.as_mut_slice(), c, p, q);
+                rotate(vp, vq, cs, sn);
             }
         }
         if !rotated {
@@ -86,6 +81,23 @@ fn jacobi_svd_counted(a: &DMatrix<f64>) -> (Vec<f64>, DMatrix<f64>, DMatrix<f64>
     }
     let sv = (0..c).map(|j| w.column(j).norm()).collect();
     (sv, w, v, sweeps)
+}
+
+/// Columns `p < q` (length `len`) of a column-major matrix's storage.
+#[inline(always)]
+fn column_pair(s: &mut [f64], len: usize, p: usize, q: usize) -> (&mut [f64], &mut [f64]) {
+    let (lo, hi) = s.split_at_mut(q * len);
+    (&mut lo[p * len..(p + 1) * len], &mut hi[..len])
+}
+
+/// The plane rotation `(x, y) <- (cs x - sn y, sn x + cs y)` of two columns.
+#[inline(always)]
+fn rotate(xs: &mut [f64], ys: &mut [f64], cs: f64, sn: f64) {
+    for (x, y) in xs.iter_mut().zip(ys.iter_mut()) {
+        let (a, b) = (*x, *y);
+        *x = cs * a - sn * b;
+        *y = sn * a + cs * b;
+    }
 }
 
 #[cfg(test)]

@@ -18,10 +18,14 @@ pub(crate) fn householder_qr(
     rdiag: &mut [f64],
     hbeta: &mut [f64],
 ) -> bool {
+    let a = &mut a[..rows * n];
     let scale = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     for j in 0..n {
-        let nrm = (j..rows)
-            .map(|i| a[i * n + j] * a[i * n + j])
+        // Rows j.. of the working matrix (each row-major, length n): the
+        // sums below run over them in increasing i, as the textbook loops.
+        let nrm = a[j * n..]
+            .chunks_exact(n)
+            .map(|r| r[j] * r[j])
             .sum::<f64>()
             .sqrt();
         let ajj = a[j * n + j];
@@ -30,13 +34,13 @@ pub(crate) fn householder_qr(
             return false;
         }
         a[j * n + j] = ajj - alpha;
-        let vn2: f64 = (j..rows).map(|i| a[i * n + j].powi(2)).sum();
+        let vn2: f64 = a[j * n..].chunks_exact(n).map(|r| r[j].powi(2)).sum();
         let beta = if vn2 > 0.0 { 2.0 / vn2 } else { 0.0 };
         for p in j + 1..n {
-            let d: f64 = (j..rows).map(|i| a[i * n + j] * a[i * n + p]).sum();
+            let d: f64 = a[j * n..].chunks_exact(n).map(|r| r[j] * r[p]).sum();
             let f = beta * d;
-            for i in j..rows {
-                a[i * n + p] -= f * a[i * n + j];
+            for r in a[j * n..].chunks_exact_mut(n) {
+                r[p] -= f * r[j];
             }
         }
         rdiag[j] = alpha;
@@ -48,11 +52,13 @@ pub(crate) fn householder_qr(
 /// `x = Q^T x` in place (`x`: length `rows`), with the factor of
 /// [`householder_qr`].
 pub(crate) fn apply_qt(rows: usize, n: usize, qr: &[f64], hbeta: &[f64], x: &mut [f64]) {
+    let qr = &qr[..rows * n];
     for j in 0..n {
-        let d: f64 = (j..rows).map(|i| qr[i * n + j] * x[i]).sum();
+        let rows_j = qr[j * n..].chunks_exact(n);
+        let d: f64 = rows_j.clone().zip(&x[j..]).map(|(r, xi)| r[j] * xi).sum();
         let f = hbeta[j] * d;
-        for i in j..rows {
-            x[i] -= f * qr[i * n + j];
+        for (r, xi) in rows_j.zip(&mut x[j..]) {
+            *xi -= f * r[j];
         }
     }
 }
