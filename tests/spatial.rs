@@ -377,6 +377,155 @@ fn effort_limits_prune_exactly_the_grasps_above_the_limit_and_the_ratio_objectiv
     }
 }
 
+/// Issue 11 (5): `solve --pruned` lists the effort-limit eliminations in
+/// pruned.csv. Small sphere cut to 32 candidates; every joint's URDF effort
+/// (a copy of the hand URDF) set between two neighbouring values of the
+/// unlimited exhaustive rho list. The exhaustive run without early exit
+/// tests every feasible candidate, so its `effort_limit` rows must be
+/// exactly the candidates whose unlimited rho exceeds the limit (all limits
+/// equal: the effort ratio is rho / effort); a branch and bound run lists a
+/// subset of them. Each file has as many such rows as its table's
+/// `pruned.effort_limit`, and its other rows are `check`'s pruned.csv, line
+/// for line; `--pruned` leaves the table as it is.
+#[test]
+fn solve_pruned_csv_lists_exactly_the_effort_limit_eliminations() {
+    use graspsynth::run::run_check;
+    let dir = tmpdir("effort_pruned_csv");
+    let abs = |p: &str| root().join(p).display().to_string();
+    let task_for = |urdf: &str, name: &str| {
+        let text = common::SMALL_SPHERE
+            .replace("\"../robots/tri_finger.urdf\"", &format!("{urdf:?}"))
+            .replace(
+                "\"../robots/tri_finger.toml\"",
+                &format!("{:?}", abs("robots/tri_finger.toml")),
+            )
+            .replace(
+                "\"../objects/sphere.stl\"",
+                &format!("{:?}", abs("objects/sphere.stl")),
+            )
+            .replace("top_k = 4", "top_k = 4\ndistinct = \"candidates\"")
+            + "[generation]\nmax_candidates = 32\n";
+        assert!(text.contains(&format!("{urdf:?}")) && text.contains("distinct"));
+        let p = dir.join(format!("{name}.toml"));
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let solve = |task: &Path, out: &str, exhaustive: bool, pruned: bool| {
+        run_solve(&RunArgs {
+            task: task.to_path_buf(),
+            top: exhaustive.then_some(100_000),
+            exhaustive,
+            no_early_exit: exhaustive,
+            threads: Some(2),
+            out: Some(dir.join(out)),
+            pruned,
+            ..Default::default()
+        })
+        .unwrap()
+        .0
+    };
+    let key = |b: usize, tips: &[usize], br: &[u8]| {
+        let j = |v: Vec<String>| v.join(" ");
+        (
+            b,
+            j(tips.iter().map(|t| t.to_string()).collect()),
+            j(br.iter().map(|t| t.to_string()).collect()),
+        )
+    };
+    // The unlimited list (URDF efforts 2 N m, far above every rho).
+    let free = solve(
+        &task_for(&abs("robots/tri_finger.urdf"), "free"),
+        "free",
+        true,
+        false,
+    );
+    assert_eq!(free.pruned["effort_limit"], 0);
+    let mut rhos: Vec<f64> = free.grasps.iter().map(|g| g.rho).collect();
+    assert!(rhos.len() >= 6, "{} feasible", rhos.len());
+    rhos.sort_by(f64::total_cmp);
+    let m = rhos.len() / 2;
+    assert!(rhos[m + 1] > rhos[m] * (1.0 + 1e-6), "a gap at the median");
+    let e = 0.5 * (rhos[m] + rhos[m + 1]);
+    let above: std::collections::BTreeSet<_> = free
+        .grasps
+        .iter()
+        .filter(|g| g.rho > e)
+        .map(|g| key(g.base_index, &g.tips, &g.branches))
+        .collect();
+    assert_eq!(above.len(), rhos.len() - m - 1);
+    let urdf = std::fs::read_to_string(root().join("robots/tri_finger.urdf")).unwrap();
+    assert!(urdf.contains("effort=\"2\""));
+    let limited_urdf = dir.join("tri_finger_limited.urdf");
+    std::fs::write(
+        &limited_urdf,
+        urdf.replace("effort=\"2\"", &format!("effort=\"{e}\"")),
+    )
+    .unwrap();
+    let task = task_for(&limited_urdf.display().to_string(), "limited");
+    let (_, check_csv) = run_check(&RunArgs {
+        task: task.clone(),
+        out: Some(dir.join("check")),
+        ..Default::default()
+    })
+    .unwrap();
+    let check_csv = std::fs::read_to_string(check_csv).unwrap();
+    // The effort rows of a solve's pruned.csv (and its other lines).
+    let rows = |out: &str| {
+        let text = std::fs::read_to_string(dir.join(out).join("pruned.csv")).unwrap();
+        let (mut effort, mut other) = (std::collections::BTreeSet::new(), String::new());
+        for line in text.lines() {
+            let c: Vec<&str> = line.splitn(16, ',').collect();
+            if c[13] == "effort_limit" {
+                assert_eq!(c[0], "candidate", "{line}");
+                let parse = |s: &str| {
+                    s.split(' ')
+                        .map(|v| v.parse::<usize>().unwrap())
+                        .collect::<Vec<_>>()
+                };
+                let br: Vec<u8> = parse(c[12]).iter().map(|&b| b as u8).collect();
+                assert!(
+                    effort.insert(key(c[1].parse().unwrap(), &parse(c[11]), &br)),
+                    "{line}"
+                );
+            } else {
+                other += line;
+                other.push('\n');
+            }
+        }
+        (effort, other)
+    };
+    let exh = solve(&task, "exh", true, true);
+    let (effort, other) = rows("exh");
+    assert_eq!(
+        effort, above,
+        "exhaustive: every candidate above the limit, no other"
+    );
+    assert_eq!(exh.pruned["effort_limit"], effort.len() as u64);
+    assert_eq!(other, check_csv);
+    eprintln!(
+        "limit {e} N m: {} of {} feasible candidates above it",
+        above.len(),
+        rhos.len()
+    );
+    let bnb = solve(&task, "bnb", false, true);
+    let (effort, other) = rows("bnb");
+    assert!(effort.is_subset(&above), "{effort:?}");
+    eprintln!("branch and bound: {} effort_limit rows", effort.len());
+    assert_eq!(bnb.pruned["effort_limit"], effort.len() as u64);
+    assert_eq!(other, check_csv);
+    let plain = solve(&task, "plain", false, false);
+    assert!(!dir.join("plain/pruned.csv").exists());
+    let rows_of = |t: &TableFile| {
+        t.grasps
+            .iter()
+            .map(|g| (g.rho.to_bits(), key(g.base_index, &g.tips, &g.branches)))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(rows_of(&plain), rows_of(&bnb));
+    assert_eq!(plain.pruned, bnb.pruned);
+    let _ = std::fs::remove_dir_all(dir);
+}
+
 /// The dense four-finger yardstick (tasks/allegro_mug_dense.toml) cut down
 /// to two palm poses and 60 contact points: branch and bound gives the
 /// exhaustive table (same candidates, same rho bit for bit, same binding

@@ -163,6 +163,11 @@ pub struct SolveArgs {
     /// accept_large = true`); runs that cannot fit in memory are refused anyway.
     #[arg(long)]
     pub accept_large: bool,
+    /// Also write pruned.csv next to the table: every pruned candidate with
+    /// its reason, as `check` writes it, plus the candidates the search
+    /// eliminated for exceeding a joint's URDF effort (`effort_limit`).
+    #[arg(long)]
+    pub pruned: bool,
 }
 
 /// Arguments of `batch`.
@@ -414,10 +419,24 @@ pub fn run(cli: Cli) -> Result<()> {
                     .transpose()?,
                 bound: a.bound,
                 accept_large: a.accept_large,
+                pruned: a.pruned,
             };
             let (t, dir) = run::run_solve(&args)?;
             out!("{}", run::summary(&t));
-            outln!("wrote {}/table.json and table.csv", dir.display());
+            if a.pruned {
+                outln!(
+                    "wrote {}/table.json, table.csv and pruned.csv",
+                    dir.display()
+                );
+            } else {
+                outln!("wrote {}/table.json and table.csv", dir.display());
+                let effort = t.pruned.get("effort_limit").copied().unwrap_or(0);
+                if effort > 0 {
+                    eprintln!(
+                        "note: {effort} candidates exceeded a joint's URDF effort (effort_limit); `solve --pruned` lists them in pruned.csv"
+                    );
+                }
+            }
             if let Some(why) = run::why_table(&t) {
                 eprint!("{why}");
             }

@@ -45,6 +45,9 @@ pub struct RunArgs {
     pub bound: Option<f64>,
     /// Run even when the plan estimates a large run.
     pub accept_large: bool,
+    /// `solve`: also write pruned.csv (every prune recorded, the search's
+    /// effort-limit eliminations included).
+    pub pruned: bool,
 }
 
 /// Environment variables `--shard auto/N` reads the 0-based index from, in
@@ -366,7 +369,7 @@ pub fn run_solve_task(t: &Task, a: &RunArgs) -> Result<(TableFile, PathBuf)> {
         method,
         top_k: a.top.unwrap_or(sp.top_k),
         threads: a.threads.unwrap_or(sp.threads),
-        record_pruned: false,
+        record_pruned: a.pruned,
         early_exit: !a.no_early_exit,
         solver,
         distinct: DistinctMode::of(sp.distinct, 0.005),
@@ -395,6 +398,13 @@ pub fn run_solve_task(t: &Task, a: &RunArgs) -> Result<(TableFile, PathBuf)> {
         add_detail(&mut table, &out, &eval, &opts.solver)?;
     }
     write_table(&dir, &table)?;
+    if a.pruned {
+        write_atomic(
+            &dir.join("pruned.csv"),
+            planar_pruned_csv(&s, &out).as_bytes(),
+        )
+        .context("pruned.csv")?;
+    }
     Ok((table, dir))
 }
 
@@ -494,7 +504,7 @@ fn run_solve_spatial(t: &Task, a: &RunArgs) -> Result<(TableFile, PathBuf)> {
         method,
         top_k: a.top.unwrap_or(sp.top_k),
         threads: a.threads.unwrap_or(sp.threads),
-        record_pruned: false,
+        record_pruned: a.pruned,
         early_exit: !a.no_early_exit,
         solver: search::solve::backend(a.solver.unwrap_or(sp.solver)),
         distinct: DistinctMode::of(sp.distinct, s.gen.link_contact_drift),
@@ -520,6 +530,10 @@ fn run_solve_spatial(t: &Task, a: &RunArgs) -> Result<(TableFile, PathBuf)> {
         add_detail(&mut table, &out.run, &eval, &opts.solver)?;
     }
     write_table(&dir, &table)?;
+    if a.pruned {
+        let (csv, _, _) = spatial_pruned_csv(&s, &out, PRUNED_FINGER_ROWS_CAP);
+        write_atomic(&dir.join("pruned.csv"), csv.as_bytes()).context("pruned.csv")?;
+    }
     Ok((table, dir))
 }
 
@@ -724,6 +738,21 @@ pub fn run_check_task(t: &Task, a: &RunArgs) -> Result<CheckOutput> {
         let _ = write!(r, " {:>24}", out.gen.total(*reason));
     }
     let _ = writeln!(r);
+    r += &effort_note(&s.task.file.search, &s.hand);
+    let path = dir.join("pruned.csv");
+    write_atomic(&path, planar_pruned_csv(&s, &out).as_bytes()).context("pruned.csv")?;
+    Ok(CheckOutput {
+        report: r,
+        path,
+        passing: out.searched.len(),
+        why: why_check("planar", None, &out, s.mu),
+    })
+}
+
+/// The planar pruned.csv (docs/table.md): one row per pruned candidate
+/// recorded by the run, sorted by base, tips and branches.
+fn planar_pruned_csv(s: &PlanarSetup, out: &RunOutput) -> String {
+    use std::fmt::Write;
     let mut csv =
         String::from("base_index,base_x,base_y,base_theta,tips,branches,reason,pose,detail\n");
     let mut recs = out.pruned.clone();
@@ -754,14 +783,22 @@ pub fn run_check_task(t: &Task, a: &RunArgs) -> Result<CheckOutput> {
             p.detail.replace('"', "'")
         );
     }
-    let path = dir.join("pruned.csv");
-    write_atomic(&path, csv.as_bytes()).context("pruned.csv")?;
-    Ok(CheckOutput {
-        report: r,
-        path,
-        passing: out.searched.len(),
-        why: why_check("planar", None, &out, s.mu),
-    })
+    csv
+}
+
+/// `check`'s line on effort limits (empty when the task has none): they
+/// need Subproblem 1, which `check` does not solve; `solve --pruned` lists
+/// the candidates they eliminate.
+fn effort_note(sp: &task::SearchSpec, hand: &model::Hand) -> String {
+    let limited = hand
+        .q_joint
+        .iter()
+        .any(|&j| hand.joints[j].effort.is_finite() && hand.joints[j].effort > 0.0);
+    if sp.effort_limits && limited {
+        "effort limits (search.effort_limits): not tested by check (they need Subproblem 1); `solve --pruned` lists the candidates they eliminate (reason effort_limit) in pruned.csv\n".into()
+    } else {
+        String::new()
+    }
 }
 
 /// Rows of pruned.csv listed at most for per-finger rejections (the rest
@@ -796,6 +833,7 @@ fn run_check_spatial(t: &Task, a: &RunArgs) -> Result<CheckOutput> {
         out.run.searched.len(),
         out.run.candidates.len()
     );
+    r += &effort_note(&s.task.file.search, &s.hand);
     let (csv, listed, total) = spatial_pruned_csv(&s, &out, PRUNED_FINGER_ROWS_CAP);
     if listed < total {
         let _ = writeln!(
