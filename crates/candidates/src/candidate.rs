@@ -230,6 +230,20 @@ pub struct PruneRecord {
     pub detail: String,
 }
 
+impl PruneRecord {
+    /// The record of candidate `c` pruned for `reason` at pose `pose`.
+    pub fn of(c: &Candidate, reason: PruneReason, pose: usize, detail: String) -> Self {
+        PruneRecord {
+            base_index: c.base_index,
+            tips: c.tips.clone(),
+            branches: c.branches.clone(),
+            reason,
+            pose,
+            detail,
+        }
+    }
+}
+
 /// Counts of a candidate generation.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct GenStats {

@@ -690,15 +690,12 @@ fn search_generated(
                 gen.add(*pose, PruneReason::KinematicallyInfeasible, 1);
                 gen.kept -= 1;
                 if opts.record_pruned {
-                    let c = &candidates[k];
-                    pruned.push(PruneRecord {
-                        base_index: c.base_index,
-                        tips: c.tips.clone(),
-                        branches: c.branches.clone(),
-                        reason: PruneReason::KinematicallyInfeasible,
-                        pose: *pose,
-                        detail: "G^T a not in the range of J".into(),
-                    });
+                    pruned.push(PruneRecord::of(
+                        &candidates[k],
+                        PruneReason::KinematicallyInfeasible,
+                        *pose,
+                        "G^T a not in the range of J".into(),
+                    ));
                 }
             }
         }
@@ -777,15 +774,12 @@ fn search_generated(
         for (k, pose, r) in failed {
             gen.add(pose, PruneReason::EffortLimit, 1);
             if opts.record_pruned {
-                let c = &kept[k];
-                pruned.push(PruneRecord {
-                    base_index: c.base_index,
-                    tips: c.tips.clone(),
-                    branches: c.branches.clone(),
-                    reason: PruneReason::EffortLimit,
+                pruned.push(PruneRecord::of(
+                    &kept[k],
+                    PruneReason::EffortLimit,
                     pose,
-                    detail: format!("max |tau_i| / effort_i >= {r:.6} > 1"),
-                });
+                    format!("max |tau_i| / effort_i >= {r:.6} > 1"),
+                ));
             }
         }
     }
