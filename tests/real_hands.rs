@@ -1,7 +1,7 @@
 //! The shipped real-hand tasks (issue 11), reduced: Barrett and Robotiq
 //! (joint-space sweep contacts) on the YCB soup can, Rubik's cube, mug
 //! (Barrett) and cracker box (Robotiq), and the whole Allegro (IK) on the
-//! soup can. Each reduced task must give a non-empty table, the branch and
+//! soup can, the mug and the Rubik's cube. Each reduced task must give a non-empty table, the branch and
 //! bound must equal the exhaustive search, every row's q must lie within
 //! the joint limits with every worst torque within the URDF effort limit
 //! (where the URDF gives one), and every swept tip contact must be the tip
@@ -292,4 +292,62 @@ fn allegro_four_fingers_soup_can_reduced_bnb_equals_exhaustive() {
     assert!(out.report.fingers.iter().all(|f| f.generation.is_empty()));
     within_limits(&s, &out);
     assert_eq!(tips_touch(&s, &out), 0);
+}
+
+/// A reduced whole-Allegro task (IK on every finger): four fingers, a
+/// non-empty table equal to the exhaustive search, limits, every tip ball
+/// touching its contact and the whole hand clear at every pose.
+fn allegro_reduced(name: &str, edits: &[(&str, &str)]) {
+    let Some(s) = reduced(name, edits) else {
+        return;
+    };
+    assert_eq!(s.hand.fingers.len(), 4, "{name}: the whole hand");
+    let out = bnb_equals_exhaustive(&s);
+    assert!(
+        out.report.fingers.iter().all(|f| f.generation.is_empty()),
+        "{name}: IK on every finger"
+    );
+    within_limits(&s, &out);
+    assert_eq!(tips_touch(&s, &out), 0, "{name}: no swept tip");
+    for row in &out.run.table {
+        let c = &out.run.candidates[row.candidate];
+        let fingers: std::collections::BTreeSet<usize> =
+            c.poses[0].contacts.iter().map(|k| k.finger).collect();
+        assert_eq!(
+            fingers.len(),
+            4,
+            "{name} rank {}: every finger holds",
+            row.rank
+        );
+    }
+}
+
+#[test]
+fn allegro_four_fingers_mug_reduced_bnb_equals_exhaustive() {
+    allegro_reduced(
+        "allegro_mug_4f",
+        &[
+            ("standoff = [0.06, 0.075]", "standoff = [0.075]"),
+            (
+                "rolls = [0.0, 1.5707963267948966]",
+                "rolls = [1.5707963267948966]",
+            ),
+            ("max_options_per_finger = 5", "max_options_per_finger = 3"),
+        ],
+    );
+}
+
+#[test]
+fn allegro_four_fingers_rubiks_cube_reduced_bnb_equals_exhaustive() {
+    allegro_reduced(
+        "allegro_rubiks_cube",
+        &[
+            ("standoff = [0.06, 0.075]", "standoff = [0.06]"),
+            (
+                "rolls = [0.0, 1.5707963267948966]",
+                "rolls = [1.5707963267948966]",
+            ),
+            ("max_options_per_finger = 5", "max_options_per_finger = 3"),
+        ],
+    );
 }
