@@ -383,8 +383,8 @@ fn effort_limits_prune_exactly_the_grasps_above_the_limit_and_the_ratio_objectiv
 /// unlimited exhaustive rho list. The exhaustive run without early exit
 /// tests every feasible candidate, so its `effort_limit` rows must be
 /// exactly the candidates whose unlimited rho exceeds the limit (all limits
-/// equal: the effort ratio is rho / effort); a branch and bound run lists a
-/// subset of them. Each file has as many such rows as its table's
+/// equal: the effort ratio is rho / effort); so must a branch and bound
+/// run whose table cannot fill. Each file has as many such rows as its table's
 /// `pruned.effort_limit`, and its other rows are `check`'s pruned.csv, line
 /// for line; `--pruned` leaves the table as it is.
 #[test]
@@ -443,25 +443,30 @@ fn solve_pruned_csv_lists_exactly_the_effort_limit_eliminations() {
     let mut rhos: Vec<f64> = free.grasps.iter().map(|g| g.rho).collect();
     assert!(rhos.len() >= 6, "{} feasible", rhos.len());
     rhos.sort_by(f64::total_cmp);
-    let m = rhos.len() / 2;
-    assert!(rhos[m + 1] > rhos[m] * (1.0 + 1e-6), "a gap at the median");
-    let e = 0.5 * (rhos[m] + rhos[m + 1]);
-    let above: std::collections::BTreeSet<_> = free
-        .grasps
-        .iter()
-        .filter(|g| g.rho > e)
-        .map(|g| key(g.base_index, &g.tips, &g.branches))
-        .collect();
-    assert_eq!(above.len(), rhos.len() - m - 1);
     let urdf = std::fs::read_to_string(root().join("robots/tri_finger.urdf")).unwrap();
     assert!(urdf.contains("effort=\"2\""));
-    let limited_urdf = dir.join("tri_finger_limited.urdf");
-    std::fs::write(
-        &limited_urdf,
-        urdf.replace("effort=\"2\"", &format!("effort=\"{e}\"")),
-    )
-    .unwrap();
-    let task = task_for(&limited_urdf.display().to_string(), "limited");
+    // Every effort between the i-th and (i+1)-th smallest rho (0-based):
+    // the task, the limit and the candidates above it.
+    let limited = |i: usize| {
+        assert!(rhos[i + 1] > rhos[i] * (1.0 + 1e-6), "a gap after rho #{i}");
+        let e = 0.5 * (rhos[i] + rhos[i + 1]);
+        let above: std::collections::BTreeSet<_> = free
+            .grasps
+            .iter()
+            .filter(|g| g.rho > e)
+            .map(|g| key(g.base_index, &g.tips, &g.branches))
+            .collect();
+        assert_eq!(above.len(), rhos.len() - i - 1);
+        let u = dir.join(format!("tri_finger_limited_{i}.urdf"));
+        std::fs::write(&u, urdf.replace("effort=\"2\"", &format!("effort=\"{e}\""))).unwrap();
+        (
+            task_for(&u.display().to_string(), &format!("limited_{i}")),
+            e,
+            above,
+        )
+    };
+    let m = rhos.len() / 2;
+    let (task, e, above) = limited(m);
     let (_, check_csv) = run_check(&RunArgs {
         task: task.clone(),
         out: Some(dir.join("check")),
@@ -507,10 +512,19 @@ fn solve_pruned_csv_lists_exactly_the_effort_limit_eliminations() {
         above.len(),
         rhos.len()
     );
+    // Branch and bound with two grasps within the limits, fewer than K = 4:
+    // the table never fills, so no bound eliminates anything and every
+    // feasible candidate is evaluated to the end and tested: its rows are
+    // again exactly the candidates above the limit.
+    let (task, e, above) = limited(1);
     let bnb = solve(&task, "bnb", false, true);
+    assert_eq!(bnb.grasps.len(), 2);
     let (effort, other) = rows("bnb");
-    assert!(effort.is_subset(&above), "{effort:?}");
-    eprintln!("branch and bound: {} effort_limit rows", effort.len());
+    assert_eq!(effort, above, "branch and bound, limit {e}");
+    eprintln!(
+        "branch and bound, limit {e} N m: {} effort_limit rows",
+        effort.len()
+    );
     assert_eq!(bnb.pruned["effort_limit"], effort.len() as u64);
     assert_eq!(other, check_csv);
     let plain = solve(&task, "plain", false, false);
