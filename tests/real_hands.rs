@@ -1,7 +1,7 @@
 //! The shipped real-hand tasks (issue 11), reduced: Barrett and Robotiq
 //! (joint-space sweep contacts) on the YCB soup can, Rubik's cube, mug
 //! (Barrett) and cracker box (Robotiq), and the whole Allegro (IK) on the
-//! soup can, the mug and the Rubik's cube. Each reduced task must give a non-empty table, the branch and
+//! soup can, the mug, the Rubik's cube and the banana. Each reduced task must give a non-empty table, the branch and
 //! bound must equal the exhaustive search, every row's q must lie within
 //! the joint limits with every worst torque within the URDF effort limit
 //! (where the URDF gives one), and every swept tip contact must be the tip
@@ -346,6 +346,21 @@ fn allegro_four_fingers_rubiks_cube_reduced_bnb_equals_exhaustive() {
             (
                 "rolls = [0.0, 1.5707963267948966]",
                 "rolls = [1.5707963267948966]",
+            ),
+            ("max_options_per_finger = 5", "max_options_per_finger = 3"),
+        ],
+    );
+}
+
+#[test]
+fn allegro_four_fingers_banana_reduced_bnb_equals_exhaustive() {
+    allegro_reduced(
+        "allegro_banana",
+        &[
+            ("standoff = [0.05, 0.06]", "standoff = [0.05]"),
+            (
+                "rolls = [3.141592653589793, 1.5707963267948966]",
+                "rolls = [3.141592653589793]",
             ),
             ("max_options_per_finger = 5", "max_options_per_finger = 3"),
         ],
