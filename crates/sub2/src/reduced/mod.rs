@@ -67,12 +67,16 @@
 //! satisfied if `b_i - a_i . u >= -LP_TOL * mag_i`; an infeasibility
 //! certificate (a violated row the basis cannot absorb) is accepted only if
 //! the violation exceeds `LP_INFEAS * mag_i`, otherwise the vertex falls back
-//! to clarabel. Equality residuals: feasible below `EQ_FEAS` times the
-//! rounding scale of the right-hand side, infeasible above `EQ_INFEAS`, and a
-//! clarabel fallback in between. The optimal value is exact up to rounding
-//! (a relative error of ~1e-12 on the test instances); clarabel's own answer
-//! is only ~1e-8 accurate, which is why the differential tests compare with
-//! `max(1e-7 |rho|, 1e-9)`.
+//! to clarabel. Equality residuals are judged as vectors: feasible if
+//! `||res||_2 <= EQ_FEAS ||mag||_2` (`mag` = the rows' rounding scales,
+//! `>= |rhs|`), infeasible above `EQ_INFEAS`, and a clarabel fallback in
+//! between; so a residual within the kinematic test's `1e-8 ||G^T r_dd||`
+//! is never infeasible (row by row, the projector's rounding noise on a
+//! row whose right-hand side is ~0 — a planar finger's out-of-plane row —
+//! would be ~100 % of that row's scale: issue 11). The optimal value is
+//! exact up to rounding (a relative error of ~1e-12 on the test instances);
+//! clarabel's own answer is only ~1e-8 accurate, which is why the
+//! differential tests compare with `max(1e-7 |rho|, 1e-9)`.
 //!
 //! # Cones
 //!
@@ -133,8 +137,8 @@ pub const RANK_FULL: f64 = 1e-6;
 /// Directions of `z` with singular value of the column-normalised `[T; S]`
 /// `<= Z_RANK * sigma_max` change nothing and are removed.
 pub const Z_RANK: f64 = 1e-10;
-/// Equality residual (relative to its rounding scale) below which a vertex
-/// is kinematically / statically feasible.
+/// Equality residual (2-norm, relative to the 2-norm of its rounding
+/// scales) below which a vertex is kinematically / statically feasible.
 pub const EQ_FEAS: f64 = 1e-9;
 /// Equality residual above which a vertex is infeasible (between: fallback).
 pub const EQ_INFEAS: f64 = 1e-6;

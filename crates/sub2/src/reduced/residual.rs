@@ -38,16 +38,29 @@ pub(super) fn abs_acc(a_abs: &[f64], c: usize, x: &[f64], mag: &mut [f64]) {
 }
 
 /// Equality residual classification: `None` = feasible.
+///
+/// The residual vector is judged as a whole: its Euclidean norm against the
+/// norm of its rounding scales (`||res||_2` vs `EQ_FEAS` / `EQ_INFEAS` times
+/// `||mag||_2`, where `mag_i >= |b_i|`), like the kinematic test of the
+/// search (`||J x - b|| <= 1e-8 ||b||`). A residual within the model's
+/// tolerance is therefore never infeasible here. Row by row it would be
+/// wrong: the residual map `(I - U U^T) G^T` is a projector, so its rounding
+/// error (~1e-16 of the largest rows) lands in every row, and a row whose
+/// right-hand side is ~0 (a planar finger's out-of-plane row: exactly 0 when
+/// the plane is axis-aligned, 1e-12 of the largest when it is tilted by
+/// 1e-6) sees noise of ~100 % of its own scale (issue 11).
 pub(super) fn classify(res: &[f64], mag: &[f64]) -> Option<ReducedValue> {
-    let mut amb = false;
-    for (r, g) in res.iter().zip(mag) {
-        let r = r.abs();
-        if r > EQ_INFEAS * g && r > 0.0 {
-            return Some(ReducedValue::Infeasible);
-        }
-        if r > EQ_FEAS * g {
-            amb = true;
-        }
+    let scale = res.iter().chain(mag).fold(0.0f64, |m, x| m.max(x.abs()));
+    if scale == 0.0 {
+        return None;
     }
-    amb.then_some(ReducedValue::Fallback(Fallback::AmbiguousEquality))
+    let sq = |v: &[f64]| v.iter().map(|x| (x / scale) * (x / scale)).sum::<f64>();
+    let (r, g) = (sq(res).sqrt(), sq(mag).sqrt());
+    if r > EQ_INFEAS * g && r > 0.0 {
+        Some(ReducedValue::Infeasible)
+    } else if r > EQ_FEAS * g {
+        Some(ReducedValue::Fallback(Fallback::AmbiguousEquality))
+    } else {
+        None
+    }
 }

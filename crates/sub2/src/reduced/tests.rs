@@ -271,3 +271,101 @@ fn soc_at_least_as_accurate_as_clarabel() {
     assert!(n > 1000);
     assert!(closer as f64 >= 0.95 * n as f64, "{closer} of {n}");
 }
+
+/// A random spatial grasp (exact cones) whose third finger is planar: its
+/// Jacobian block projected on the plane with normal `(1, tilt, -tilt)`
+/// (normalised), so `J` has one fewer rank than rows (the Barrett's finger
+/// 3 and the Robotiq's middle finger, issue 11). `tilt = 0` makes the
+/// block's `x` row exactly zero (the Robotiq palm-down case); `3.7e-6` is
+/// the Barrett URDF's rounding of pi/2. Returns the instance, the plane
+/// normal and the lift `0.5 m/s^2 (e_z - (n . e_z) n)` in the plane.
+fn planar_finger_case(rng: &mut SplitMix64, tilt: f64) -> (Sub2Instance, DVec, DVec) {
+    let (mut inst, ..) = random_spatial_instance(rng, ConeKind::Exact);
+    let n = DVec::from_vec(vec![1.0, tilt, -tilt]).normalize();
+    let p = DMat::identity(3, 3) - &n * n.transpose();
+    let jb = &p * inst.j.view((6, 6), (3, 3));
+    inst.j.view_mut((6, 6), (3, 3)).copy_from(&jb);
+    let lift = (DVec::from_vec(vec![0.0, 0.0, 1.0]) - &n * n[2]) * 0.5;
+    (inst, n, lift)
+}
+
+/// The object acceleration (translation only) `a` as a spatial `r_dd`.
+fn translation(a: &DVec) -> DVec {
+    DVec::from_vec(vec![a[0], a[1], a[2], 0.0, 0.0, 0.0])
+}
+
+/// Issue 11: a planar finger (rank-deficient `J`) with `r_dd` in the range
+/// of `J` up to rounding — exactly axis-aligned (zero rows of `J` and of
+/// `G^T r_dd`) or tilted by 1e-6-ish (rows of `G^T r_dd` of 1e-6 and
+/// 1e-12 relative size). The reduced solver used to call every such
+/// vertex kinematically infeasible (the rounding noise of its residual map
+/// on a row whose right-hand side is ~0 is ~100 % of that row's scale);
+/// it must answer itself, with clarabel's value. A misalignment of 1e-5
+/// (relative) must stay infeasible for both; one of 1e-10 (inside the
+/// kinematic test's 1e-8) must not be called infeasible.
+#[test]
+fn planar_finger_in_plane_acceleration_agrees_with_clarabel() {
+    let mut rng = SplitMix64::new(97);
+    let mut clar = Sub2Solver::new();
+    let mut red_backend = Sub2Solver::with_backend(Sub2Backend::Reduced);
+    let (mut optimal, mut infeasible) = (0, 0);
+    for &tilt in &[0.0, 3.7e-6, 1e-6, 1e-3, 0.3] {
+        for _ in 0..20 {
+            let (inst, n, lift) = planar_finger_case(&mut rng, tilt);
+            let mut red = Reduced::new(&inst).expect("exactly rank-deficient J is reduced");
+            assert!(red.kin_res.is_some(), "J must be row-rank deficient");
+            clar.set_grasp(&inst).unwrap();
+            red_backend.set_grasp(&inst).unwrap();
+            for sign in [1.0, -1.0] {
+                let (_, w, g) = random_spatial_vertex(&mut rng, inst.n_joints(), 0.5, 0.01);
+                let r = translation(&(&lift * sign));
+                let c = clar.solve_value(&r, &w, &g).unwrap().rho();
+                let v = red.solve(r.as_slice(), w.as_slice(), g.as_slice());
+                match (v, c) {
+                    (ReducedValue::Optimal(a), Some(b)) => {
+                        optimal += 1;
+                        if (a - b).abs() > crate::agree_tol(b) {
+                            let t = solve_tight_value(&inst, &r, &w, &g).unwrap().unwrap();
+                            assert!(
+                                (a - t).abs() <= tight_tol(t),
+                                "tilt {tilt}: reduced {a} clarabel {b} tight {t}"
+                            );
+                        }
+                    }
+                    (ReducedValue::Infeasible, None) => infeasible += 1,
+                    _ => panic!("tilt {tilt}: reduced {v:?} vs clarabel {c:?}\n{inst:?}\n{r}"),
+                }
+                // Off the plane by 1e-5 of the lift: infeasible for both.
+                let off = translation(&(&lift * sign + &n * (0.5e-5 * sign)));
+                let v = red.solve(off.as_slice(), w.as_slice(), g.as_slice());
+                assert_eq!(v, ReducedValue::Infeasible, "tilt {tilt}: 1e-5 off");
+                let c_off = clar.solve_value(&off, &w, &g).unwrap();
+                assert_eq!(
+                    c_off,
+                    Sub2Value::Infeasible,
+                    "tilt {tilt}: clarabel 1e-5 off"
+                );
+                // Off by 1e-10: within the model's equality tolerance (the
+                // kinematic test's 1e-8): never infeasible, and the reduced
+                // backend (clarabel where it declines) stays within 1e-6 of
+                // the in-plane value, as clarabel does.
+                let near = translation(&(&lift * sign + &n * (0.5e-10 * sign)));
+                let v = red.solve(near.as_slice(), w.as_slice(), g.as_slice());
+                assert_ne!(v, ReducedValue::Infeasible, "tilt {tilt}: 1e-10 off");
+                let a = red_backend.solve_value(&near, &w, &g).unwrap().rho();
+                match (a, c) {
+                    (Some(a), Some(c)) => {
+                        assert!(
+                            (a - c).abs() <= 1e-6 * c,
+                            "tilt {tilt}: 1e-10 off: {a} vs {c}"
+                        );
+                    }
+                    (None, None) => {}
+                    _ => panic!("tilt {tilt}: 1e-10 off: {a:?} (in plane {c:?})"),
+                }
+            }
+        }
+    }
+    eprintln!("planar finger: {optimal} optimal, {infeasible} infeasible (friction)");
+    assert!(optimal >= 150, "{optimal} optimal of 200");
+}
