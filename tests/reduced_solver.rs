@@ -179,7 +179,9 @@ fn same_feasibility_on_every_triple_of_real_grasps() {
 
 /// `graspsynth solve tasks/spatial_box.toml` (exact second-order friction
 /// cones, solved by the reduced solver's interior-point path) gives the same
-/// table with `--solver reduced` and `--solver clarabel`.
+/// table with `--solver reduced` and `--solver clarabel`, and
+/// `--check-solver` drives the search with clarabel (bit for bit; it used
+/// to be ignored by spatial tasks, which then ran the task's solver).
 #[test]
 fn spatial_box_same_table_with_reduced_and_clarabel() {
     let task = root().join("tasks/spatial_box.toml");
@@ -187,9 +189,14 @@ fn spatial_box_same_table_with_reduced_and_clarabel() {
         std::env::temp_dir().join(format!("graspsynth_reduced_spatial_{}", std::process::id()));
     let c = solve(&task, Some(SolverKind::Clarabel), false, &dir.join("c"));
     let r = solve(&task, Some(SolverKind::Reduced), false, &dir.join("r"));
+    let k = solve(&task, Some(SolverKind::Reduced), true, &dir.join("k"));
     let _ = std::fs::remove_dir_all(&dir);
     assert!(!c.grasps.is_empty(), "no grasp");
     assert_same_grasps(&c, &r, "spatial_box");
+    assert_eq!(c.grasps.len(), k.grasps.len());
+    for (x, y) in c.grasps.iter().zip(&k.grasps) {
+        assert_eq!(x.rho.to_bits(), y.rho.to_bits(), "rank {}", x.rank);
+    }
 }
 
 /// Every Subproblem 2 of every other candidate of the spatial box task (exact

@@ -358,13 +358,7 @@ pub fn run_solve_task(t: &Task, a: &RunArgs) -> Result<(TableFile, PathBuf)> {
     } else {
         sp.method
     };
-    let check = a
-        .check_solver
-        .then(|| std::sync::Arc::new(sub2::SolverCheck::default()));
-    let solver = match &check {
-        Some(c) => sub2::Sub2Backend::Check(c.clone()),
-        None => search::solve::backend(a.solver.unwrap_or(sp.solver)),
-    };
+    let (solver, check) = solver_of(a, sp);
     let opts = RunOptions {
         method,
         top_k: a.top.unwrap_or(sp.top_k),
@@ -488,6 +482,21 @@ pub fn write_table(dir: &Path, table: &TableFile) -> Result<()> {
     Ok(())
 }
 
+/// The Subproblem 2 backend of a `solve`: `--check-solver` (both solvers,
+/// clarabel drives, the comparison accumulated in the returned
+/// [`sub2::SolverCheck`]), else `--solver`, else the task's `search.solver`.
+fn solver_of(
+    a: &RunArgs,
+    sp: &task::SearchSpec,
+) -> (sub2::Sub2Backend, Option<std::sync::Arc<sub2::SolverCheck>>) {
+    if a.check_solver {
+        let c = std::sync::Arc::new(sub2::SolverCheck::default());
+        (sub2::Sub2Backend::Check(c.clone()), Some(c))
+    } else {
+        (search::solve::backend(a.solver.unwrap_or(sp.solver)), None)
+    }
+}
+
 /// `solve` of a spatial task.
 fn run_solve_spatial(t: &Task, a: &RunArgs) -> Result<(TableFile, PathBuf)> {
     let t0 = Instant::now();
@@ -500,13 +509,16 @@ fn run_solve_spatial(t: &Task, a: &RunArgs) -> Result<(TableFile, PathBuf)> {
     } else {
         sp.method
     };
+    // `--check-solver` used to be ignored here (issue 11): the task's solver
+    // drove the search and no comparison was printed.
+    let (solver, check) = solver_of(a, sp);
     let opts = RunOptions {
         method,
         top_k: a.top.unwrap_or(sp.top_k),
         threads: a.threads.unwrap_or(sp.threads),
         record_pruned: a.pruned,
         early_exit: !a.no_early_exit,
-        solver: search::solve::backend(a.solver.unwrap_or(sp.solver)),
+        solver,
         distinct: DistinctMode::of(sp.distinct, s.gen.link_contact_drift),
         objective: sp.objective,
         effort_limits: sp.effort_limits,
@@ -516,6 +528,9 @@ fn run_solve_spatial(t: &Task, a: &RunArgs) -> Result<(TableFile, PathBuf)> {
     anyhow::ensure!(opts.top_k >= 1, "--top must be >= 1");
     let progress = checkpointing(&dir);
     let out = with_progress(a.progress, &progress, || run_spatial(&s, &opts, &progress))?;
+    if let Some(c) = &check {
+        crate::emit(&format!("{}\n", c.report()));
+    }
     let mut table = spatial_table(
         &s,
         &out,
