@@ -7,7 +7,10 @@
 //! (where the URDF gives one), and every swept tip contact must be the tip
 //! ball touching its contact point (checked from the forward kinematics,
 //! not from the generator) with the whole hand passing the interference
-//! check at every pose.
+//! check at every pose. The Barrett and Robotiq tasks (planar fingers: `J`
+//! rank-deficient, the lift exactly in the plane) must give the same table
+//! with the reduced Subproblem 2 solver and with clarabel (issue 11: the
+//! reduced solver used to call every such grasp statically infeasible).
 
 use candidates::candidate::ContactKind;
 use candidates::spatial_setup::{spatial_setup, SpatialSetup};
@@ -151,14 +154,55 @@ fn tips_touch(s: &SpatialSetup, out: &SpatialRunOutput) -> usize {
     swept
 }
 
+/// The table of `out` (the task's solver) equals the other Subproblem 2
+/// backend's (reduced vs clarabel): same grasps rank by rank (same grasp
+/// group, palm pose and contact points; the representative IK branch may
+/// differ where the branches' rho tie to rounding) and rho within
+/// clarabel's accuracy, `max(1e-7 rho, 1e-9)`.
+fn same_table_with_both_solvers(s: &SpatialSetup, out: &SpatialRunOutput) {
+    let name = &s.task.name;
+    let (other, label) = match s.task.file.search.solver {
+        task::SolverKind::Reduced => (sub2::Sub2Backend::Clarabel, "clarabel"),
+        task::SolverKind::Clarabel => (sub2::Sub2Backend::Reduced, "reduced"),
+    };
+    let opts = RunOptions {
+        solver: other,
+        ..options(s, Method::BranchAndBound)
+    };
+    let oth = run_spatial(s, &opts, &Progress::default()).unwrap();
+    let (a, b) = (&out.run.table, &oth.run.table);
+    assert_eq!(a.len(), b.len(), "{name}: {label}'s table");
+    for (x, y) in a.iter().zip(b) {
+        let (cx, cy) = (
+            &out.run.candidates[x.candidate],
+            &oth.run.candidates[y.candidate],
+        );
+        let what = format!(
+            "{name} rank {}: task's solver {} vs {label} {}",
+            x.rank, x.rho, y.rho
+        );
+        assert!(
+            (x.rho - y.rho).abs() <= sub2::agree_tol(x.rho.min(y.rho)),
+            "{what}"
+        );
+        assert_eq!(x.group, y.group, "{what}");
+        assert_eq!(
+            (cx.base_index, &cx.tips),
+            (cy.base_index, &cy.tips),
+            "{what}"
+        );
+    }
+}
+
 /// A reduced Barrett task: every finger swept (`mode = "sweep"`), a
-/// non-empty table equal to the exhaustive search, limits, every tip swept
-/// and touching.
+/// non-empty table equal to the exhaustive search and to the other
+/// solver's, limits, every tip swept and touching.
 fn barrett_reduced(name: &str, edits: &[(&str, &str)]) {
     let Some(s) = reduced(name, edits) else {
         return;
     };
     let out = bnb_equals_exhaustive(&s);
+    same_table_with_both_solvers(&s, &out);
     for f in &out.report.fingers {
         assert_eq!(f.generation, "sweep", "{name} {}", f.finger);
         assert!(f.sweep_touching > 0 && f.kept > 0, "{name} {f:?}");
@@ -173,8 +217,8 @@ fn barrett_reduced(name: &str, edits: &[(&str, &str)]) {
 }
 
 /// A reduced Robotiq task: `auto` sweeps only the planar middle finger, a
-/// non-empty table equal to the exhaustive search, limits, one swept tip
-/// per pose, every tip touching.
+/// non-empty table equal to the exhaustive search and to the other
+/// solver's, limits, one swept tip per pose, every tip touching.
 fn robotiq_reduced(name: &str, edits: &[(&str, &str)]) {
     let Some(s) = reduced(name, edits) else {
         return;
@@ -197,6 +241,7 @@ fn robotiq_reduced(name: &str, edits: &[(&str, &str)]) {
         "{name}: auto: only the planar middle finger"
     );
     let out = bnb_equals_exhaustive(&s);
+    same_table_with_both_solvers(&s, &out);
     within_limits(&s, &out);
     let n = tips_touch(&s, &out);
     assert_eq!(
