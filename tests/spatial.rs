@@ -541,33 +541,34 @@ fn solve_pruned_csv_lists_exactly_the_effort_limit_eliminations() {
 }
 
 /// The dense four-finger yardstick (tasks/allegro_mug_dense.toml) cut down
-/// to two palm poses and 60 contact points: branch and bound gives the
-/// exhaustive table (same candidates, same rho bit for bit, same binding
-/// triples), with generation progress reported to the end.
-///
-/// Ignored: since issue 11's interference rules (tip ball may not
-/// penetrate) this cut-down task keeps no candidate through the kinematic
-/// test, so it needs a larger cut (more palm poses / points) — to be chosen
-/// by a run, which the issue-12 session had no time left for.
+/// to 16 palm poses (8 Fibonacci approach directions x 1 stand-off x 2
+/// rolls), 60 contact points, at most 3 options per finger and 40
+/// candidates (all four fingers, every object pose, acceleration and
+/// gravity vertex kept): branch and bound gives the exhaustive table (same
+/// candidates, same rho bit for bit, same binding triples, rank by rank)
+/// with fewer Subproblem 2 solves, and generation progress is reported to
+/// the end. (A cut to 2 palm poses keeps no candidate through the checks
+/// since issue 11's tip-ball rule; this one keeps 40 of 270.)
 #[test]
-#[ignore = "the cut-down dense task keeps no candidate since issue 11's rules; needs a larger cut"]
 fn dense_allegro_reduced_bnb_equals_exhaustive() {
     let Some(data) = model::testutil::shared_data() else {
         return;
     };
-    let text = common::shipped_task_text("allegro_mug_dense.toml", &data)
-        .replace(
-            "directions = 60",
-            "directions = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0]]",
-        )
-        .replace("standoff = [0.06, 0.0675, 0.075]", "standoff = [0.07]")
-        .replace("count = 200", "count = 60")
-        .replace("max_options_per_finger = 6", "max_options_per_finger = 3")
-        .replace("max_candidates = 20000", "max_candidates = 200");
-    assert!(
-        text.contains("directions = [[0.0, -1.0"),
-        "edit did not apply"
-    );
+    let mut text = common::shipped_task_text("allegro_mug_dense.toml", &data);
+    for (from, to) in [
+        ("directions = 60", "directions = 8"),
+        ("standoff = [0.06, 0.0675, 0.075]", "standoff = [0.0675]"),
+        (
+            "rolls = [0.0, 1.0471975511965976, 2.0943951023931953, 3.141592653589793, -2.0943951023931953, -1.0471975511965976]",
+            "rolls = [0.0, 3.141592653589793]",
+        ),
+        ("count = 200", "count = 60"),
+        ("max_options_per_finger = 6", "max_options_per_finger = 3"),
+        ("max_candidates = 20000", "max_candidates = 40"),
+    ] {
+        assert!(text.contains(from), "edit did not apply: {from}");
+        text = text.replace(from, to);
+    }
     let dir = tmpdir("dense_reduced");
     let path = dir.join("allegro_mug_dense_reduced.toml");
     std::fs::write(&path, &text).unwrap();
@@ -596,10 +597,18 @@ fn dense_allegro_reduced_bnb_equals_exhaustive() {
     let key = |r: &search::solve::TableRow| (r.candidate, r.rho.to_bits(), r.binding);
     let a: Vec<_> = bnb.run.table.iter().map(key).collect();
     let b: Vec<_> = exh.run.table.iter().map(key).collect();
-    assert_eq!(a, b);
-    assert!(!a.is_empty());
+    assert_eq!(a.len(), 5, "table of the top 5");
+    assert_eq!(b.len(), 5, "exhaustive table of the top 5");
+    for (rank, (x, y)) in a.iter().zip(&b).enumerate() {
+        assert_eq!(x, y, "rank {}: branch and bound vs exhaustive", rank + 1);
+    }
     let st = bnb.run.search.as_ref().unwrap();
     let ex = exh.run.search.as_ref().unwrap();
-    assert!(st.sub2_total() < ex.sub2_total());
+    assert!(
+        st.sub2_total() < ex.sub2_total(),
+        "{} vs {}",
+        st.sub2_total(),
+        ex.sub2_total()
+    );
     let _ = std::fs::remove_dir_all(dir);
 }
