@@ -540,21 +540,12 @@ fn solve_pruned_csv_lists_exactly_the_effort_limit_eliminations() {
     let _ = std::fs::remove_dir_all(dir);
 }
 
-/// The dense four-finger yardstick (tasks/allegro_mug_dense.toml) cut down
-/// to 16 palm poses (8 Fibonacci approach directions x 1 stand-off x 2
-/// rolls), 60 contact points, at most 3 options per finger and 40
-/// candidates (all four fingers, every object pose, acceleration and
-/// gravity vertex kept): branch and bound gives the exhaustive table (same
-/// candidates, same rho bit for bit, same binding triples, rank by rank)
-/// with fewer Subproblem 2 solves, and generation progress is reported to
-/// the end. (A cut to 2 palm poses keeps no candidate through the checks
-/// since issue 11's tip-ball rule; this one keeps 40 of 270.)
-#[test]
-fn dense_allegro_reduced_bnb_equals_exhaustive() {
-    let Some(data) = model::testutil::shared_data() else {
-        return;
-    };
-    let mut text = common::shipped_task_text("allegro_mug_dense.toml", &data);
+/// tasks/allegro_mug_dense.toml cut to 16 palm poses (8 Fibonacci approach
+/// directions x 1 stand-off x 2 rolls), 60 contact points, at most 3 options
+/// per finger and 40 candidates, written to a fresh directory `name`:
+/// (directory, task path).
+fn dense_cut(data: &Path, name: &str) -> (std::path::PathBuf, std::path::PathBuf) {
+    let mut text = common::shipped_task_text("allegro_mug_dense.toml", data);
     for (from, to) in [
         ("directions = 60", "directions = 8"),
         ("standoff = [0.06, 0.0675, 0.075]", "standoff = [0.0675]"),
@@ -569,9 +560,27 @@ fn dense_allegro_reduced_bnb_equals_exhaustive() {
         assert!(text.contains(from), "edit did not apply: {from}");
         text = text.replace(from, to);
     }
-    let dir = tmpdir("dense_reduced");
+    let dir = tmpdir(name);
     let path = dir.join("allegro_mug_dense_reduced.toml");
     std::fs::write(&path, &text).unwrap();
+    (dir, path)
+}
+
+/// The dense four-finger yardstick (tasks/allegro_mug_dense.toml) cut down
+/// to 16 palm poses (8 Fibonacci approach directions x 1 stand-off x 2
+/// rolls), 60 contact points, at most 3 options per finger and 40
+/// candidates (all four fingers, every object pose, acceleration and
+/// gravity vertex kept): branch and bound gives the exhaustive table (same
+/// candidates, same rho bit for bit, same binding triples, rank by rank)
+/// with fewer Subproblem 2 solves, and generation progress is reported to
+/// the end. (A cut to 2 palm poses keeps no candidate through the checks
+/// since issue 11's tip-ball rule; this one keeps 40 of 270.)
+#[test]
+fn dense_allegro_reduced_bnb_equals_exhaustive() {
+    let Some(data) = model::testutil::shared_data() else {
+        return;
+    };
+    let (dir, path) = dense_cut(&data, "dense_reduced");
     let t = Task::from_file(&path).unwrap();
     let s = spatial_setup(&t).unwrap();
     assert_eq!(s.hand.fingers.len(), 4);
@@ -610,5 +619,48 @@ fn dense_allegro_reduced_bnb_equals_exhaustive() {
         st.sub2_total(),
         ex.sub2_total()
     );
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// The generation's whole-hand check reusing the per-finger and palm checks
+/// (`HandShapes::check_reusing`, issue 12) gives what the generation with
+/// every whole-hand check run in full gives: the same candidates (compared by
+/// their `Debug` text, which prints every float's shortest round-trip
+/// digits), stage counts, generation counts and pruned records, on four
+/// Allegro fingers (the dense cut), the Barrett and the Robotiq hands (mimic
+/// joints), and the reuse does happen.
+#[test]
+fn whole_hand_check_reuse_equals_full_checks() {
+    let Some(data) = model::testutil::shared_data() else {
+        return;
+    };
+    let (dir, dense) = dense_cut(&data, "reuse_full");
+    let mut paths = vec![dense];
+    for name in ["barrett_soup_can.toml", "robotiq_soup_can.toml"] {
+        let p = dir.join(name);
+        std::fs::write(&p, common::shipped_task_text(name, &data)).unwrap();
+        paths.push(p);
+    }
+    for p in &paths {
+        let s = spatial_setup(&Task::from_file(p).unwrap()).unwrap();
+        let a = candidates::spatial_gen::generate_spatial(&s, true);
+        let b = candidates::spatial_gen::generate_spatial_full_checks(&s, true);
+        let what = p.display();
+        assert!(!a.candidates.is_empty(), "{what}: no candidate");
+        assert!(a.work.reused_checks > 0, "{what}: no reuse");
+        assert_eq!(b.work.reused_checks, 0, "{what}");
+        assert_eq!(a.candidates.len(), b.candidates.len(), "{what}");
+        for (i, (x, y)) in a.candidates.iter().zip(&b.candidates).enumerate() {
+            assert_eq!(format!("{x:?}"), format!("{y:?}"), "{what}: candidate {i}");
+        }
+        assert_eq!(a.report, b.report, "{what}");
+        assert_eq!(a.stats, b.stats, "{what}");
+        assert_eq!(a.pruned, b.pruned, "{what}");
+        assert_eq!(a.finger_pruned, b.finger_pruned, "{what}");
+        assert_eq!(
+            a.work.interference_checks, b.work.interference_checks,
+            "{what}"
+        );
+    }
     let _ = std::fs::remove_dir_all(dir);
 }

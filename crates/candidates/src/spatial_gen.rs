@@ -176,6 +176,9 @@ pub struct GenWork {
     pub interference_checks: u64,
     /// Finger/finger shape-pair contact queries (parry) of the combination stage.
     pub pair_queries: u64,
+    /// Whole-hand checks (counted in `interference_checks`) that reused the
+    /// per-finger and palm checks ([`HandShapes::check_reusing`]).
+    pub reused_checks: u64,
 }
 
 impl GenWork {
@@ -183,6 +186,7 @@ impl GenWork {
         self.ik_solves += o.ik_solves;
         self.interference_checks += o.interference_checks;
         self.pair_queries += o.pair_queries;
+        self.reused_checks += o.reused_checks;
     }
 }
 
@@ -223,6 +227,9 @@ struct FingerOpt {
     links: Vec<Vec<LinkContact>>,
     /// Shapes of the finger in the palm frame per pose: (shape index, X_PS, AABB in P).
     shapes: Vec<Vec<(usize, Iso3, Aabb)>>,
+    /// Poses in P of the links of the finger's own check (`Prep::finger_links`) per pose,
+    /// as that check saw them (see [`build_candidate`]).
+    x_pl: Vec<Vec<Iso3>>,
 }
 
 /// Per-base, per-thread scratch.
@@ -299,6 +306,13 @@ struct Prep {
     cos_approach: f64,
     /// Per finger: `Some` when its tip contacts come from the sweep.
     sweep: Vec<Option<SweepPlan>>,
+    /// Per finger: the links whose poses its own check reads (its links and its tip link).
+    finger_links: Vec<Vec<usize>>,
+    /// Palm-group links and their poses in P at `q_mid` (the palm check's configuration).
+    palm_links: Vec<(usize, Iso3)>,
+    /// [`HandShapes::finger_bodies_disjoint`] of the whole hand: the whole-hand
+    /// check may reuse the per-finger and palm checks (see [`build_candidate`]).
+    reuse: bool,
 }
 
 /// Generate the spatial candidates of `s` (see the module docs).
@@ -315,14 +329,43 @@ pub fn generate_spatial_with(
     record_pruned: bool,
     work: &WorkCounter,
 ) -> SpatialGenerated {
+    generate_spatial_impl(s, record_pruned, work, true)
+}
+
+/// [`generate_spatial`] with every whole-hand check run in full (no reuse of
+/// the per-finger and palm checks): the reference the reusing generation
+/// must equal (candidates, counts, pruned records). For tests and benchmarks.
+pub fn generate_spatial_full_checks(s: &SpatialSetup, record_pruned: bool) -> SpatialGenerated {
+    generate_spatial_impl(s, record_pruned, &WorkCounter::default(), false)
+}
+
+fn generate_spatial_impl(
+    s: &SpatialSetup,
+    record_pruned: bool,
+    work: &WorkCounter,
+    reuse: bool,
+) -> SpatialGenerated {
     let hand = &s.hand;
     let nf = hand.fingers.len();
     let reach_sph: Vec<(usize, f64)> = (0..nf).map(|f| reach(hand, f)).collect();
-    let reach_centre = {
-        let mut d = HandData::new(hand);
-        forward_kinematics(hand, &mut d, &hand.q_mid());
-        reach_sph.iter().map(|&(j0, _)| d.p_PJ[j0]).collect()
-    };
+    let mut d_mid = HandData::new(hand);
+    forward_kinematics(hand, &mut d_mid, &hand.q_mid());
+    let reach_centre = reach_sph.iter().map(|&(j0, _)| d_mid.p_PJ[j0]).collect();
+    let finger_links: Vec<Vec<usize>> = (0..nf)
+        .map(|f| {
+            let mut l: Vec<usize> = (0..hand.links.len())
+                .filter(|&l| s.shapes.finger[l] == Some(f))
+                .collect();
+            l.push(hand.fingers[f].tip_link);
+            l.sort_unstable();
+            l.dedup();
+            l
+        })
+        .collect();
+    let palm_links: Vec<(usize, Iso3)> = (0..hand.links.len())
+        .filter(|&l| s.shapes.finger[l].is_none())
+        .map(|l| (l, d_mid.X_PL[l]))
+        .collect();
     let prep = Prep {
         finger_shapes: (0..nf).map(|f| subset(&s.shapes, Some(f))).collect(),
         palm_shapes: subset(&s.shapes, None),
@@ -351,6 +394,9 @@ pub fn generate_spatial_with(
                     .then(|| SweepPlan::new(hand, f, &s.gen))
             })
             .collect(),
+        finger_links,
+        palm_links,
+        reuse: s.shapes.finger_bodies_disjoint(),
     };
     work.start(
         "generation: palm poses x fingers",
@@ -431,7 +477,7 @@ pub fn generate_spatial_with(
     }
     report.thinned = report.survivors - survivors.len() as u64;
     work.start("generation: whole-hand check", survivors.len() as u64);
-    let built: Vec<Result<Candidate, (PruneRecord, usize)>> = survivors
+    let built: Vec<(Result<Candidate, (PruneRecord, usize)>, u64)> = survivors
         .par_iter()
         .map_init(
             || Scratch {
@@ -443,14 +489,16 @@ pub fn generate_spatial_with(
                 full_scratch: CheckScratch::new(&s.shapes),
             },
             |sc, &(bi, k)| {
-                let c = build_candidate(s, &per_base[bi], bi, k, sc);
+                let mut reused = 0;
+                let c = build_candidate(s, &prep, &per_base[bi], bi, k, sc, reuse, &mut reused);
                 work.add(1);
-                c
+                (c, reused)
             },
         )
         .collect();
     let mut candidates = Vec::with_capacity(built.len());
-    for b in built {
+    for (b, reused) in built {
+        work_done.reused_checks += reused;
         match b {
             Ok(c) => candidates.push(c),
             Err((rec, pose)) => {
@@ -480,6 +528,8 @@ pub fn generate_spatial_with(
 /// What one base produced.
 struct BaseOut {
     palm_fail: bool,
+    /// The palm group's check passed (`Ok`) at every pose.
+    palm_ok: bool,
     fingers: Vec<FingerStage>,
     options: Vec<Vec<FingerOpt>>,
     combinations: u64,
@@ -520,6 +570,7 @@ fn generate_base(
     let x_pw = x_wp.inverse();
     let mut out = BaseOut {
         palm_fail: false,
+        palm_ok: true,
         fingers: vec![FingerStage::default(); nf],
         options: vec![Vec::new(); nf],
         combinations: 0,
@@ -553,7 +604,7 @@ fn generate_base(
     let none: Vec<Option<TipContact>> = vec![None; nf];
     for (pi, x_wo) in s.poses.iter().enumerate() {
         out.work.interference_checks += 1;
-        if let Err(GeoPrune::PalmObject { .. }) = prep.palm_shapes.check(
+        match prep.palm_shapes.check(
             hand,
             &sc.data,
             x_wp,
@@ -563,9 +614,13 @@ fn generate_base(
             &s.tol,
             &mut sc.palm_scratch,
         ) {
-            out.palm_fail = true;
-            reject(&mut out, None, None, None, "palm_object", pi);
-            return out;
+            Err(GeoPrune::PalmObject { .. }) => {
+                out.palm_fail = true;
+                reject(&mut out, None, None, None, "palm_object", pi);
+                return out;
+            }
+            Err(_) => out.palm_ok = false,
+            Ok(_) => {}
         }
     }
     // 2. Finger options.
@@ -631,6 +686,7 @@ fn generate_base(
                     q: Vec::with_capacity(np),
                     links: Vec::with_capacity(np),
                     shapes: Vec::with_capacity(np),
+                    x_pl: Vec::with_capacity(np),
                 };
                 let mut prev = sol;
                 for (pi, x_wo) in s.poses.iter().enumerate() {
@@ -689,6 +745,12 @@ fn generate_base(
                     o.q.push(prev.clone());
                     o.links.push(links);
                     o.shapes.push(sh);
+                    o.x_pl.push(
+                        prep.finger_links[f]
+                            .iter()
+                            .map(|&l| sc.data.X_PL[l])
+                            .collect(),
+                    );
                     o.tip.push(tip);
                     o.p_O.push(s.points[point].p_O);
                 }
@@ -925,13 +987,38 @@ fn first_collision(
     None
 }
 
+/// Bitwise equality of two poses.
+fn same_bits(a: &Iso3, b: &Iso3) -> bool {
+    let (qa, qb) = (a.rotation.coords, b.rotation.coords);
+    let (ta, tb) = (a.translation.vector, b.translation.vector);
+    qa.iter()
+        .zip(qb.iter())
+        .all(|(x, y)| x.to_bits() == y.to_bits())
+        && ta
+            .iter()
+            .zip(tb.iter())
+            .all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
 /// Build candidate `k` of base `bi`, re-checking it with the whole hand at every pose.
+///
+/// With `reuse` (and `prep.reuse`, and the base's palm check `Ok` at every
+/// pose), a pose whose finger-link poses are bit for bit those each
+/// finger's own check saw (`FingerOpt::x_pl`) and whose palm-link poses are
+/// those of the palm check (`Prep::palm_links`) is checked by
+/// [`HandShapes::check_reusing`]: the finger/object, tip-ball and
+/// palm/object steps would redo those checks' computations exactly, so
+/// only the joint limits and finger/finger step run; the outcome is the
+/// full check's. Any other pose gets the full check.
 fn build_candidate(
     s: &SpatialSetup,
+    prep: &Prep,
     b: &BaseOut,
     bi: usize,
     k: usize,
     sc: &mut Scratch,
+    reuse: bool,
+    reused: &mut u64,
 ) -> Result<Candidate, (PruneRecord, usize)> {
     let hand = &s.hand;
     let nf = hand.fingers.len();
@@ -948,16 +1035,46 @@ fn build_candidate(
         }
         forward_kinematics(hand, &mut sc.data, &q);
         let tc: Vec<Option<TipContact>> = (0..nf).map(|f| Some(opts[f].tip[pi])).collect();
-        let res = s.shapes.check(
-            hand,
-            &sc.data,
-            &x_wp,
-            &s.object,
-            x_wo,
-            &tc,
-            &s.tol,
-            &mut sc.full_scratch,
-        );
+        let reusable = reuse
+            && prep.reuse
+            && b.palm_ok
+            && prep
+                .palm_links
+                .iter()
+                .all(|(l, x)| same_bits(&sc.data.X_PL[*l], x))
+            && (0..nf).all(|f| {
+                let x = &opts[f].x_pl[pi];
+                x.len() == prep.finger_links[f].len()
+                    && prep.finger_links[f]
+                        .iter()
+                        .zip(x)
+                        .all(|(&l, x)| same_bits(&sc.data.X_PL[l], x))
+            });
+        let res = if reusable {
+            *reused += 1;
+            let known: Vec<&[LinkContact]> =
+                (0..nf).map(|f| opts[f].links[pi].as_slice()).collect();
+            s.shapes.check_reusing(
+                hand,
+                &sc.data,
+                &x_wp,
+                x_wo,
+                &known,
+                &s.tol,
+                &mut sc.full_scratch,
+            )
+        } else {
+            s.shapes.check(
+                hand,
+                &sc.data,
+                &x_wp,
+                &s.object,
+                x_wo,
+                &tc,
+                &s.tol,
+                &mut sc.full_scratch,
+            )
+        };
         let fail = |reason: PruneReason, detail: String| {
             (
                 PruneRecord {
@@ -1358,6 +1475,7 @@ fn sweep_options(
                 q: Vec::with_capacity(np),
                 links: Vec::with_capacity(np),
                 shapes: Vec::with_capacity(np),
+                x_pl: Vec::with_capacity(np),
             };
             sc.q.copy_from_slice(&q0);
             let mut d = d0;
@@ -1404,6 +1522,12 @@ fn sweep_options(
                 o.q.push(sc.q[range.clone()].to_vec());
                 o.links.push(links);
                 o.shapes.push(sh);
+                o.x_pl.push(
+                    prep.finger_links[f]
+                        .iter()
+                        .map(|&l| sc.data.X_PL[l])
+                        .collect(),
+                );
                 o.tip.push(tip);
                 o.p_O.push(d.p_O);
             }

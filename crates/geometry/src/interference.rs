@@ -585,6 +585,99 @@ impl HandShapes {
             });
         }
         // 3. Finger vs finger.
+        self.finger_finger(scratch, tol)?;
+        // 4. Palm vs object.
+        for (k, s) in self.shapes.iter().enumerate() {
+            if self.finger[s.link].is_some() || !scratch.aabb_O[k].intersects(&object.aabb) {
+                continue;
+            }
+            for piece in &object.pieces {
+                if !scratch.aabb_O[k].intersects(&piece.aabb) {
+                    continue;
+                }
+                if let Some(b) = piece_contact(piece, &scratch.X_OS[k], &*s.shape, 0.0, k as u32) {
+                    if b.dist < -tol.contact {
+                        return Err(PruneReason::PalmObject { link: s.link });
+                    }
+                }
+            }
+        }
+        Ok(&scratch.contacts)
+    }
+}
+
+impl HandShapes {
+    /// True when no rigid body holds links of two different fingers, the
+    /// precondition of [`HandShapes::check_reusing`] (each body's deepest
+    /// touching point then comes from one finger's shapes only).
+    pub fn finger_bodies_disjoint(&self) -> bool {
+        let mut owner: Vec<Option<usize>> = vec![None; self.body.len()];
+        for (l, f) in self.finger.iter().enumerate() {
+            let Some(f) = *f else { continue };
+            let b = self.body[l];
+            match owner[b] {
+                Some(g) if g != f => return false,
+                _ => owner[b] = Some(f),
+            }
+        }
+        true
+    }
+
+    /// [`HandShapes::check`] of the whole hand when the per-finger and palm
+    /// parts are already known: `finger_contacts[f]` is what `check` of
+    /// finger f's shapes alone returned (`Ok`) with this palm pose, object
+    /// pose, tip contact `tips[f]`, tolerances and bit-identical link poses
+    /// of finger f's links in `data`, and the palm group's own check passed
+    /// with bit-identical palm-link poses. Then steps 2, 2b (finger bodies
+    /// and tip balls vs the object) and 4 (palm vs object) of the whole-hand
+    /// check would repeat those computations operation for operation and
+    /// pass, and their link contacts are the per-finger ones merged in body
+    /// order (needs [`HandShapes::finger_bodies_disjoint`]); only the joint
+    /// limits and the finger/finger step (3) are run. The result equals
+    /// `check`'s bit for bit under that precondition, which the caller must
+    /// establish (it is not checked here).
+    #[allow(non_snake_case, clippy::too_many_arguments)]
+    pub fn check_reusing<'s>(
+        &self,
+        hand: &Hand,
+        data: &HandData,
+        X_WP: &Iso3,
+        X_WO: &Iso3,
+        finger_contacts: &[&[LinkContact]],
+        tol: &CheckTolerances,
+        scratch: &'s mut CheckScratch,
+    ) -> CheckOutcome<'s> {
+        for (i, (&v, (&lo, &hi))) in data
+            .q
+            .iter()
+            .zip(hand.q_lower.iter().zip(&hand.q_upper))
+            .enumerate()
+        {
+            if !(v >= lo - tol.joint_limit && v <= hi + tol.joint_limit) {
+                return Err(PruneReason::JointLimit { coordinate: i });
+            }
+        }
+        let X_OP = X_WO.inv_mul(X_WP);
+        for (k, s) in self.shapes.iter().enumerate() {
+            let x = X_OP * data.X_PL[s.link] * s.X_LS;
+            scratch.X_OS[k] = x;
+            scratch.aabb_O[k] = s.local_aabb.transform_by(&x);
+        }
+        scratch.contacts.clear();
+        for c in finger_contacts {
+            scratch.contacts.extend_from_slice(c);
+        }
+        scratch.contacts.sort_by_key(|c| self.body[c.link]);
+        self.finger_finger(scratch, tol)?;
+        Ok(&scratch.contacts)
+    }
+
+    /// Step 3 of [`HandShapes::check`] on the shape poses in `scratch`.
+    fn finger_finger(
+        &self,
+        scratch: &CheckScratch,
+        tol: &CheckTolerances,
+    ) -> Result<(), PruneReason> {
         for &(i, j) in &self.finger_pairs {
             let (i, j) = (i as usize, j as usize);
             if !scratch.aabb_O[i].intersects(&scratch.aabb_O[j]) {
@@ -606,23 +699,7 @@ impl HandShapes {
                 }
             }
         }
-        // 4. Palm vs object.
-        for (k, s) in self.shapes.iter().enumerate() {
-            if self.finger[s.link].is_some() || !scratch.aabb_O[k].intersects(&object.aabb) {
-                continue;
-            }
-            for piece in &object.pieces {
-                if !scratch.aabb_O[k].intersects(&piece.aabb) {
-                    continue;
-                }
-                if let Some(b) = piece_contact(piece, &scratch.X_OS[k], &*s.shape, 0.0, k as u32) {
-                    if b.dist < -tol.contact {
-                        return Err(PruneReason::PalmObject { link: s.link });
-                    }
-                }
-            }
-        }
-        Ok(&scratch.contacts)
+        Ok(())
     }
 }
 

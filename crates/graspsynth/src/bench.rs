@@ -859,7 +859,8 @@ fn spatial_bench(
     );
     let _ = writeln!(
         rep,
-        "(IK runs: damped least squares from one seed at B_r or from the previous pose; interference: HandShapes::check calls; pair query: finger/finger shape pairs given to parry; peak RSS: VmHWM of this process{})",
+        "(IK runs: damped least squares from one seed at B_r or from the previous pose; interference: HandShapes::check calls, {} of them whole-hand checks reusing the per-finger and palm checks; pair query: finger/finger shape pairs given to parry; peak RSS: VmHWM of this process{})",
+        w.reused_checks,
         if rss_reset { ", reset before each run" } else { ", NOT reset between runs (cumulative)" }
     );
     let js = json!({
@@ -882,6 +883,7 @@ fn spatial_bench(
         "ik_runs": w.ik_solves,
         "interference_checks": w.interference_checks,
         "finger_pair_queries": w.pair_queries,
+        "whole_hand_checks_reusing": w.reused_checks,
         "sub2_solves": solves,
         "sub2_solves_per_s": solves as f64 / search.max(1e-12),
         "probe_sweeps": st.probe_sweeps,
