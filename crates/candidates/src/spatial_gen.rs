@@ -477,7 +477,7 @@ fn generate_spatial_impl(
     }
     report.thinned = report.survivors - survivors.len() as u64;
     work.start("generation: whole-hand check", survivors.len() as u64);
-    let built: Vec<(Result<Candidate, (PruneRecord, usize)>, u64)> = survivors
+    let built: Vec<(Built, u64)> = survivors
         .par_iter()
         .map_init(
             || Scratch {
@@ -987,6 +987,9 @@ fn first_collision(
     None
 }
 
+/// A built candidate, or why the whole-hand check rejected it (and at which pose).
+type Built = Result<Candidate, (PruneRecord, usize)>;
+
 /// Bitwise equality of two poses.
 fn same_bits(a: &Iso3, b: &Iso3) -> bool {
     let (qa, qb) = (a.rotation.coords, b.rotation.coords);
@@ -1009,7 +1012,9 @@ fn same_bits(a: &Iso3, b: &Iso3) -> bool {
 /// [`HandShapes::check_reusing`]: the finger/object, tip-ball and
 /// palm/object steps would redo those checks' computations exactly, so
 /// only the joint limits and finger/finger step run; the outcome is the
-/// full check's. Any other pose gets the full check.
+/// full check's. Any other pose gets the full check. `reused` counts the
+/// reusing checks.
+#[allow(clippy::too_many_arguments)]
 fn build_candidate(
     s: &SpatialSetup,
     prep: &Prep,
@@ -1019,7 +1024,7 @@ fn build_candidate(
     sc: &mut Scratch,
     reuse: bool,
     reused: &mut u64,
-) -> Result<Candidate, (PruneRecord, usize)> {
+) -> Built {
     let hand = &s.hand;
     let nf = hand.fingers.len();
     let x_wp = s.bases[bi];
