@@ -233,26 +233,31 @@ fn clock(s: f64) -> String {
     }
 }
 
+/// Seconds of a stage before its rate and ETA are shown.
+const MIN_RATE_S: f64 = 0.5;
+
 /// One progress line (non-terminal output): stage, done / total, rate and
 /// ETA from the stage's own start.
 fn progress_line(run_s: f64, w: &candidates::progress::WorkSnapshot, stage_s: f64) -> String {
     if w.total == 0 {
         return format!("[{}] {}", clock(run_s), w.label);
     }
-    let rate = w.done as f64 / stage_s.max(1e-9);
-    let eta = if w.done == 0 {
-        f64::NAN
+    // A rate over less than MIN_RATE_S of the stage says nothing (a stage
+    // whose first items were counted within microseconds of its start
+    // printed rates of 10^9/s): "?" until then.
+    let (rate, eta) = if w.done == 0 || stage_s < MIN_RATE_S {
+        ("?".to_string(), f64::NAN)
     } else {
-        (w.total - w.done) as f64 / rate
+        let r = w.done as f64 / stage_s;
+        (format!("{r:.1}"), (w.total - w.done) as f64 / r)
     };
     format!(
-        "[{}] {}: {}/{} ({:.1} %), {:.1}/s, ETA {}",
+        "[{}] {}: {}/{} ({:.1} %), {rate}/s, ETA {}",
         clock(run_s),
         w.label,
         w.done,
         w.total,
         100.0 * w.done as f64 / w.total as f64,
-        rate,
         clock(eta)
     )
 }
@@ -970,6 +975,12 @@ mod tests {
         );
         let w0 = WorkSnapshot { done: 0, ..w };
         assert!(progress_line(1.0, &w0, 1.0).ends_with("ETA ?"));
+        // 342 items 3 us into the stage: no rate yet (was 114000000.0/s).
+        let early = WorkSnapshot { done: 342, ..w };
+        assert_eq!(
+            progress_line(75.0, &early, 3e-6),
+            "[1:15] generation: palm poses x fingers: 342/400 (85.5 %), ?/s, ETA ?"
+        );
         let spin = WorkSnapshot { total: 0, ..w };
         assert_eq!(
             progress_line(3661.0, &spin, 1.0),
