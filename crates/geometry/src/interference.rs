@@ -445,6 +445,18 @@ impl HandShapes {
         })
     }
 
+    /// Every shape's pose `X_OS` and world-aligned box in the object frame,
+    /// into `scratch`, for the palm pose `X_WP` and the object pose `X_WO`.
+    #[allow(non_snake_case)]
+    fn pose_shapes(&self, data: &HandData, X_WP: &Iso3, X_WO: &Iso3, scratch: &mut CheckScratch) {
+        let X_OP = X_WO.inv_mul(X_WP);
+        for (k, s) in self.shapes.iter().enumerate() {
+            let x = X_OP * data.X_PL[s.link] * s.X_LS;
+            scratch.X_OS[k] = x;
+            scratch.aabb_O[k] = s.local_aabb.transform_by(&x);
+        }
+    }
+
     /// The per-candidate check (SPEC §4) of the hand at the configuration of
     /// the last forward kinematics in `data` (`data.q`), palm at `X_WP`,
     /// object at `X_WO`. `tips[f]` is finger f's expected tip contact (`None`:
@@ -464,23 +476,10 @@ impl HandShapes {
         scratch: &'s mut CheckScratch,
     ) -> CheckOutcome<'s> {
         // 1. Joint limits.
-        for (i, (&v, (&lo, &hi))) in data
-            .q
-            .iter()
-            .zip(hand.q_lower.iter().zip(&hand.q_upper))
-            .enumerate()
-        {
-            if !(v >= lo - tol.joint_limit && v <= hi + tol.joint_limit) {
-                return Err(PruneReason::JointLimit { coordinate: i });
-            }
-        }
+        joint_limits(hand, data, tol)?;
         // Shape poses in O.
+        self.pose_shapes(data, X_WP, X_WO, scratch);
         let X_OP = X_WO.inv_mul(X_WP);
-        for (k, s) in self.shapes.iter().enumerate() {
-            let x = X_OP * data.X_PL[s.link] * s.X_LS;
-            scratch.X_OS[k] = x;
-            scratch.aabb_O[k] = s.local_aabb.transform_by(&x);
-        }
         scratch.contacts.clear();
         for b in scratch.best.iter_mut() {
             *b = None;
@@ -647,22 +646,8 @@ impl HandShapes {
         tol: &CheckTolerances,
         scratch: &'s mut CheckScratch,
     ) -> CheckOutcome<'s> {
-        for (i, (&v, (&lo, &hi))) in data
-            .q
-            .iter()
-            .zip(hand.q_lower.iter().zip(&hand.q_upper))
-            .enumerate()
-        {
-            if !(v >= lo - tol.joint_limit && v <= hi + tol.joint_limit) {
-                return Err(PruneReason::JointLimit { coordinate: i });
-            }
-        }
-        let X_OP = X_WO.inv_mul(X_WP);
-        for (k, s) in self.shapes.iter().enumerate() {
-            let x = X_OP * data.X_PL[s.link] * s.X_LS;
-            scratch.X_OS[k] = x;
-            scratch.aabb_O[k] = s.local_aabb.transform_by(&x);
-        }
+        joint_limits(hand, data, tol)?;
+        self.pose_shapes(data, X_WP, X_WO, scratch);
         scratch.contacts.clear();
         for c in finger_contacts {
             scratch.contacts.extend_from_slice(c);
@@ -701,6 +686,22 @@ impl HandShapes {
         }
         Ok(())
     }
+}
+
+/// The first coordinate outside its limits (widened by `tol.joint_limit`),
+/// as a prune reason.
+fn joint_limits(hand: &Hand, data: &HandData, tol: &CheckTolerances) -> Result<(), PruneReason> {
+    for (i, (&v, (&lo, &hi))) in data
+        .q
+        .iter()
+        .zip(hand.q_lower.iter().zip(&hand.q_upper))
+        .enumerate()
+    {
+        if !(v >= lo - tol.joint_limit && v <= hi + tol.joint_limit) {
+            return Err(PruneReason::JointLimit { coordinate: i });
+        }
+    }
+    Ok(())
 }
 
 /// Contact (signed distance within `prediction`) of a shape at `X_OS`
