@@ -310,8 +310,9 @@ struct Prep {
     finger_links: Vec<Vec<usize>>,
     /// Palm-group links and their poses in P at `q_mid` (the palm check's configuration).
     palm_links: Vec<(usize, Iso3)>,
-    /// [`HandShapes::finger_bodies_disjoint`] of the whole hand: the whole-hand
-    /// check may reuse the per-finger and palm checks (see [`build_candidate`]).
+    /// The whole-hand check may reuse the per-finger and palm checks (see
+    /// [`build_candidate`]): asked for by the caller, and
+    /// [`HandShapes::finger_bodies_disjoint`] of the whole hand.
     reuse: bool,
 }
 
@@ -396,7 +397,7 @@ fn generate_spatial_impl(
             .collect(),
         finger_links,
         palm_links,
-        reuse: s.shapes.finger_bodies_disjoint(),
+        reuse: reuse && s.shapes.finger_bodies_disjoint(),
     };
     work.start(
         "generation: palm poses x fingers",
@@ -490,7 +491,7 @@ fn generate_spatial_impl(
             },
             |sc, &(bi, k)| {
                 let mut reused = 0;
-                let c = build_candidate(s, &prep, &per_base[bi], bi, k, sc, reuse, &mut reused);
+                let c = build_candidate(s, &prep, &per_base[bi], bi, k, sc, &mut reused);
                 work.add(1);
                 (c, reused)
             },
@@ -1005,16 +1006,15 @@ fn same_bits(a: &Iso3, b: &Iso3) -> bool {
 
 /// Build candidate `k` of base `bi`, re-checking it with the whole hand at every pose.
 ///
-/// With `reuse` (and `prep.reuse`, and the base's palm check `Ok` at every
-/// pose), a pose whose finger-link poses are bit for bit those each
-/// finger's own check saw (`FingerOpt::x_pl`) and whose palm-link poses are
-/// those of the palm check (`Prep::palm_links`) is checked by
+/// With `prep.reuse` and the base's palm check `Ok` at every pose, a pose
+/// whose finger-link poses are bit for bit those each finger's own check saw
+/// (`FingerOpt::x_pl`) and whose palm-link poses are those of the palm check
+/// (`Prep::palm_links`) is checked by
 /// [`HandShapes::check_reusing`]: the finger/object, tip-ball and
 /// palm/object steps would redo those checks' computations exactly, so
 /// only the joint limits and finger/finger step run; the outcome is the
 /// full check's. Any other pose gets the full check. `reused` counts the
 /// reusing checks.
-#[allow(clippy::too_many_arguments)]
 fn build_candidate(
     s: &SpatialSetup,
     prep: &Prep,
@@ -1022,7 +1022,6 @@ fn build_candidate(
     bi: usize,
     k: usize,
     sc: &mut Scratch,
-    reuse: bool,
     reused: &mut u64,
 ) -> Built {
     let hand = &s.hand;
@@ -1040,8 +1039,7 @@ fn build_candidate(
         }
         forward_kinematics(hand, &mut sc.data, &q);
         let tc: Vec<Option<TipContact>> = (0..nf).map(|f| Some(opts[f].tip[pi])).collect();
-        let reusable = reuse
-            && prep.reuse
+        let reusable = prep.reuse
             && b.palm_ok
             && prep
                 .palm_links

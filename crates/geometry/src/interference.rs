@@ -446,15 +446,23 @@ impl HandShapes {
     }
 
     /// Every shape's pose `X_OS` and world-aligned box in the object frame,
-    /// into `scratch`, for the palm pose `X_WP` and the object pose `X_WO`.
+    /// into `scratch`, for the palm pose `X_WP` and the object pose `X_WO`;
+    /// returns the palm's pose in the object frame, `X_OP`.
     #[allow(non_snake_case)]
-    fn pose_shapes(&self, data: &HandData, X_WP: &Iso3, X_WO: &Iso3, scratch: &mut CheckScratch) {
+    fn pose_shapes(
+        &self,
+        data: &HandData,
+        X_WP: &Iso3,
+        X_WO: &Iso3,
+        scratch: &mut CheckScratch,
+    ) -> Iso3 {
         let X_OP = X_WO.inv_mul(X_WP);
         for (k, s) in self.shapes.iter().enumerate() {
             let x = X_OP * data.X_PL[s.link] * s.X_LS;
             scratch.X_OS[k] = x;
             scratch.aabb_O[k] = s.local_aabb.transform_by(&x);
         }
+        X_OP
     }
 
     /// The per-candidate check (SPEC §4) of the hand at the configuration of
@@ -478,8 +486,7 @@ impl HandShapes {
         // 1. Joint limits.
         joint_limits(hand, data, tol)?;
         // Shape poses in O.
-        self.pose_shapes(data, X_WP, X_WO, scratch);
-        let X_OP = X_WO.inv_mul(X_WP);
+        let X_OP = self.pose_shapes(data, X_WP, X_WO, scratch);
         scratch.contacts.clear();
         for b in scratch.best.iter_mut() {
             *b = None;
