@@ -319,7 +319,7 @@ fn robotiq_cracker_box_reduced_sweeps_the_middle_finger_and_bnb_equals_exhaustiv
 
 #[test]
 fn allegro_four_fingers_soup_can_reduced_bnb_equals_exhaustive() {
-    let Some(s) = reduced(
+    allegro_reduced(
         "allegro_soup_can",
         &[
             ("standoff = [0.075, 0.09]", "standoff = [0.09]"),
@@ -329,14 +329,7 @@ fn allegro_four_fingers_soup_can_reduced_bnb_equals_exhaustive() {
             ),
             ("max_options_per_finger = 5", "max_options_per_finger = 3"),
         ],
-    ) else {
-        return;
-    };
-    assert_eq!(s.hand.fingers.len(), 4);
-    let out = bnb_equals_exhaustive(&s);
-    assert!(out.report.fingers.iter().all(|f| f.generation.is_empty()));
-    within_limits(&s, &out);
-    assert_eq!(tips_touch(&s, &out), 0);
+    );
 }
 
 /// A reduced whole-Allegro task (IK on every finger): four fingers, a

@@ -197,7 +197,7 @@ fn banana_middle_distal_link_entering_beside_the_tip_ball_is_interference() {
     use model::math::Rot3;
     use nalgebra::{Translation3, Unit};
     let Some(dir) = shared_data() else { return };
-    let root = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."));
+    let root = model::testutil::workspace_root();
     let desc = model::HandDesc::from_file(&root.join("robots/allegro_right.toml")).unwrap();
     let hand = model::load_hand(
         &dir.join("hands/allegro_right/allegro_hand_right.urdf"),

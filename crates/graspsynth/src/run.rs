@@ -190,7 +190,7 @@ pub fn load_spatial_setup(task: &Path) -> Result<SpatialSetup> {
     spatial_setup_of(&Task::from_file(task)?)
 }
 
-/// An error unless the loaded task is of `mode` (`needed` names it).
+/// An error naming the task file unless the loaded task is of `mode`.
 fn require_mode(t: &Task, mode: TaskMode) -> Result<()> {
     if t.file.mode != mode {
         let (is, needed) = match mode {
@@ -810,10 +810,10 @@ fn planar_pruned_csv(s: &PlanarSetup, out: &RunOutput) -> String {
 /// need Subproblem 1, which `check` does not solve; `solve --pruned` lists
 /// the candidates they eliminate.
 fn effort_note(sp: &task::SearchSpec, hand: &model::Hand) -> String {
-    let limited = hand
-        .q_joint
-        .iter()
-        .any(|&j| hand.joints[j].effort.is_finite() && hand.joints[j].effort > 0.0);
+    // A coordinate has a limit where its weight 1 / effort is positive (the
+    // search's own test; the non-strict weights never fail).
+    let limited =
+        search::solve::effort_weights(hand, false).is_ok_and(|w| w.iter().any(|&x| x > 0.0));
     if sp.effort_limits && limited {
         "effort limits (search.effort_limits): not tested by check (they need Subproblem 1); `solve --pruned` lists the candidates they eliminate (reason effort_limit) in pruned.csv\n".into()
     } else {

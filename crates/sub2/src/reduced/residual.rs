@@ -56,7 +56,7 @@ pub(super) fn classify(res: &[f64], mag: &[f64]) -> Option<ReducedValue> {
     }
     let sq = |v: &[f64]| v.iter().map(|x| (x / scale) * (x / scale)).sum::<f64>();
     let (r, g) = (sq(res).sqrt(), sq(mag).sqrt());
-    if r > EQ_INFEAS * g && r > 0.0 {
+    if r > EQ_INFEAS * g {
         Some(ReducedValue::Infeasible)
     } else if r > EQ_FEAS * g {
         Some(ReducedValue::Fallback(Fallback::AmbiguousEquality))
