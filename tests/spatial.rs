@@ -61,54 +61,76 @@ fn branch_and_bound_equals_exhaustive_spatial() {
     assert_eq!(bnb.run.candidates, exh.run.candidates);
 }
 
-/// Re-check every grasp of a table from the table alone: forward kinematics
-/// from its joint angles, tips on their contact points, the whole-hand
-/// interference check finding exactly the table's link contacts, and
-/// Subproblem 1 giving the table's rho.
+/// Each pose of a table row's candidate, re-checked from the row alone:
+/// forward kinematics from its joint angles, its tip contacts (the table's
+/// outward normals turned inward), and today's whole-hand interference check.
+/// `each(pose, grasp at the pose, hand data, tips, check)` returns false to
+/// stop.
+fn each_pose_check(
+    s: &SpatialSetup,
+    cand: &candidates::candidate::Candidate,
+    mut each: impl FnMut(
+        usize,
+        &candidates::candidate::PoseGrasp,
+        &HandData,
+        &[Option<TipContact>],
+        geometry::CheckOutcome<'_>,
+    ) -> bool,
+) {
+    let mut data = HandData::new(&s.hand);
+    let mut scratch = CheckScratch::new(&s.shapes);
+    for (pi, pg) in cand.poses.iter().enumerate() {
+        forward_kinematics(&s.hand, &mut data, &pg.q);
+        let mut tips: Vec<Option<TipContact>> = vec![None; s.hand.fingers.len()];
+        for c in pg.contacts.iter().filter(|c| c.kind.is_tip()) {
+            tips[c.finger] = Some(TipContact {
+                p_W: c.p_W,
+                n_W: -c.n_W,
+            });
+        }
+        let check = s.shapes.check(
+            &s.hand,
+            &data,
+            &cand.X_WP,
+            &s.object,
+            &pg.X_WO,
+            &tips,
+            &s.tol,
+            &mut scratch,
+        );
+        if !each(pi, pg, &data, &tips, check) {
+            return;
+        }
+    }
+}
+
+/// Re-check every grasp of a table from the table alone: within limits,
+/// tips on their contact points, the whole-hand interference check finding
+/// exactly the table's link contacts, and Subproblem 1 giving the table's
+/// rho.
 fn recheck(table: &TableFile) {
     let s = load_spatial_setup(Path::new(&table.task)).unwrap();
     let hand = &s.hand;
-    let mut data = HandData::new(hand);
-    let mut scratch = CheckScratch::new(&s.shapes);
     assert!(!table.grasps.is_empty(), "empty table");
     for g in &table.grasps {
         let cand = candidate_from_grasp(&s, g).unwrap();
-        for (pi, pg) in cand.poses.iter().enumerate() {
-            forward_kinematics(hand, &mut data, &pg.q);
+        each_pose_check(&s, &cand, |pi, pg, data, tips, check| {
             assert!(
                 hand.within_limits(&pg.q, 1e-9),
                 "rank {} pose {pi}: limits",
                 g.rank
             );
-            let mut tips: Vec<Option<TipContact>> = vec![None; hand.fingers.len()];
-            for c in pg.contacts.iter() {
-                if c.kind.is_tip() {
-                    let t = TipContact {
-                        p_W: c.p_W,
-                        n_W: -c.n_W,
-                    };
-                    let e = tip_error(hand, &data, &cand.X_WP, c.finger, &t);
-                    assert!(e < 1e-6, "rank {} pose {pi}: tip off by {e} m", g.rank);
-                    tips[c.finger] = Some(t);
-                }
+            for c in pg.contacts.iter().filter(|c| c.kind.is_tip()) {
+                let t = tips[c.finger].as_ref().unwrap();
+                let e = tip_error(hand, data, &cand.X_WP, c.finger, t);
+                assert!(e < 1e-6, "rank {} pose {pi}: tip off by {e} m", g.rank);
             }
             assert!(
                 tips.iter().all(|t| t.is_some()),
                 "a finger without a tip contact"
             );
-            let links = s
-                .shapes
-                .check(
-                    hand,
-                    &data,
-                    &cand.X_WP,
-                    &s.object,
-                    &pg.X_WO,
-                    &tips,
-                    &s.tol,
-                    &mut scratch,
-                )
-                .unwrap_or_else(|e| panic!("rank {} pose {pi}: interference {e:?}", g.rank));
+            let links =
+                check.unwrap_or_else(|e| panic!("rank {} pose {pi}: interference {e:?}", g.rank));
             let table_links: Vec<_> = pg
                 .contacts
                 .iter()
@@ -119,7 +141,8 @@ fn recheck(table: &TableFile) {
                 assert_eq!(a.link, b.link);
                 assert!((a.p_W - b.p_W).norm() < 1e-9);
             }
-        }
+            true
+        });
         let cs = [cand];
         let eval = spatial_evaluator(&s, &cs);
         let mut ws = Sub2Solver::new();
@@ -237,33 +260,15 @@ fn first_interference(fixture: &str, task: &Path) -> Option<(usize, geometry::Pr
     let g: graspsynth::table::GraspOut = serde_json::from_value(v["grasp"].clone()).unwrap();
     let s = load_spatial_setup(task).unwrap();
     let cand = candidate_from_grasp(&s, &g).unwrap();
-    let mut data = HandData::new(&s.hand);
-    let mut scratch = CheckScratch::new(&s.shapes);
-    for (pi, pg) in cand.poses.iter().enumerate() {
-        forward_kinematics(&s.hand, &mut data, &pg.q);
-        let mut tips: Vec<Option<TipContact>> = vec![None; s.hand.fingers.len()];
-        for c in &pg.contacts {
-            if c.kind.is_tip() {
-                tips[c.finger] = Some(TipContact {
-                    p_W: c.p_W,
-                    n_W: -c.n_W,
-                });
-            }
+    let mut first = None;
+    each_pose_check(&s, &cand, |pi, _, _, _, check| match check {
+        Ok(_) => true,
+        Err(e) => {
+            first = Some((pi, e));
+            false
         }
-        if let Err(e) = s.shapes.check(
-            &s.hand,
-            &data,
-            &cand.X_WP,
-            &s.object,
-            &pg.X_WO,
-            &tips,
-            &s.tol,
-            &mut scratch,
-        ) {
-            return Some((pi, e));
-        }
-    }
-    None
+    });
+    first
 }
 
 #[test]

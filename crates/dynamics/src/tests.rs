@@ -35,13 +35,7 @@ fn hands() -> Vec<Hand> {
     let mut v = vec![test_hand(), r1_hand()];
     if let Some(d) = shared_data() {
         let opts = model::LoadOptions::default();
-        v.push(
-            model::load_hand(
-                &d.join("hands/allegro_right/allegro_hand_right.urdf"),
-                &opts,
-            )
-            .unwrap(),
-        );
+        v.push(model::testutil::allegro_right(&d, false));
         v.push(model::load_hand(&d.join("hands/barrett/bhand_model.urdf"), &opts).unwrap());
     }
     v

@@ -30,11 +30,7 @@ fn data_dir() -> PathBuf {
 
 fn bench(c: &mut Criterion) {
     let dir = data_dir();
-    let hand = model::load_hand(
-        &dir.join("hands/allegro_right/allegro_hand_right.urdf"),
-        &model::LoadOptions::default(),
-    )
-    .unwrap();
+    let hand = model::testutil::allegro_right(&dir, false);
     let mug = load_object_urdf(
         &dir.join("objects/ycb/mug.urdf"),
         &UrdfObjectOptions::default(),

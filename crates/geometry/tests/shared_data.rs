@@ -197,16 +197,7 @@ fn banana_middle_distal_link_entering_beside_the_tip_ball_is_interference() {
     use model::math::Rot3;
     use nalgebra::{Translation3, Unit};
     let Some(dir) = shared_data() else { return };
-    let root = model::testutil::workspace_root();
-    let desc = model::HandDesc::from_file(&root.join("robots/allegro_right.toml")).unwrap();
-    let hand = model::load_hand(
-        &dir.join("hands/allegro_right/allegro_hand_right.urdf"),
-        &model::LoadOptions {
-            description: Some(desc),
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let hand = model::testutil::allegro_right(&dir, true);
     let banana = load_object_urdf(
         &dir.join("objects/ycb/banana.urdf"),
         &UrdfObjectOptions::default(),

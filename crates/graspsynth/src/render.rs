@@ -379,15 +379,7 @@ fn shape_trimesh(shape: &parry3d_f64::shape::SharedShape) -> Option<TriList> {
             let a = s.a.coords;
             let b = s.b.coords;
             let d = b - a;
-            let len = d.norm().max(1e-9);
-            let u = d / len;
-            let t = if u.x.abs() < 0.9 {
-                Vec3::x()
-            } else {
-                Vec3::y()
-            };
-            let e1 = (t - u * t.dot(&u)).normalize() * 5e-4;
-            let e2 = u.cross(&e1);
+            let (_, _, e1, e2) = frame_along(&d, 5e-4);
             let mut v = Vec::new();
             for p in [a, b] {
                 for (s1, s2) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
@@ -423,8 +415,9 @@ fn box_tris() -> Vec<[u32; 3]> {
     ]
 }
 
-/// An arrow from `p` along `d` (m): a thin square shaft and a pyramid head.
-fn arrow(p: &Vec3, d: &Vec3, width: f64) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+/// A frame along `d`: its length (m, at least 1e-9), unit direction `u` and
+/// two vectors of length `width` (m) orthogonal to `u` and to each other.
+fn frame_along(d: &Vec3, width: f64) -> (f64, Vec3, Vec3, Vec3) {
     let len = d.norm().max(1e-9);
     let u = d / len;
     let t = if u.x.abs() < 0.9 {
@@ -434,6 +427,12 @@ fn arrow(p: &Vec3, d: &Vec3, width: f64) -> (Vec<Vec3>, Vec<[u32; 3]>) {
     };
     let e1 = (t - u * t.dot(&u)).normalize() * width;
     let e2 = u.cross(&e1);
+    (len, u, e1, e2)
+}
+
+/// An arrow from `p` along `d` (m): a thin square shaft and a pyramid head.
+fn arrow(p: &Vec3, d: &Vec3, width: f64) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let (len, u, e1, e2) = frame_along(d, width);
     let shaft_end = p + u * (0.75 * len);
     let mut v = Vec::new();
     for q in [*p, shaft_end] {

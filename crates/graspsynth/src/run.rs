@@ -357,36 +357,14 @@ pub fn run_solve_task(t: &Task, a: &RunArgs) -> Result<(TableFile, PathBuf)> {
     let dir = preflight(a, t, a.top)?;
     let s = setup_of(t)?;
     print_warnings(&s.warnings());
-    let sp = &s.task.file.search;
-    let method = if a.exhaustive {
-        Method::Exhaustive
-    } else {
-        sp.method
-    };
-    let (solver, check) = solver_of(a, sp);
-    let opts = RunOptions {
-        method,
-        top_k: a.top.unwrap_or(sp.top_k),
-        threads: a.threads.unwrap_or(sp.threads),
-        record_pruned: a.pruned,
-        early_exit: !a.no_early_exit,
-        solver,
-        distinct: DistinctMode::of(sp.distinct, 0.005),
-        objective: sp.objective,
-        effort_limits: sp.effort_limits,
-        shard: a.shard,
-        seed: a.bound,
-    };
-    anyhow::ensure!(opts.top_k >= 1, "--top must be >= 1");
+    let (opts, check) = solve_options(a, &s.task.file.search, 0.005)?;
     let progress = checkpointing(&dir);
     let out: RunOutput = with_progress(a.progress, &progress, || run_planar(&s, &opts, &progress))?;
-    if let Some(c) = &check {
-        crate::emit(&format!("{}\n", c.report()));
-    }
+    report_check(&check);
     let mut table = planar_table(
         &s,
         &out,
-        method_name(method),
+        method_name(opts.method),
         opts.top_k,
         t0.elapsed().as_secs_f64(),
     );
@@ -502,44 +480,58 @@ fn solver_of(
     }
 }
 
-/// `solve` of a spatial task.
-fn run_solve_spatial(t: &Task, a: &RunArgs) -> Result<(TableFile, PathBuf)> {
-    let t0 = Instant::now();
-    let dir = preflight(a, t, a.top)?;
-    let s = spatial_setup_of(t)?;
-    print_warnings(&s.warnings());
-    let sp = &s.task.file.search;
-    let method = if a.exhaustive {
-        Method::Exhaustive
-    } else {
-        sp.method
-    };
-    // `--check-solver` used to be ignored here (issue 11): the task's solver
-    // drove the search and no comparison was printed.
+/// The run options of `solve` (both modes): the task's `[search]` with the
+/// command line's overrides, the distinct-grasp drift `drift` (m), and the
+/// solver cross-check to report when `--check-solver` is given (it is
+/// honoured in both modes; issue 11 found it ignored on spatial tasks).
+fn solve_options(
+    a: &RunArgs,
+    sp: &task::SearchSpec,
+    drift: f64,
+) -> Result<(RunOptions, Option<std::sync::Arc<sub2::SolverCheck>>)> {
     let (solver, check) = solver_of(a, sp);
     let opts = RunOptions {
-        method,
+        method: if a.exhaustive {
+            Method::Exhaustive
+        } else {
+            sp.method
+        },
         top_k: a.top.unwrap_or(sp.top_k),
         threads: a.threads.unwrap_or(sp.threads),
         record_pruned: a.pruned,
         early_exit: !a.no_early_exit,
         solver,
-        distinct: DistinctMode::of(sp.distinct, s.gen.link_contact_drift),
+        distinct: DistinctMode::of(sp.distinct, drift),
         objective: sp.objective,
         effort_limits: sp.effort_limits,
         shard: a.shard,
         seed: a.bound,
     };
     anyhow::ensure!(opts.top_k >= 1, "--top must be >= 1");
-    let progress = checkpointing(&dir);
-    let out = with_progress(a.progress, &progress, || run_spatial(&s, &opts, &progress))?;
-    if let Some(c) = &check {
+    Ok((opts, check))
+}
+
+/// Print the `--check-solver` comparison, if one ran.
+fn report_check(check: &Option<std::sync::Arc<sub2::SolverCheck>>) {
+    if let Some(c) = check {
         crate::emit(&format!("{}\n", c.report()));
     }
+}
+
+/// `solve` of a spatial task.
+fn run_solve_spatial(t: &Task, a: &RunArgs) -> Result<(TableFile, PathBuf)> {
+    let t0 = Instant::now();
+    let dir = preflight(a, t, a.top)?;
+    let s = spatial_setup_of(t)?;
+    print_warnings(&s.warnings());
+    let (opts, check) = solve_options(a, &s.task.file.search, s.gen.link_contact_drift)?;
+    let progress = checkpointing(&dir);
+    let out = with_progress(a.progress, &progress, || run_spatial(&s, &opts, &progress))?;
+    report_check(&check);
     let mut table = spatial_table(
         &s,
         &out,
-        method_name(method),
+        method_name(opts.method),
         opts.top_k,
         t0.elapsed().as_secs_f64(),
     );

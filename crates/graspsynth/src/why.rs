@@ -95,35 +95,30 @@ fn finger_line(f: &Value, i: usize) -> (String, Option<&'static str>, u64) {
     } else {
         (n("targets"), n("solutions"))
     };
-    let mut parts = Vec::new();
-    for k in ["no_ik", "out_of_reach"] {
-        if n(k) > 0 {
-            parts.push(format!(
-                "{} of {targets} targets{} {}",
-                n(k),
-                pct(n(k), targets),
-                finger_reason(k).0
-            ));
-        }
-    }
-    let mut later = Vec::new();
-    for k in [
-        "approach",
-        "finger_object",
-        "later_unreachable",
-        "later_finger_object",
-        "later_contact_set",
-        "thinned",
-    ] {
-        if n(k) > 0 {
-            later.push(format!(
-                "{}{} {}",
-                n(k),
-                pct(n(k), sols),
-                finger_reason(k).0
-            ));
-        }
-    }
+    // Each nonzero reason among `keys`: its count, share of `of` and words.
+    let lines = |keys: &[&'static str], of: u64, lead: &str| -> Vec<String> {
+        keys.iter()
+            .filter(|&&k| n(k) > 0)
+            .map(|&k| format!("{}{lead}{} {}", n(k), pct(n(k), of), finger_reason(k).0))
+            .collect()
+    };
+    let parts = lines(
+        &["no_ik", "out_of_reach"],
+        targets,
+        &format!(" of {targets} targets"),
+    );
+    let later = lines(
+        &[
+            "approach",
+            "finger_object",
+            "later_unreachable",
+            "later_finger_object",
+            "later_contact_set",
+            "thinned",
+        ],
+        sols,
+        "",
+    );
     let mut s = format!("finger '{name}': ");
     if swept && n("sweep_cells") == 0 {
         s += "nothing swept (no palm pose survived the palm check)";

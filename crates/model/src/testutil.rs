@@ -1,6 +1,6 @@
 //! Helpers for tests across the workspace (hidden from the docs).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// The workspace root (two levels above this crate).
 pub fn workspace_root() -> PathBuf {
@@ -71,4 +71,22 @@ pub fn spread_configs(hand: &crate::Hand, n: usize, step: [usize; 3], ratio: f64
                 .collect()
         })
         .collect()
+}
+
+/// The third-party Allegro right hand in the data folder `dir` (see
+/// [`shared_data`]): with the project's description `robots/allegro_right.toml`
+/// (finger names, tips, palm group) when `described`, else with the loader's
+/// defaults. Panics with the loader's error (a test helper).
+pub fn allegro_right(dir: &Path, described: bool) -> crate::Hand {
+    let description = described.then(|| {
+        crate::HandDesc::from_file(&workspace_root().join("robots/allegro_right.toml")).unwrap()
+    });
+    crate::load_hand(
+        &dir.join("hands/allegro_right/allegro_hand_right.urdf"),
+        &crate::LoadOptions {
+            description,
+            ..Default::default()
+        },
+    )
+    .unwrap()
 }
