@@ -361,28 +361,60 @@ pub fn run_solve_task(t: &Task, a: &RunArgs) -> Result<(TableFile, PathBuf)> {
     let progress = checkpointing(&dir);
     let out: RunOutput = with_progress(a.progress, &progress, || run_planar(&s, &opts, &progress))?;
     report_check(&check);
-    let mut table = planar_table(
+    let table = planar_table(
         &s,
         &out,
         method_name(opts.method),
         opts.top_k,
         t0.elapsed().as_secs_f64(),
     );
-    set_provenance(&mut table, &s.task, &s.hand)?;
-    identify(&mut table, &opts, &out);
-    if a.detail {
-        let eval = search::solve::planar_evaluator(&s, &out.candidates);
-        add_detail(&mut table, &out, &eval, &opts.solver)?;
+    let finish = Finish {
+        a,
+        dir,
+        task: &s.task,
+        hand: &s.hand,
+        opts: &opts,
+        out: &out,
+    };
+    finish.write(
+        table,
+        || search::solve::planar_evaluator(&s, &out.candidates),
+        || planar_pruned_csv(&s, &out),
+    )
+}
+
+/// The common end of `solve` in both modes, once the table is made.
+struct Finish<'r> {
+    a: &'r RunArgs,
+    dir: PathBuf,
+    task: &'r Task,
+    hand: &'r model::Hand,
+    opts: &'r RunOptions,
+    out: &'r RunOutput,
+}
+
+impl Finish<'_> {
+    /// Provenance, distinct-grasp identities, `--detail` (Subproblem 2 at
+    /// every triple, by the evaluator `eval` gives), table.json / table.csv,
+    /// and `--pruned`'s pruned.csv (text from `pruned`), written atomically.
+    fn write<'e>(
+        self,
+        mut table: TableFile,
+        eval: impl FnOnce() -> search::eval::GraspEvaluator<'e>,
+        pruned: impl FnOnce() -> String,
+    ) -> Result<(TableFile, PathBuf)> {
+        set_provenance(&mut table, self.task, self.hand)?;
+        identify(&mut table, self.opts, self.out);
+        if self.a.detail {
+            add_detail(&mut table, self.out, &eval(), &self.opts.solver)?;
+        }
+        write_table(&self.dir, &table)?;
+        if self.a.pruned {
+            write_atomic(&self.dir.join("pruned.csv"), pruned().as_bytes())
+                .context("pruned.csv")?;
+        }
+        Ok((table, self.dir))
     }
-    write_table(&dir, &table)?;
-    if a.pruned {
-        write_atomic(
-            &dir.join("pruned.csv"),
-            planar_pruned_csv(&s, &out).as_bytes(),
-        )
-        .context("pruned.csv")?;
-    }
-    Ok((table, dir))
 }
 
 /// `--detail`: the Subproblem 2 value at every vertex triple of each grasp.
@@ -528,25 +560,26 @@ fn run_solve_spatial(t: &Task, a: &RunArgs) -> Result<(TableFile, PathBuf)> {
     let progress = checkpointing(&dir);
     let out = with_progress(a.progress, &progress, || run_spatial(&s, &opts, &progress))?;
     report_check(&check);
-    let mut table = spatial_table(
+    let table = spatial_table(
         &s,
         &out,
         method_name(opts.method),
         opts.top_k,
         t0.elapsed().as_secs_f64(),
     );
-    set_provenance(&mut table, &s.task, &s.hand)?;
-    identify(&mut table, &opts, &out.run);
-    if a.detail {
-        let eval = search::solve::spatial_evaluator(&s, &out.run.candidates);
-        add_detail(&mut table, &out.run, &eval, &opts.solver)?;
-    }
-    write_table(&dir, &table)?;
-    if a.pruned {
-        let (csv, _, _) = spatial_pruned_csv(&s, &out, PRUNED_FINGER_ROWS_CAP);
-        write_atomic(&dir.join("pruned.csv"), csv.as_bytes()).context("pruned.csv")?;
-    }
-    Ok((table, dir))
+    let finish = Finish {
+        a,
+        dir,
+        task: &s.task,
+        hand: &s.hand,
+        opts: &opts,
+        out: &out.run,
+    };
+    finish.write(
+        table,
+        || search::solve::spatial_evaluator(&s, &out.run.candidates),
+        || spatial_pruned_csv(&s, &out, PRUNED_FINGER_ROWS_CAP).0,
+    )
 }
 
 /// The "why" explanation of a table shorter than K (None when full).

@@ -79,6 +79,17 @@ fn finger_reason(key: &str) -> (&'static str, &'static str) {
     }
 }
 
+/// A finger's rejections of IK solutions (or touching configurations),
+/// after its targets were reached: the order they are reported in.
+const LATER_REASONS: [&str; 6] = [
+    "approach",
+    "finger_object",
+    "later_unreachable",
+    "later_finger_object",
+    "later_contact_set",
+    "thinned",
+];
+
 /// The per-finger stage line and the dominant reason key of one finger.
 fn finger_line(f: &Value, i: usize) -> (String, Option<&'static str>, u64) {
     let n = |k: &str| f[k].as_u64().unwrap_or(0);
@@ -107,18 +118,7 @@ fn finger_line(f: &Value, i: usize) -> (String, Option<&'static str>, u64) {
         targets,
         &format!(" of {targets} targets"),
     );
-    let later = lines(
-        &[
-            "approach",
-            "finger_object",
-            "later_unreachable",
-            "later_finger_object",
-            "later_contact_set",
-            "thinned",
-        ],
-        sols,
-        "",
-    );
+    let later = lines(&LATER_REASONS, sols, "");
     let mut s = format!("finger '{name}': ");
     if swept && n("sweep_cells") == 0 {
         s += "nothing swept (no palm pose survived the palm check)";
@@ -146,18 +146,10 @@ fn finger_line(f: &Value, i: usize) -> (String, Option<&'static str>, u64) {
         let _ = write!(s, "; {} options kept", n("kept"));
     }
     // Dominant reason: the largest count among all rejections.
-    let keys = [
-        "out_of_reach",
-        "no_ik",
-        "approach",
-        "finger_object",
-        "later_unreachable",
-        "later_finger_object",
-        "later_contact_set",
-        "thinned",
-    ];
-    let dom = keys
+    // (On a tie the later key of this order wins, as max_by_key does.)
+    let dom = ["out_of_reach", "no_ik"]
         .iter()
+        .chain(&LATER_REASONS)
         .copied()
         .max_by_key(|k| n(k))
         .filter(|k| n(k) > 0);
