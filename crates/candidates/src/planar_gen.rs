@@ -15,6 +15,7 @@ use geometry::planar::{
 use geometry::{PlanarCandidate, PlanarOutline};
 use model::ik::{IkOutcome, Planar2R};
 use model::math::{Iso3, Rot3, Vec3};
+use model::kinematics::forward_kinematics_finger;
 use model::{forward_kinematics, GeometryDesc, Hand, HandData};
 use rayon::prelude::*;
 
@@ -61,6 +62,10 @@ struct HandGeo {
     segs: Vec<Vec<(Vec3, Vec3)>>,
     /// Palm-group rectangles: (link, centre in link frame, angle in link frame, half extents).
     rects: Vec<(usize, Vec3, f64, V2)>,
+    /// Per finger: every link of the finger is its tip link or an ancestor
+    /// of it, so the finger's FK ([`forward_kinematics_finger`]) gives
+    /// every pose the checks read, bit for bit as a full FK.
+    on_tip_path: Vec<bool>,
 }
 
 fn hand_geo(hand: &Hand) -> Result<HandGeo, PlanarHandError> {
@@ -96,23 +101,100 @@ fn hand_geo(hand: &Hand) -> Result<HandGeo, PlanarHandError> {
             }
         }
     }
-    Ok(HandGeo { ik, segs, rects })
+    let on_tip_path = hand
+        .fingers
+        .iter()
+        .map(|f| {
+            let mut path = vec![f.tip_link];
+            let mut k = f.tip_link;
+            while let Some(p) = hand.links[k].parent {
+                path.push(p);
+                k = p;
+            }
+            f.links.iter().all(|l| path.contains(l))
+        })
+        .collect();
+    Ok(HandGeo {
+        ik,
+        segs,
+        rects,
+        on_tip_path,
+    })
 }
 
-/// One finger's option (tip point x branch) over the poses.
-#[derive(Debug, Clone)]
+/// One finger's option (tip point x branch) over the poses. Its buffers
+/// are refilled in place for every base ([`finger_option`]), so a worker
+/// allocates them once.
+#[derive(Debug, Clone, Default)]
 struct FingerOption {
     tip: usize,
     branch: u8,
-    /// First failure: (pose, order within pose, reason, detail, offending links).
-    fail: Option<Failure>,
+    /// First failure (its detail is built only for a record, [`OptFail::failure`]).
+    fail: Option<OptFail>,
     /// Finger coordinates per pose (until the failing pose, exclusive).
     q: Vec<[f64; 2]>,
-    /// Vertex contacts per pose: (link, vertex, normal in W).
-    vertex: Vec<Vec<(usize, usize, V2)>>,
-    /// Link segments in W per pose with their link (up to and including the
-    /// failing pose when the failure is not IK).
-    segs: Vec<Vec<(V2, V2, usize)>>,
+    /// Vertex contacts (link, vertex, normal in W) of every pose until the
+    /// failing pose (exclusive): pose i's are `vertex[vstart[i]..vstart[i + 1]]`.
+    vertex: Vec<(usize, usize, V2)>,
+    vstart: Vec<usize>,
+    /// Link segments in W with their link, of every pose up to and
+    /// including the failing pose when the failure is not IK: pose i's are
+    /// `segs[sstart[i]..sstart[i + 1]]`.
+    segs: Vec<(V2, V2, usize)>,
+    sstart: Vec<usize>,
+}
+
+impl FingerOption {
+    /// Empties the buffers for a new (tip, branch).
+    fn reset(&mut self, tip: usize, branch: u8) {
+        self.tip = tip;
+        self.branch = branch;
+        self.fail = None;
+        self.q.clear();
+        self.vertex.clear();
+        self.vstart.clear();
+        self.vstart.push(0);
+        self.segs.clear();
+        self.sstart.clear();
+        self.sstart.push(0);
+    }
+
+    /// Link segments at pose `i`, if computed.
+    fn segs_at(&self, i: usize) -> Option<&[(V2, V2, usize)]> {
+        (i + 1 < self.sstart.len()).then(|| &self.segs[self.sstart[i]..self.sstart[i + 1]])
+    }
+
+    /// Vertex contacts at pose `i`, if computed.
+    fn vertex_at(&self, i: usize) -> Option<&[(usize, usize, V2)]> {
+        (i + 1 < self.vstart.len()).then(|| &self.vertex[self.vstart[i]..self.vstart[i + 1]])
+    }
+}
+
+/// A failing check of a finger option: where, and what for the detail.
+#[derive(Debug, Clone, Copy)]
+struct OptFail {
+    pose: usize,
+    /// Order within the pose.
+    order: u8,
+    reason: PruneReason,
+    /// Finger/object: the first interfering link and its depth (m).
+    object: Option<(usize, f64)>,
+}
+
+impl OptFail {
+    /// The failure of finger `f`'s option, with its detail and links.
+    fn failure(&self, hand: &Hand, f: usize) -> Failure {
+        let finger = &hand.fingers[f];
+        let (detail, links) = match (self.reason, self.object) {
+            (_, Some((l, depth))) => (
+                format!("{} (depth {:.2e} m)", hand.links[l].name, depth),
+                vec![l],
+            ),
+            (PruneReason::ContactSetChanged, None) => (finger.name.clone(), finger.links.clone()),
+            _ => (finger.name.clone(), vec![]),
+        };
+        (self.pose, self.order, self.reason, detail, links)
+    }
 }
 
 /// A failing check: (pose, order within the pose, reason, detail, links).
@@ -150,8 +232,11 @@ pub fn generate(
         .par_iter()
         .enumerate()
         .map_init(
-            || HandData::new(hand),
-            |data, (bi, base)| generate_base(hand, &geo, p, bi, base, data, record_pruned),
+            || BaseWork {
+                data: HandData::new(hand),
+                options: Vec::new(),
+            },
+            |work, (bi, base)| generate_base(hand, &geo, p, bi, base, work, record_pruned),
         )
         .collect();
     let mut out = Generated::default();
@@ -162,6 +247,14 @@ pub fn generate(
         out.pruned.extend(g.pruned);
     }
     Ok(out)
+}
+
+/// A worker's scratch for [`generate_base`]: the FK data and the finger
+/// options' buffers, reused from base to base.
+struct BaseWork {
+    data: HandData,
+    /// Per finger, the option buffers (the first `n` are the base's options).
+    options: Vec<Vec<FingerOption>>,
 }
 
 /// Object geometry in W at every pose.
@@ -225,7 +318,8 @@ fn palm_failure(
 }
 
 /// The option of finger `f` with tip point `ci` and branch `br` over every
-/// pose; `None` when branch 1 coincides with branch 0 (stretched finger).
+/// pose, into `o`; `false` when branch 1 coincides with branch 0
+/// (stretched finger).
 #[allow(clippy::too_many_arguments)]
 fn finger_option(
     hand: &Hand,
@@ -238,18 +332,20 @@ fn finger_option(
     br: u8,
     data: &mut HandData,
     q: &mut [f64],
-) -> Option<FingerOption> {
+    o: &mut FingerOption,
+) -> bool {
     let finger = &hand.fingers[f];
     let np = p.poses.len();
     let x_pw = x_wp.inverse();
     let cand = &p.points[ci];
-    let mut o = FingerOption {
-        tip: ci,
-        branch: br,
-        fail: None,
-        q: Vec::with_capacity(np),
-        vertex: Vec::with_capacity(np),
-        segs: Vec::with_capacity(np),
+    o.reset(ci, br);
+    let fail_at = |pose, order, reason, object| {
+        Some(OptFail {
+            pose,
+            order,
+            reason,
+            object,
+        })
     };
     for i in 0..np {
         let pw = pg.x_wo[i]
@@ -262,35 +358,38 @@ fn finger_option(
         let sol = match geo.ik[f].solve(&target, br as usize) {
             IkOutcome::Solved(s) => s,
             IkOutcome::Unreachable => {
-                o.fail = Some((i, 1, PruneReason::Unreachable, finger.name.clone(), vec![]));
+                o.fail = fail_at(i, 1, PruneReason::Unreachable, None);
                 break;
             }
             IkOutcome::JointLimit(_) => {
-                o.fail = Some((i, 2, PruneReason::JointLimit, finger.name.clone(), vec![]));
+                o.fail = fail_at(i, 2, PruneReason::JointLimit, None);
                 break;
             }
         };
         if i == 0 && br == 1 {
             if let IkOutcome::Solved(s0) = geo.ik[f].solve(&target, 0) {
                 if (s0[0] - sol[0]).abs() < 1e-12 && (s0[1] - sol[1]).abs() < 1e-12 {
-                    return None;
+                    return false;
                 }
             }
         }
         let q0 = geo.ik[f].q0;
         q[q0] = sol[0];
         q[q0 + 1] = sol[1];
-        forward_kinematics(hand, data, q);
+        if geo.on_tip_path[f] {
+            forward_kinematics_finger(hand, data, q, f);
+        } else {
+            forward_kinematics(hand, data, q);
+        }
         o.q.push(sol);
-        let mut segs = Vec::new();
-        let mut vc: Vec<(usize, usize, V2)> = Vec::new();
-        let mut fail: Option<(String, usize)> = None;
+        let v0 = o.vertex.len();
+        let mut fail: Option<(usize, f64)> = None;
         for &l in &finger.links {
             let x = x_wp * data.X_PL[l];
             for (a, b) in &geo.segs[l] {
                 let aw = v2(&x.transform_point(&(*a).into()).coords);
                 let bw = v2(&x.transform_point(&(*b).into()).coords);
-                segs.push((aw, bw, l));
+                o.segs.push((aw, bw, l));
                 let role = if l == finger.tip_link {
                     LinkRole::Tip
                 } else {
@@ -299,92 +398,125 @@ fn finger_option(
                 match classify_link(aw, bw, &pg.verts[i], pg.centre[i], role, &p.rules) {
                     LinkClass::Free => {}
                     LinkClass::VertexContact { vertex, normal, .. } => {
-                        if !vc.iter().any(|(ll, _, _)| *ll == l) {
-                            vc.push((l, vertex, normal));
+                        if !o.vertex[v0..].iter().any(|(ll, _, _)| *ll == l) {
+                            o.vertex.push((l, vertex, normal));
                         }
                     }
                     LinkClass::Interference { depth } => {
                         if fail.is_none() {
-                            fail = Some((
-                                format!("{} (depth {:.2e} m)", hand.links[l].name, depth),
-                                l,
-                            ));
+                            fail = Some((l, depth));
                         }
                     }
                 }
             }
         }
-        o.segs.push(segs);
-        if let Some((d, l)) = fail {
-            o.fail = Some((i, 3, PruneReason::FingerObject, d, vec![l]));
+        o.sstart.push(o.segs.len());
+        if let Some(lf) = fail {
+            o.vertex.truncate(v0);
+            o.fail = fail_at(i, 3, PruneReason::FingerObject, Some(lf));
             break;
         }
         if i > 0 {
-            let same = vc.len() == o.vertex[0].len()
-                && vc
-                    .iter()
-                    .zip(&o.vertex[0])
-                    .all(|(a, b)| a.0 == b.0 && a.1 == b.1);
+            let (first, cur) = (&o.vertex[..o.vstart[1]], &o.vertex[v0..]);
+            let same = cur.len() == first.len()
+                && cur.iter().zip(first).all(|(a, b)| a.0 == b.0 && a.1 == b.1);
             if !same {
-                o.fail = Some((
-                    i,
-                    4,
-                    PruneReason::ContactSetChanged,
-                    finger.name.clone(),
-                    finger.links.clone(),
-                ));
+                o.vertex.truncate(v0);
+                o.fail = fail_at(i, 4, PruneReason::ContactSetChanged, None);
                 break;
             }
         }
-        o.vertex.push(vc);
+        o.vstart.push(o.vertex.len());
     }
-    Some(o)
+    true
 }
 
-/// The first failure of a combination of finger options.
-fn combo_failure(
-    hand: &Hand,
-    np: usize,
-    palm: &Option<(usize, usize)>,
-    combo: &[&FingerOption],
-) -> Option<Failure> {
+/// Where the first failure of a combination comes from (no allocation:
+/// [`FailAt::failure`] builds the detail when a record is wanted).
+#[derive(Debug, Clone, Copy)]
+enum FailSrc {
+    /// A palm-group link intersects the object.
+    Palm(usize),
+    /// The option of finger `f` (its own `fail`).
+    Finger(usize),
+    /// Link segments of two fingers cross: (link of the first, link of the second).
+    Cross(usize, usize),
+}
+
+/// The first failure of a combination: (pose, order within the pose, reason) and its source.
+#[derive(Debug, Clone, Copy)]
+struct FailAt {
+    pose: usize,
+    order: u8,
+    reason: PruneReason,
+    src: FailSrc,
+}
+
+impl FailAt {
+    /// The full failure (detail and offending links), exactly as recorded.
+    fn failure(&self, hand: &Hand, combo: &[&FingerOption]) -> Failure {
+        match self.src {
+            FailSrc::Palm(l) => (
+                self.pose,
+                self.order,
+                self.reason,
+                hand.links[l].name.clone(),
+                vec![l],
+            ),
+            FailSrc::Finger(f) => combo[f].fail.expect("failing option").failure(hand, f),
+            FailSrc::Cross(a, b) => (
+                self.pose,
+                self.order,
+                self.reason,
+                format!("{} x {}", hand.links[a].name, hand.links[b].name),
+                vec![a, b],
+            ),
+        }
+    }
+}
+
+/// The first failure of a combination of finger options: the palm's, the
+/// earliest (pose, order) of the options' own (ties: the palm, then the
+/// lower finger), or the first finger/finger crossing at a pose up to the
+/// first failing one (inclusive) if it comes earlier.
+fn combo_failure(np: usize, palm: &Option<(usize, usize)>, combo: &[&FingerOption]) -> Option<FailAt> {
     let nf = combo.len();
-    let mut first: Option<Failure> = palm.as_ref().map(|(i, l)| {
-        (
-            *i,
-            0,
-            PruneReason::PalmObject,
-            hand.links[*l].name.clone(),
-            vec![*l],
-        )
+    let mut first: Option<FailAt> = palm.map(|(i, l)| FailAt {
+        pose: i,
+        order: 0,
+        reason: PruneReason::PalmObject,
+        src: FailSrc::Palm(l),
     });
-    for o in combo {
-        if let Some(f) = &o.fail {
-            if first.as_ref().is_none_or(|b| (f.0, f.1) < (b.0, b.1)) {
-                first = Some(f.clone());
+    for (f, o) in combo.iter().enumerate() {
+        if let Some(fl) = &o.fail {
+            if first.as_ref().is_none_or(|b| (fl.pose, fl.order) < (b.pose, b.order)) {
+                first = Some(FailAt {
+                    pose: fl.pose,
+                    order: fl.order,
+                    reason: fl.reason,
+                    src: FailSrc::Finger(f),
+                });
             }
         }
     }
     // Finger/finger up to the first failing pose (inclusive when the segments exist there).
-    let limit = first.as_ref().map(|f| f.0 + 1).unwrap_or(np);
+    let limit = first.as_ref().map(|f| f.pose + 1).unwrap_or(np);
     for i in 0..limit {
         for a in 0..nf {
             for b in a + 1..nf {
-                let (Some(sa), Some(sb)) = (combo[a].segs.get(i), combo[b].segs.get(i)) else {
+                let (Some(sa), Some(sb)) = (combo[a].segs_at(i), combo[b].segs_at(i)) else {
                     continue;
                 };
                 for s in sa {
                     for t in sb {
                         if segments_cross(s.0, s.1, t.0, t.1) {
-                            let cand = (
-                                i,
-                                5u8,
-                                PruneReason::FingerFinger,
-                                format!("{} x {}", hand.links[s.2].name, hand.links[t.2].name),
-                                vec![s.2, t.2],
-                            );
-                            if first.as_ref().is_none_or(|b| (cand.0, cand.1) < (b.0, b.1)) {
-                                first = Some(cand);
+                            if first.as_ref().is_none_or(|b| (i, 5u8) < (b.pose, b.order)) {
+                                first = Some(FailAt {
+                                    pose: i,
+                                    order: 5,
+                                    reason: PruneReason::FingerFinger,
+                                    src: FailSrc::Cross(s.2, t.2),
+                                });
                             }
                             return first;
                         }
@@ -396,6 +528,14 @@ fn combo_failure(
     first
 }
 
+/// Whether the tips of `combo` are pairwise distinct.
+fn tips_distinct(combo: &[&FingerOption]) -> bool {
+    combo
+        .iter()
+        .enumerate()
+        .all(|(a, o)| combo[a + 1..].iter().all(|p| p.tip != o.tip))
+}
+
 #[allow(clippy::too_many_arguments)]
 fn generate_base(
     hand: &Hand,
@@ -403,7 +543,7 @@ fn generate_base(
     p: &PlanarProblem,
     bi: usize,
     base: &Pose2,
-    data: &mut HandData,
+    work: &mut BaseWork,
     record: bool,
 ) -> Generated {
     let x_wp = iso_of(base);
@@ -412,18 +552,24 @@ fn generate_base(
     let palm = palm_failure(hand, geo, p, &x_wp, &pg);
     let nf = hand.fingers.len();
     let mut q = hand.q_mid();
-    let mut options: Vec<Vec<FingerOption>> = Vec::with_capacity(nf);
-    for f in 0..nf {
-        let mut opts = Vec::with_capacity(p.points.len() * 2);
+    let BaseWork { data, options } = work;
+    options.resize_with(nf, Vec::new);
+    let mut counts = Vec::with_capacity(nf);
+    for (f, opts) in options.iter_mut().enumerate() {
+        let mut n = 0;
         for ci in 0..p.points.len() {
             for br in 0..2u8 {
-                if let Some(o) = finger_option(hand, geo, p, &x_wp, &pg, f, ci, br, data, &mut q) {
-                    opts.push(o);
+                if opts.len() == n {
+                    opts.push(FingerOption::default());
+                }
+                if finger_option(hand, geo, p, &x_wp, &pg, f, ci, br, data, &mut q, &mut opts[n]) {
+                    n += 1;
                 }
             }
         }
-        options.push(opts);
+        counts.push(n);
     }
+    let options: Vec<&[FingerOption]> = options.iter().zip(&counts).map(|(o, &n)| &o[..n]).collect();
     let mut out = Generated::default();
     out.stats.bases = 1;
     out.stats.pruned = vec![[0; PruneReason::COUNT]; np];
@@ -431,19 +577,18 @@ fn generate_base(
         return out;
     }
     let mut idx = vec![0usize; nf];
+    let mut combo: Vec<&FingerOption> = Vec::with_capacity(nf);
     loop {
-        let combo: Vec<&FingerOption> = (0..nf).map(|f| &options[f][idx[f]]).collect();
-        let distinct = !p.tips_distinct || {
-            let mut t: Vec<usize> = combo.iter().map(|o| o.tip).collect();
-            t.sort_unstable();
-            t.windows(2).all(|w| w[0] != w[1])
-        };
+        combo.clear();
+        combo.extend((0..nf).map(|f| &options[f][idx[f]]));
+        let distinct = !p.tips_distinct || tips_distinct(&combo);
         if distinct {
             out.stats.considered += 1;
-            match combo_failure(hand, np, &palm, &combo) {
-                Some((i, _, r, detail, _)) => {
-                    out.stats.add(i, r, 1);
+            match combo_failure(np, &palm, &combo) {
+                Some(fa) => {
+                    out.stats.add(fa.pose, fa.reason, 1);
                     if record {
+                        let (i, _, r, detail, _) = fa.failure(hand, &combo);
                         out.pruned.push(PruneRecord {
                             base_index: bi,
                             tips: combo.iter().map(|o| o.tip).collect(),
@@ -520,12 +665,14 @@ pub fn explain(
     let mut q = hand.q_mid();
     let mut opts = Vec::new();
     for f in 0..nf {
-        let o = finger_option(hand, &geo, p, &x_wp, &pg, f, tips[f], branches[f], &mut data, &mut q)
+        let mut o = FingerOption::default();
+        let o = finger_option(hand, &geo, p, &x_wp, &pg, f, tips[f], branches[f], &mut data, &mut q, &mut o)
+            .then_some(o)
             .ok_or_else(|| PlanarHandError(format!("branch 1 of finger {f} coincides with branch 0 (stretched finger): not a separate candidate")))?;
         opts.push(o);
     }
     let combo: Vec<&FingerOption> = opts.iter().collect();
-    let fail = combo_failure(hand, p.poses.len(), &palm, &combo);
+    let fail = combo_failure(p.poses.len(), &palm, &combo).map(|f| f.failure(hand, &combo));
     let np = p.poses.len();
     let mut qs = Vec::with_capacity(np);
     let mut vcs = Vec::with_capacity(np);
@@ -543,7 +690,7 @@ pub fn explain(
         }
         vcs.push(
             opts.iter()
-                .flat_map(|o| o.vertex.get(i).into_iter().flatten().map(|v| (v.0, v.1)))
+                .flat_map(|o| o.vertex_at(i).into_iter().flatten().map(|v| (v.0, v.1)))
                 .collect(),
         );
     }
@@ -613,7 +760,7 @@ fn build_candidate(
                 n_W: nw,
                 p_O: p_o,
             });
-            for &(l, v, n) in &o.vertex[i] {
+            for &(l, v, n) in o.vertex_at(i).expect("every pose passed") {
                 let vo = p.outline.vertices[v];
                 let p_o = Vec3::new(vo.x, vo.y, 0.0);
                 let pw = xo.transform_point(&p_o.into()).coords;
