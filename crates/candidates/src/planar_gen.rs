@@ -14,8 +14,8 @@ use geometry::planar::{
 };
 use geometry::{PlanarCandidate, PlanarOutline};
 use model::ik::{IkOutcome, Planar2R};
-use model::math::{Iso3, Rot3, Vec3};
 use model::kinematics::forward_kinematics_finger;
+use model::math::{Iso3, Rot3, Vec3};
 use model::{forward_kinematics, GeometryDesc, Hand, HandData};
 use rayon::prelude::*;
 
@@ -479,7 +479,11 @@ impl FailAt {
 /// earliest (pose, order) of the options' own (ties: the palm, then the
 /// lower finger), or the first finger/finger crossing at a pose up to the
 /// first failing one (inclusive) if it comes earlier.
-fn combo_failure(np: usize, palm: &Option<(usize, usize)>, combo: &[&FingerOption]) -> Option<FailAt> {
+fn combo_failure(
+    np: usize,
+    palm: &Option<(usize, usize)>,
+    combo: &[&FingerOption],
+) -> Option<FailAt> {
     let nf = combo.len();
     let mut first: Option<FailAt> = palm.map(|(i, l)| FailAt {
         pose: i,
@@ -489,7 +493,10 @@ fn combo_failure(np: usize, palm: &Option<(usize, usize)>, combo: &[&FingerOptio
     });
     for (f, o) in combo.iter().enumerate() {
         if let Some(fl) = &o.fail {
-            if first.as_ref().is_none_or(|b| (fl.pose, fl.order) < (b.pose, b.order)) {
+            if first
+                .as_ref()
+                .is_none_or(|b| (fl.pose, fl.order) < (b.pose, b.order))
+            {
                 first = Some(FailAt {
                     pose: fl.pose,
                     order: fl.order,
@@ -562,14 +569,27 @@ fn generate_base(
                 if opts.len() == n {
                     opts.push(FingerOption::default());
                 }
-                if finger_option(hand, geo, p, &x_wp, &pg, f, ci, br, data, &mut q, &mut opts[n]) {
+                if finger_option(
+                    hand,
+                    geo,
+                    p,
+                    &x_wp,
+                    &pg,
+                    f,
+                    ci,
+                    br,
+                    data,
+                    &mut q,
+                    &mut opts[n],
+                ) {
                     n += 1;
                 }
             }
         }
         counts.push(n);
     }
-    let options: Vec<&[FingerOption]> = options.iter().zip(&counts).map(|(o, &n)| &o[..n]).collect();
+    let options: Vec<&[FingerOption]> =
+        options.iter().zip(&counts).map(|(o, &n)| &o[..n]).collect();
     let mut out = Generated::default();
     out.stats.bases = 1;
     out.stats.pruned = vec![[0; PruneReason::COUNT]; np];

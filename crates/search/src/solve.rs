@@ -303,21 +303,77 @@ pub fn kinematic_failure<E: Evaluator + ?Sized>(
     k: usize,
 ) -> crate::Result<Option<(usize, usize)>> {
     let tv = eval.vertices();
+    let mut kw = KinWork::default();
     for pose in 0..tv.n_poses() {
         let pd = eval.pose_data(k, pose)?;
-        let j: &DMat = &pd.inst.j;
-        let svd = j.clone().svd(true, true);
-        let smax = svd.singular_values.max();
-        let tol = 1e-10 * smax.max(1e-300);
-        for (ai, a) in tv.acc[pose].iter().enumerate() {
-            let b = pd.inst.g.transpose() * a;
-            let x = svd
-                .solve(&b, tol)
-                .map_err(|e| crate::Error::Dimension(e.to_string()))?;
-            let r = (j * x - &b).norm();
-            if r > 1e-8 * b.norm().max(1e-12) && r > 1e-12 {
-                return Ok(Some((pose, ai)));
-            }
+        if let Some(ai) = kinematic_failure_at(&pd.inst.j, &pd.inst.g, &tv.acc[pose], &mut kw)? {
+            return Ok(Some((pose, ai)));
+        }
+    }
+    Ok(None)
+}
+
+/// Work buffers of the kinematic test (one per worker).
+#[derive(Default)]
+struct KinWork {
+    gt: DMat,
+    b: DVec,
+    jx: DVec,
+}
+
+/// The kinematic test at one pose: the first acceleration vertex `a` of
+/// `acc` with `G^T a` not in the range of `j` (see [`kinematic_failure`]).
+/// `g^T` and the products go into `kw`'s buffers; the operations are those
+/// of `g.transpose() * a`, `j * x - b`.
+fn kinematic_failure_at(
+    j: &DMat,
+    g: &DMat,
+    acc: &[DVec],
+    kw: &mut KinWork,
+) -> crate::Result<Option<usize>> {
+    let svd = j.clone().svd(true, true);
+    let smax = svd.singular_values.max();
+    let tol = 1e-10 * smax.max(1e-300);
+    if kw.gt.shape() != (g.ncols(), g.nrows()) {
+        kw.gt = DMat::zeros(g.ncols(), g.nrows());
+    }
+    g.transpose_to(&mut kw.gt);
+    if kw.b.len() != g.ncols() {
+        kw.b = DVec::zeros(g.ncols());
+    }
+    if kw.jx.len() != j.nrows() {
+        kw.jx = DVec::zeros(j.nrows());
+    }
+    for (ai, a) in acc.iter().enumerate() {
+        kw.gt.mul_to(a, &mut kw.b);
+        let x = svd
+            .solve(&kw.b, tol)
+            .map_err(|e| crate::Error::Dimension(e.to_string()))?;
+        j.mul_to(&x, &mut kw.jx);
+        kw.jx -= &kw.b;
+        let r = kw.jx.norm();
+        if r > 1e-8 * kw.b.norm().max(1e-12) && r > 1e-12 {
+            return Ok(Some(ai));
+        }
+    }
+    Ok(None)
+}
+
+/// [`kinematic_failure`] of a [`GraspEvaluator`] candidate, computing only
+/// `J` and `G` (by the same code as its full pose data) into per-worker
+/// buffers.
+fn kinematic_failure_grasp(
+    eval: &GraspEvaluator<'_>,
+    k: usize,
+    s: &mut crate::eval::EvalScratch,
+    kw: &mut KinWork,
+    jg: &mut (DMat, DMat),
+) -> crate::Result<Option<(usize, usize)>> {
+    let tv = &eval.vertices;
+    for pose in 0..tv.n_poses() {
+        eval.kinematic_matrices_into(k, pose, s, &mut jg.0, &mut jg.1);
+        if let Some(ai) = kinematic_failure_at(&jg.0, &jg.1, &tv.acc[pose], kw)? {
+            return Ok(Some((pose, ai)));
         }
     }
     Ok(None)
@@ -424,26 +480,53 @@ fn checkpoint_observer(progress: &Progress, kept: &[Candidate]) -> crate::bnb::T
 /// point of the optimal face, the reduced simplex a vertex), and this keeps
 /// the table identical whichever solver ran the search.
 pub fn worst_torques<E: Evaluator + ?Sized>(eval: &E, k: usize) -> crate::Result<Vec<f64>> {
-    let tv = eval.vertices();
     let mut ws = Sub2Solver::new();
     let mut worst: Vec<f64> = Vec::new();
-    for pose in 0..tv.n_poses() {
-        let pd = eval.pose_data(k, pose)?;
-        ws.set_grasp(&pd.inst)?;
-        if worst.is_empty() {
-            worst = vec![0.0; pd.inst.n_joints()];
-        }
-        for a in &tv.acc[pose] {
-            for (xi, w) in tv.force[pose].iter().enumerate() {
-                if let Sub2Result::Optimal { tau, .. } = ws.solve(a, w, pd.g_r_for(xi)?)? {
-                    for (wk, t) in worst.iter_mut().zip(tau.iter()) {
-                        *wk = wk.max(t.abs());
-                    }
+    for pose in 0..eval.vertices().n_poses() {
+        let w = worst_torques_at(eval, k, pose, &mut ws)?;
+        merge_worst(&mut worst, &w);
+    }
+    Ok(worst)
+}
+
+/// [`worst_torques`] over the triples of one pose, with a clarabel
+/// workspace `ws` (a kept solver returns bit for bit what a fresh one does,
+/// so any worker's may be used).
+fn worst_torques_at<E: Evaluator + ?Sized>(
+    eval: &E,
+    k: usize,
+    pose: usize,
+    ws: &mut Sub2Solver,
+) -> crate::Result<Vec<f64>> {
+    let tv = eval.vertices();
+    let mut buf = crate::sub1::BufGuard::take();
+    let pd = eval.pose_data_buf(k, pose, buf.get())?;
+    ws.set_grasp(&pd.inst)?;
+    let mut worst = vec![0.0f64; pd.inst.n_joints()];
+    for a in &tv.acc[pose] {
+        for (xi, w) in tv.force[pose].iter().enumerate() {
+            if let Sub2Result::Optimal { tau, .. } = ws.solve(a, w, pd.g_r_for(xi)?)? {
+                for (wk, t) in worst.iter_mut().zip(tau.iter()) {
+                    *wk = wk.max(t.abs());
                 }
             }
         }
     }
     Ok(worst)
+}
+
+/// `worst = max(worst, w)` entrywise (`worst` empty: `w`). Every entry is a
+/// maximum of `0` and values `|tau_k|` (`f64::max` skips NaN), so merging
+/// per-pose maxima in any grouping gives the sequential fold's value bit for
+/// bit.
+fn merge_worst(worst: &mut Vec<f64>, w: &[f64]) {
+    if worst.is_empty() {
+        worst.extend_from_slice(w);
+    } else {
+        for (a, &b) in worst.iter_mut().zip(w) {
+            *a = a.max(b);
+        }
+    }
 }
 
 /// The effort-limit test of the search (`search.effort_limits`).
@@ -497,8 +580,9 @@ pub fn sub2_values<E: Evaluator + ?Sized>(
     let tv = eval.vertices();
     let mut ws = Sub2Solver::with_backend(backend);
     let mut out = Vec::with_capacity(tv.n_poses());
+    let mut buf = crate::sub1::BufGuard::take();
     for pose in 0..tv.n_poses() {
-        let pd = eval.pose_data(k, pose)?;
+        let pd = eval.pose_data_buf(k, pose, buf.get())?;
         ws.set_grasp(&pd.inst)?;
         let mut per_acc = Vec::with_capacity(tv.acc[pose].len());
         for a in &tv.acc[pose] {
@@ -538,6 +622,15 @@ impl Evaluator for CountingEval<'_> {
     ) -> crate::Result<std::borrow::Cow<'_, crate::sub1::PoseData>> {
         self.progress.pose_loads.fetch_add(1, Ordering::Relaxed);
         self.inner.pose_data(candidate, pose)
+    }
+    fn pose_data_buf<'s>(
+        &'s self,
+        candidate: usize,
+        pose: usize,
+        buf: &'s mut crate::sub1::PoseBuf,
+    ) -> crate::Result<&'s crate::sub1::PoseData> {
+        self.progress.pose_loads.fetch_add(1, Ordering::Relaxed);
+        self.inner.pose_data_buf(candidate, pose, buf)
     }
     fn admit(&self, candidate: usize, rho: f64, argmax: VertexIdx) -> crate::Result<bool> {
         let Some(e) = &self.effort else {
@@ -675,11 +768,20 @@ fn search_generated(
         let eval = make_eval(&candidates);
         (0..candidates.len())
             .into_par_iter()
-            .map(|k| {
-                let r = kinematic_failure(&eval, k);
-                progress.work.add(1);
-                r
-            })
+            .map_init(
+                || {
+                    (
+                        crate::eval::EvalScratch::new(eval.hand),
+                        KinWork::default(),
+                        (DMat::zeros(0, 0), DMat::zeros(0, 0)),
+                    )
+                },
+                |(s, kw, jg), k| {
+                    let r = kinematic_failure_grasp(&eval, k, s, kw, jg);
+                    progress.work.add(1);
+                    r
+                },
+            )
             .collect::<crate::Result<_>>()?
     };
     let mut searched = Vec::new();
@@ -788,13 +890,34 @@ fn search_generated(
         .work
         .start("table: worst torques per row", res.table.len() as u64);
     let t = Instant::now();
+    // One job per (row, pose), so that short tables keep every worker busy;
+    // the per-pose maxima merge into each row's exactly (`merge_worst`).
+    let np = vertices.n_poses();
+    let jobs: Vec<(usize, usize)> = (0..res.table.len())
+        .flat_map(|r| (0..np).map(move |p| (r, p)))
+        .collect();
+    let left: Vec<std::sync::atomic::AtomicUsize> = (0..res.table.len())
+        .map(|_| std::sync::atomic::AtomicUsize::new(np))
+        .collect();
+    let per_pose: Vec<Vec<f64>> = jobs
+        .par_iter()
+        .map_init(Sub2Solver::new, |ws, &(r, pose)| {
+            let w = worst_torques_at(&eval, res.table[r].candidate, pose, ws);
+            if left[r].fetch_sub(1, Ordering::Relaxed) == 1 {
+                progress.work.add(1);
+            }
+            w
+        })
+        .collect::<crate::Result<_>>()?;
     let table = res
         .table
-        .par_iter()
+        .iter()
         .enumerate()
         .map(|(r, e)| {
-            let mut worst = worst_torques(&eval, e.candidate)?;
-            progress.work.add(1);
+            let mut worst = Vec::new();
+            for w in &per_pose[r * np..(r + 1) * np] {
+                merge_worst(&mut worst, w);
+            }
             if let (true, Some(w)) = (ratio, &weights) {
                 // Back to N m from the weighted torques.
                 for (t, wi) in worst.iter_mut().zip(w) {

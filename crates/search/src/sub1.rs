@@ -115,6 +115,64 @@ impl PoseData {
     }
 }
 
+/// A caller's reusable buffer for [`Evaluator::pose_data_buf`]: room for
+/// one pose's data and the evaluator's work data, so that evaluators that
+/// compute the data on the fly allocate nothing in steady state. Keep one
+/// per worker.
+#[derive(Debug, Default)]
+pub struct PoseBuf {
+    pd: Option<PoseData>,
+    scratch: Option<Box<crate::eval::EvalScratch>>,
+}
+
+impl PoseBuf {
+    /// The data buffer and a [`crate::eval::EvalScratch`] (made for `hand`
+    /// on first use).
+    pub(crate) fn parts(
+        &mut self,
+        hand: &model::Hand,
+    ) -> (&mut PoseData, &mut crate::eval::EvalScratch) {
+        let pd = self.pd.get_or_insert_with(crate::eval::empty_pose_data);
+        let s = self
+            .scratch
+            .get_or_insert_with(|| Box::new(crate::eval::EvalScratch::new(hand)));
+        (pd, s)
+    }
+
+    /// Keeps `pd` and returns it.
+    fn store(&mut self, pd: PoseData) -> &PoseData {
+        self.pd.insert(pd)
+    }
+}
+
+thread_local! {
+    /// The [`PoseBuf`] of the searches running on this thread ([`BufGuard`]).
+    static POSE_BUF: std::cell::RefCell<Option<PoseBuf>> = const { std::cell::RefCell::new(None) };
+}
+
+/// This thread's [`PoseBuf`], taken for the guard's lifetime and given back
+/// on drop (a nested user gets a fresh one).
+pub(crate) struct BufGuard(Option<PoseBuf>);
+
+impl BufGuard {
+    pub(crate) fn take() -> Self {
+        let b = POSE_BUF.with(|c| c.borrow_mut().take());
+        BufGuard(Some(b.unwrap_or_default()))
+    }
+
+    pub(crate) fn get(&mut self) -> &mut PoseBuf {
+        self.0.get_or_insert_with(PoseBuf::default)
+    }
+}
+
+impl Drop for BufGuard {
+    fn drop(&mut self) {
+        if let Some(b) = self.0.take() {
+            let _ = POSE_BUF.try_with(|c| *c.borrow_mut() = Some(b));
+        }
+    }
+}
+
 /// Provider of candidate data, possibly computed lazily. Must be `Sync`: the
 /// branch and bound calls it from several threads.
 pub trait Evaluator: Sync {
@@ -127,6 +185,22 @@ pub trait Evaluator: Sync {
     /// Candidate `candidate`'s data at pose `pose`. Must be a pure function of
     /// its arguments (the search's determinism relies on it).
     fn pose_data(&self, candidate: usize, pose: usize) -> Result<Cow<'_, PoseData>>;
+
+    /// Exactly [`Evaluator::pose_data`], borrowed from the evaluator or
+    /// written into the caller's reusable `buf` (evaluators computing on the
+    /// fly refill its buffers instead of allocating). Default: `pose_data`,
+    /// an owned result moved into `buf`.
+    fn pose_data_buf<'s>(
+        &'s self,
+        candidate: usize,
+        pose: usize,
+        buf: &'s mut PoseBuf,
+    ) -> Result<&'s PoseData> {
+        Ok(match self.pose_data(candidate, pose)? {
+            Cow::Borrowed(p) => p,
+            Cow::Owned(p) => buf.store(p),
+        })
+    }
 
     /// Whether a candidate whose Subproblem 1 is feasible (value `rho`,
     /// binding triple `argmax`) may enter the table — e.g. the hand's joint
@@ -236,7 +310,8 @@ pub fn sub2_at<E: Evaluator + ?Sized>(
     if !tv.contains(v) {
         return Err(Error::Dimension(format!("vertex {v:?} is not in the task")));
     }
-    let pd = eval.pose_data(candidate, v.pose)?;
+    let mut buf = BufGuard::take();
+    let pd = eval.pose_data_buf(candidate, v.pose, buf.get())?;
     ws.set_grasp(&pd.inst)?;
     Ok(ws.solve_value(
         &tv.acc[v.pose][v.acc],
@@ -293,6 +368,7 @@ pub fn sub1<E: Evaluator + ?Sized>(
     let hint = opts.hint.filter(|&h| tv.contains(h) && !is_known(h));
     let first_pose = hint.map_or(0, |h| h.pose);
     let poses = std::iter::once(first_pose).chain((0..tv.n_poses()).filter(|&p| p != first_pose));
+    let mut buf = BufGuard::take();
     for pose in poses {
         let (na, nf) = (tv.acc[pose].len(), tv.force[pose].len());
         let order = hint
@@ -300,17 +376,17 @@ pub fn sub1<E: Evaluator + ?Sized>(
             .into_iter()
             .chain((0..na).flat_map(|acc| (0..nf).map(move |force| VertexIdx { pose, acc, force })))
             .filter(|&v| !is_known(v));
-        let mut loaded: Option<Cow<'_, PoseData>> = None;
+        let mut loaded: Option<&PoseData> = None;
         for (n, v) in order.enumerate() {
             if n > 0 && Some(v) == hint {
                 continue; // already evaluated first
             }
             if loaded.is_none() {
-                let pd = eval.pose_data(candidate, pose)?;
+                let pd = eval.pose_data_buf(candidate, pose, buf.get())?;
                 ws.set_grasp(&pd.inst)?;
                 loaded = Some(pd);
             }
-            let Some(pd) = loaded.as_deref() else {
+            let Some(pd) = loaded else {
                 continue;
             };
             let value = ws.solve_value(
