@@ -709,6 +709,18 @@ pub fn run_spatial(
     })
 }
 
+/// An empty candidate (no allocation), left in a candidate's place while it
+/// is moved out.
+fn placeholder() -> Candidate {
+    Candidate {
+        base_index: 0,
+        X_WP: model::math::Iso3::identity(),
+        tips: Vec::new(),
+        branches: Vec::new(),
+        poses: Vec::new(),
+    }
+}
+
 /// A copy of `t` over other candidates.
 fn with_candidates<'a>(t: &GraspEvaluator<'a>, candidates: &'a [Candidate]) -> GraspEvaluator<'a> {
     GraspEvaluator {
@@ -727,7 +739,7 @@ fn with_candidates<'a>(t: &GraspEvaluator<'a>, candidates: &'a [Candidate]) -> G
 /// Kinematic test, search and table over generated candidates (the part of
 /// a run after generation, common to every generator).
 fn search_generated(
-    (candidates, mut gen, mut pruned): (Vec<Candidate>, GenStats, Vec<PruneRecord>),
+    (mut candidates, mut gen, mut pruned): (Vec<Candidate>, GenStats, Vec<PruneRecord>),
     template: &GraspEvaluator<'_>,
     opts: &RunOptions,
     progress: &Progress,
@@ -808,7 +820,27 @@ fn search_generated(
         .filter(|&i| opts.shard.is_none_or(|sh| sh.owns(i)))
         .collect();
     let part: Vec<usize> = part_pos.iter().map(|&i| searched[i]).collect();
-    let kept: Vec<Candidate> = part.iter().map(|&k| candidates[k].clone()).collect();
+    // The searched candidates, moved out of `candidates` (and back at the
+    // end: `restore`) rather than copied; a shard copies them (its grasp
+    // groups need the whole searched list below).
+    let moved = opts.shard.is_none();
+    let kept: Vec<Candidate> = part
+        .iter()
+        .map(|&k| {
+            if moved {
+                std::mem::replace(&mut candidates[k], placeholder())
+            } else {
+                candidates[k].clone()
+            }
+        })
+        .collect();
+    let restore = |candidates: &mut Vec<Candidate>, kept: Vec<Candidate>| {
+        if moved {
+            for (&k, c) in part.iter().zip(kept) {
+                candidates[k] = c;
+            }
+        }
+    };
     let effort = (opts.effort_limits && weights.is_some()).then(|| EffortCheck {
         scaled: (!ratio).then(|| GraspEvaluator {
             joint_weights: weights.clone(),
@@ -825,6 +857,7 @@ fn search_generated(
     let vertices = eval.inner.vertices.clone();
     if opts.top_k == 0 || kept.is_empty() {
         drop(eval);
+        restore(&mut candidates, kept);
         return Ok(RunOutput {
             candidates,
             searched,
@@ -941,6 +974,7 @@ fn search_generated(
     timings.table = t.elapsed();
     progress.phase.store(4, Ordering::Relaxed);
     drop(eval);
+    restore(&mut candidates, kept);
     Ok(RunOutput {
         candidates,
         searched,
