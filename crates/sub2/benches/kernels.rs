@@ -6,7 +6,7 @@
 //! 9x12), `G` (3x4, 3x8, 6x9) and the column-normalised `[T; S]` (12x5,
 //! 18x3, 21x6); the dual simplex basis `n = k + 1` (2 planar one contact per
 //! finger, 6 two contacts, 4-7 spatial pyramids) and the polish's KKT
-//! system (~12-20); the certificate's Cholesky (`k` = 3-6); the IPM's
+//! system (~12-20); the IPM's
 //! Householder QR of `W^-1 G` (`2 M + 3 L` x `k + 1`: 27x4 for 3 fingers x
 //! 3 joints, 33x7 for 3 x 4).
 //!
@@ -22,7 +22,7 @@
 //! preempted shows the kernel's own cost) and the ratio.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use nalgebra::{Cholesky, DMatrix, DVector, LU, QR, SVD};
+use nalgebra::{DMatrix, DVector, LU, QR, SVD};
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -178,39 +178,6 @@ fn lu_pairs(out: &mut Vec<Pair>) {
     }
 }
 
-fn cholesky_pairs(out: &mut Vec<Pair>) {
-    let mut rng = SplitMix64::new(3);
-    for n in [3, 4, 6] {
-        let r = random(&mut rng, 2 * n, n);
-        let a = r.transpose() * &r + DMatrix::identity(n, n);
-        let ar = row_major(&a);
-        let rhs = DVector::from_fn(n, |i, _| (i as f64 * 0.37).cos());
-        let (mut buf, mut x, hand_rhs) = (ar.clone(), vec![0.0; n], rhs.clone());
-        // nalgebra in place, no allocation: the buffer is moved in and back.
-        let (mut nbuf, mut xn) = (a.clone(), rhs.clone());
-        out.push(pair(
-            "cholesky: factor + solve (IPM certificate)",
-            n,
-            move || {
-                buf.copy_from_slice(&ar);
-                assert!(dense::cholesky::cholesky(n, &mut buf));
-                x.copy_from_slice(hand_rhs.as_slice());
-                dense::cholesky::chol_solve(n, &buf, &mut x);
-                black_box(x[0]);
-            },
-            move || {
-                nbuf.copy_from(&a);
-                let m = std::mem::replace(&mut nbuf, DMatrix::zeros(0, 0));
-                let f = Cholesky::new(m).unwrap();
-                xn.copy_from(&rhs);
-                f.solve_mut(&mut xn);
-                nbuf = f.unpack_dirty();
-                black_box(xn[0]);
-            },
-        ));
-    }
-}
-
 fn triangular_pairs(out: &mut Vec<Pair>) {
     let mut rng = SplitMix64::new(4);
     for n in [2, 4, 6, 7, 12] {
@@ -283,7 +250,6 @@ fn all_pairs() -> Vec<Pair> {
     svd_pairs(&mut out);
     svd_real_pairs(&mut out);
     lu_pairs(&mut out);
-    cholesky_pairs(&mut out);
     triangular_pairs(&mut out);
     qr_pairs(&mut out);
     out

@@ -97,7 +97,7 @@
 //!   classification;
 //! - `simplex.rs`: the dual simplex and its starting basis;
 //! - `ipm/`: the second-order-cone interior-point method;
-//! - `dense/`: the small dense kernels (Jacobi SVD, LU, Cholesky,
+//! - `dense/`: the small dense kernels (Jacobi SVD, LU,
 //!   Householder QR, triangular solves), row-major on slices, no allocation.
 //!
 //! # Verification

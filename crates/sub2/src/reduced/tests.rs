@@ -221,6 +221,109 @@ fn differential_soc_20k_solves() {
     assert!(c.reduced_solves > n * 99 / 100, "{c:?}");
 }
 
+/// [`random_soc_case`] with redundant fingers (4 joints each, like the
+/// Allegro's): each finger's Jacobian block gains a random fourth column
+/// and its mass matrix a fourth row and column, so `J` (9 x 12) has a
+/// 3-dimensional null space and the friction rows' columns `S` of the
+/// reduced program are rank-deficient (the free joint accelerations move
+/// torques only).
+fn redundant_soc_case(rng: &mut SplitMix64, nv: usize) -> Case {
+    let (mut inst, _) = random_soc_case(rng, 0);
+    let (nf, nj) = (3, 4);
+    let m = nf * nj;
+    let mut j = DMat::zeros(9, m);
+    let mut m_r = DMat::zeros(m, m);
+    for f in 0..nf {
+        let old = inst.j.view((3 * f, 3 * f), (3, 3)).into_owned();
+        j.view_mut((3 * f, nj * f), (3, 3)).copy_from(&old);
+        for a in 0..3 {
+            j[(3 * f + a, nj * f + 3)] = rng.range(-0.03, 0.03);
+        }
+        let b = DMat::from_fn(nj, nj, |_, _| rng.range(-1.0, 1.0));
+        let mf = (&b * b.transpose()) * 1e-4 + DMat::identity(nj, nj) * 2e-5;
+        m_r.view_mut((nj * f, nj * f), (nj, nj)).copy_from(&mf);
+    }
+    inst.j = j;
+    inst.m_r = m_r;
+    inst.fingers = Some(crate::instance::FingerStructure {
+        joints: vec![nj; nf],
+        contact_finger: (0..nf).collect(),
+    });
+    let verts = (0..nv)
+        .map(|_| random_spatial_vertex(rng, m, 2.0, 0.04))
+        .collect();
+    (inst, verts)
+}
+
+/// 4,000 spatial solves with redundant fingers (1,000 grasps x 4
+/// vertices) against a 1e-12-tolerance clarabel solve. Infeasible vertices
+/// must be certified by the reduced solver itself: before the certificate
+/// projected through the range of `S` (issue 12, session 4) it solved `S^T
+/// S e = S^T y`, singular here, so no such vertex was ever certified and
+/// every one ran `IPM_MAX_ITER` iterations before clarabel decided.
+///
+/// Feasibility must agree with clarabel's. Optimal values are checked as
+/// what they are: the reduced solution, mapped back to `(q_dd, f, tau)`,
+/// must satisfy the full program (equalities and cones to rounding) with
+/// peak torque `rho`, and `rho` must not exceed clarabel's optimum (here
+/// clarabel is sometimes the less accurate one: a few of its "tight"
+/// optima lie up to ~3e-6 relative above a feasible point of the reduced
+/// solver).
+#[test]
+fn soc_redundant_fingers_certified_infeasibility() {
+    let mut rng = SplitMix64::new(13);
+    let mut red = Sub2Solver::with_backend(Sub2Backend::Reduced);
+    let (mut feasible, mut infeasible) = (0u32, 0u32);
+    for _ in 0..1_000 {
+        let (inst, verts) = redundant_soc_case(&mut rng, 4);
+        red.set_grasp(&inst).unwrap();
+        for (r, w, g) in &verts {
+            let v = red.solve(r, w, g).unwrap();
+            let t = solve_tight_value(&inst, r, w, g).unwrap();
+            match (v, t) {
+                (crate::Sub2Result::Infeasible, None) => infeasible += 1,
+                (
+                    crate::Sub2Result::Optimal {
+                        rho, tau, f, q_dd, ..
+                    },
+                    Some(t),
+                ) => {
+                    feasible += 1;
+                    assert!(rho <= t + tight_tol(t), "{rho} above clarabel's {t}");
+                    let scale = 1.0 + w.amax() + r.amax();
+                    let kin = &inst.j * &q_dd - inst.g.transpose() * r;
+                    let wr = &inst.g * &f - (&inst.m_b * r + w);
+                    let tau2 = &inst.m_r * &q_dd + g + inst.j.transpose() * &f;
+                    assert!(kin.amax() <= 1e-11 * scale, "J q_dd - G^T r_dd = {kin}");
+                    assert!(wr.amax() <= 1e-11 * scale, "G f - w = {wr}");
+                    assert!((&tau2 - &tau).amax() <= 1e-12 * scale);
+                    assert!((tau2.amax() - rho).abs() <= 1e-12 * scale);
+                    for c in 0..3 {
+                        let fc = f.rows(3 * c, 3).into_owned();
+                        let fnn = fc.dot(&inst.normals[c]);
+                        let ft = (&fc - &inst.normals[c] * fnn).norm();
+                        assert!(ft <= inst.mu[c] * fnn + 1e-11 * scale, "contact {c}");
+                    }
+                }
+                (v, t) => panic!("{inst:?} {r} {w} {g}: reduced {v:?}, clarabel {t:?}"),
+            }
+        }
+    }
+    assert_eq!(feasible + infeasible, 4_000);
+    assert!(
+        feasible > 1_000 && infeasible > 200,
+        "{feasible} / {infeasible}"
+    );
+    let c = red.counters();
+    assert_eq!(c.reduced_grasps, 1_000, "{c:?}");
+    // Nearly every infeasible vertex is answered without clarabel (24 of
+    // the 335 fall back; before the fix, all 335 did).
+    assert!(
+        c.reduced_fallbacks * 10 < infeasible as u64,
+        "{c:?}, {infeasible} infeasible"
+    );
+}
+
 /// Accuracy against a 1e-12 clarabel solve: the reduced value is at
 /// least as close as the tuned clarabel's on the vast majority of
 /// feasible spatial SOC solves.

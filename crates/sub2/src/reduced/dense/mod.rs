@@ -12,7 +12,6 @@
 //! - [`jacobi_svd`]: one-sided Jacobi SVD (once per grasp);
 //! - [`lu`]: LU with partial pivoting and its solves (dual simplex basis,
 //!   polish KKT system);
-//! - [`cholesky`]: Cholesky factorisation (IPM certificate projection);
 //! - [`qr`]: Householder QR and `Q^T` (IPM Newton system);
 //! - [`triangular`]: forward and back substitution, with or without
 //!   transposition, shared by the three factorisations.
@@ -23,7 +22,6 @@
 // Index loops mirror the row/column bookkeeping of the kernels.
 #![allow(clippy::needless_range_loop)]
 
-pub(crate) mod cholesky;
 pub(crate) mod jacobi_svd;
 pub(crate) mod lu;
 pub(crate) mod qr;

@@ -1,7 +1,7 @@
 //! Forward and back substitution on row-major `n x n` triangular matrices,
 //! in place on the right-hand side, with or without transposition. The
 //! diagonal is unit, stored, or given separately ([`Diag`]), which covers
-//! the factors of LU (unit `L`, stored `U`), Cholesky (stored `L`) and
+//! the factors of LU (unit `L`, stored `U`) and
 //! Householder QR (`R` with its diagonal kept apart from the reflectors).
 //!
 //! Only the triangle that is solved with is read; the other may hold

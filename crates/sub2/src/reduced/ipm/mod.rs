@@ -134,7 +134,7 @@ pub(super) struct Ipm {
     /// Cones: `W` and `W^-1` (3 x 3 row-major each).
     wm: Vec<f64>,
     wi: Vec<f64>,
-    /// `W^-1 G` (rows x n) and the Cholesky factor of `G^T W^-2 G`.
+    /// `W^-1 G` (rows x n).
     gs: Vec<f64>,
     /// Householder QR of `gs` (reflectors and R), R's diagonal, reflector
     /// factors, and `Q^T` work.
@@ -142,10 +142,14 @@ pub(super) struct Ipm {
     rdiag: Vec<f64>,
     hbeta: Vec<f64>,
     qt: Vec<f64>,
-    /// Certificate work (3 nc and k).
+    /// Certificate work (3 nc).
     y: Vec<f64>,
-    e: Vec<f64>,
-    kk: Vec<f64>,
+    /// Orthonormal basis of the range of the friction rows `S` (up to `k`
+    /// vectors of length 3 nc, one after the other) and its size; `None`
+    /// until the first certificate of the grasp needs it (a function of `G`
+    /// only, so computing it once per grasp changes no answer).
+    cq: Vec<f64>,
+    cq_rank: Option<usize>,
     /// Polish: equality rows, boundary cones, KKT system and its work.
     eq: Vec<usize>,
     bnd: Vec<usize>,
@@ -197,8 +201,8 @@ impl Ipm {
             hbeta: v(n),
             qt: v(rows),
             y: v(3 * nc),
-            e: v(n),
-            kk: v(n * n),
+            cq: v(3 * nc * n),
+            cq_rank: None,
             rel: f64::INFINITY,
             eq: Vec::with_capacity(rows),
             bnd: Vec::with_capacity(nc),
