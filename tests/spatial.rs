@@ -323,8 +323,8 @@ fn issue11_penetrating_grasps_of_the_old_rules_are_pruned() {
 fn effort_limits_prune_exactly_the_grasps_above_the_limit_and_the_ratio_objective_scales() {
     use candidates::candidate::PruneReason;
     use search::solve::DistinctMode;
-    let p = Progress::default();
-    let all = |s: &SpatialSetup, effort_limits: bool, objective, method| {
+    use std::sync::atomic::Ordering;
+    let all_with = |p: &Progress, s: &SpatialSetup, effort_limits: bool, objective, method| {
         run_spatial(
             s,
             &RunOptions {
@@ -334,10 +334,14 @@ fn effort_limits_prune_exactly_the_grasps_above_the_limit_and_the_ratio_objectiv
                 objective,
                 ..run_options(method, 100_000, 2)
             },
-            &p,
+            p,
         )
         .unwrap()
         .run
+    };
+    let p = Progress::default();
+    let all = |s: &SpatialSetup, effort_limits: bool, objective, method| {
+        all_with(&p, s, effort_limits, objective, method)
     };
     let mut s = small_setup();
     s.gen.max_candidates = 48; // keep the four full evaluations short
@@ -354,11 +358,21 @@ fn effort_limits_prune_exactly_the_grasps_above_the_limit_and_the_ratio_objectiv
     let above = rhos.iter().filter(|&&r| r > e * (1.0 + 1e-9)).count();
     assert!(above > 0);
     for method in [Method::Exhaustive, Method::BranchAndBound] {
-        let lim = all(&s, true, task::Objective::Torque, method);
+        let pm = Progress::default();
+        let lim = all_with(&pm, &s, true, task::Objective::Torque, method);
         let kept: Vec<f64> = lim.table.iter().map(|r| r.rho).collect();
         assert_eq!(kept, rhos[..rhos.len() - above], "{method:?}");
         if method == Method::Exhaustive {
             assert_eq!(lim.gen.total(PruneReason::EffortLimit), above as u64);
+            // Every feasible candidate is tested; those with rho / effort
+            // clearly below 1 without a solve (the weighted optimum is at
+            // most rho / effort), the others by the weighted Subproblem 1.
+            let sure = rhos
+                .iter()
+                .filter(|&&r| r * (1.0 / e) <= 1.0 - 1e-6)
+                .count();
+            assert!(sure > 0 && sure < rhos.len() - above);
+            assert_eq!(pm.effort_shortcuts.load(Ordering::Relaxed), sure as u64);
         }
     }
     // The effort-ratio objective: rho / effort for every candidate, same order.

@@ -187,6 +187,9 @@ pub struct Progress {
     pub work: std::sync::Arc<candidates::progress::WorkCounter>,
     /// Subproblem 2 data assemblies so far (one per candidate and pose visited).
     pub pose_loads: AtomicU64,
+    /// Effort-limit tests (`search.effort_limits`) decided without a solve:
+    /// `rho * max_i (1 / effort_i)` clearly below 1 (see `EffortCheck`).
+    pub effort_shortcuts: AtomicU64,
 }
 
 /// One grasp of the table.
@@ -538,10 +541,20 @@ struct EffortCheck<'a> {
     backend: sub2::Sub2Backend,
     /// (candidate, pose, ratio) of the candidates not admitted.
     failed: std::sync::Mutex<Vec<(usize, usize, f64)>>,
+    /// Tests decided without a solve ([`EFFORT_SURE`]).
+    shortcuts: &'a AtomicU64,
 }
 
 /// Slack of the effort test: a ratio up to `1 + EFFORT_SLACK` is within the limits.
 const EFFORT_SLACK: f64 = 1e-9;
+
+/// A candidate with `rho * max_i w_i <= EFFORT_SURE` (`w_i = 1 / effort_i`)
+/// is within every limit without a solve: at each triple the search's own
+/// optimum `tau*` (`max_i |tau*_i| <= rho`) is feasible for the weighted
+/// program, so the weighted optimum is `<= max_i w_i |tau*_i| <= rho max_i
+/// w_i`. The margin below 1 covers the rounding of the solvers' values
+/// (~1e-8 relative at worst, clarabel) many times over.
+const EFFORT_SURE: f64 = 1.0 - 1e-6;
 
 impl EffortCheck<'_> {
     /// `None` if candidate k is within every joint's effort at every pose and
@@ -555,6 +568,14 @@ impl EffortCheck<'_> {
         let Some(eval) = &self.scaled else {
             return Ok((rho > 1.0 + EFFORT_SLACK).then_some((argmax.pose, rho)));
         };
+        let w_max = eval
+            .joint_weights
+            .as_ref()
+            .map_or(1.0, |w| w.iter().fold(0.0f64, |m, &x| m.max(x)));
+        if rho * w_max <= EFFORT_SURE {
+            self.shortcuts.fetch_add(1, Ordering::Relaxed);
+            return Ok(None);
+        }
         let mut ws = Sub2Solver::with_backend(self.backend.clone());
         let o = crate::sub1::Sub1Options {
             bound: Some(1.0 + EFFORT_SLACK),
@@ -848,6 +869,7 @@ fn search_generated(
         }),
         backend: opts.solver.clone(),
         failed: Default::default(),
+        shortcuts: &progress.effort_shortcuts,
     });
     let eval = CountingEval {
         inner: search_eval(&kept),
