@@ -93,7 +93,10 @@
 //! ```
 
 use crate::error::{Error, Result};
-use crate::sub1::{sub1, sub2_at, Evaluator, Sub1Options, Sub1Result, VertexIdx};
+use crate::sub1::{
+    merge_run, pose_order, run_pose, sub1, sub1_finish, sub1_start, sub2_at, Evaluator, PoseRun,
+    Sub1Options, Sub1Outcome, Sub1Result, VertexIdx,
+};
 use rayon::prelude::*;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
@@ -486,6 +489,66 @@ impl Drop for Pooled<'_> {
     }
 }
 
+/// [`sub1`] with the poses after the first evaluated in parallel (current
+/// rayon pool, solvers from `pool`): the same outcome and solve count as
+/// [`sub1`]. The first pose (where most eliminations end) runs on this
+/// thread with `ws`; each later pose runs in sub1's order within the pose
+/// and stops at its own end, and a pose after one that ended stops early
+/// (its values cannot matter). The outcome is then replayed in sub1's pose
+/// order: every value is a pure function of (candidate, triple), and the
+/// tie rule picks the largest value, then the smallest triple, in any
+/// grouping (a NaN value, for which it would not, makes the whole
+/// evaluation sequential).
+fn sub1_par<E: Evaluator + ?Sized>(
+    ws: &mut Sub2Solver,
+    pool: &SolverPool,
+    eval: &E,
+    k: usize,
+    opts: &Sub1Options<'_>,
+) -> Result<Sub1Outcome> {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let (mut best, end, hint) = sub1_start(eval, opts)?;
+    let mut solves = 0usize;
+    if let Some(result) = end {
+        return Ok(Sub1Outcome { result, solves });
+    }
+    let aborted = || Error::Dimension("pose evaluation aborted".into());
+    let poses = pose_order(eval.vertices().n_poses(), hint);
+    let run = run_pose(ws, eval, k, poses[0], hint, opts, best, &|| false)?.ok_or_else(aborted)?;
+    solves += run.solves;
+    best = run.best;
+    if let Some(result) = run.end {
+        return Ok(Sub1Outcome { result, solves });
+    }
+    let stop = AtomicUsize::new(usize::MAX);
+    let runs: Vec<Result<Option<PoseRun>>> = poses[1..]
+        .par_iter()
+        .enumerate()
+        .map_init(
+            || pool.take(),
+            |p, (i, &pose)| {
+                let r = run_pose(p.get(), eval, k, pose, hint, opts, None, &|| {
+                    stop.load(Ordering::Relaxed) < i
+                });
+                if !matches!(&r, Ok(Some(run)) if run.end.is_none()) {
+                    stop.fetch_min(i, Ordering::Relaxed);
+                }
+                r
+            },
+        )
+        .collect();
+    if runs.iter().any(|r| matches!(r, Ok(Some(run)) if run.nan)) {
+        return sub1(ws, eval, k, opts);
+    }
+    for r in runs {
+        let run = r?.ok_or_else(aborted)?;
+        if let Some(result) = merge_run(run, &mut best, &mut solves) {
+            return Ok(Sub1Outcome { result, solves });
+        }
+    }
+    sub1_finish(best, solves)
+}
+
 /// Records the Subproblem 1 outcome `res` of candidate `k`: its fate, the
 /// counters of `st` (an early exit counts as the seed's when `by_seed`), and,
 /// when feasible and admissible, its table entry. Returns the binding vertex
@@ -574,7 +637,7 @@ pub fn branch_and_bound<E: Evaluator + ?Sized>(
                 .map(|s| opts.threshold(s)),
             ..Sub1Options::default()
         };
-        let out = sub1(&mut ws, eval, k, &first)?;
+        let out = sub1_par(&mut ws, &pool, eval, k, &first)?;
         st.sub2_first += out.solves;
         // Only the seed bounds this first evaluation.
         if let Some((argmax, _)) = record(eval, k, out.result, true, fk, &mut st, &mut table)? {
@@ -662,7 +725,7 @@ pub fn branch_and_bound<E: Evaluator + ?Sized>(
             hint: known[k].last().map(|&(v, _)| v),
             known: &known[k],
         };
-        let out = sub1(&mut ws, eval, k, &sopts)?;
+        let out = sub1_par(&mut ws, &pool, eval, k, &sopts)?;
         st.sub2_sub1 += out.solves;
         let rec = record(
             eval,
@@ -797,6 +860,62 @@ mod tests {
             early_exit: false,
             ..opts(top_k)
         }
+    }
+
+    /// The parallel Subproblem 1 of the search returns what the sequential
+    /// one returns (result, binding triple and value bit for bit, solve
+    /// count), with and without a bound, hint and known values, on 1 and 2
+    /// threads (at least one infeasible, one above-bound and one feasible
+    /// outcome ending at a pose after the first).
+    #[test]
+    fn parallel_sub1_equals_sequential_sub1() {
+        let set = planar_candidate_set(77, 60, 6, 2, 4);
+        let tv = set.vertices.clone();
+        let mut seen = [0usize; 3];
+        for threads in [1, 2] {
+            in_pool(threads, || {
+                let pool = SolverPool::default();
+                let mut ws = Sub2Solver::with_backend(Sub2Backend::default());
+                let mut wp = Sub2Solver::with_backend(Sub2Backend::default());
+                for k in 0..set.n_candidates() {
+                    let full = sub1(&mut ws, &set, k, &Sub1Options::default()).unwrap();
+                    let rho = match full.result {
+                        Sub1Result::Feasible { rho, .. } => rho,
+                        _ => 0.3,
+                    };
+                    let hint = VertexIdx {
+                        pose: k % tv.n_poses(),
+                        acc: k % 2,
+                        force: k % 4,
+                    };
+                    let known_v = VertexIdx {
+                        pose: (k + 2) % tv.n_poses(),
+                        acc: 1,
+                        force: 0,
+                    };
+                    let kv = match sub2_at(&mut ws, &set, k, known_v).unwrap().rho() {
+                        Some(v) => vec![(known_v, v)],
+                        None => vec![],
+                    };
+                    for bound in [None, Some(rho * 0.97), Some(rho * 1.01)] {
+                        for (hint, known) in [(None, &[][..]), (Some(hint), &kv[..])] {
+                            let o = Sub1Options { bound, hint, known };
+                            let a = sub1(&mut ws, &set, k, &o).unwrap();
+                            let b = sub1_par(&mut wp, &pool, &set, k, &o).unwrap();
+                            assert_eq!(format!("{a:?}"), format!("{b:?}"), "candidate {k} {o:?}");
+                            let at_pose = |v: &VertexIdx| v.pose != hint.map_or(0, |h| h.pose);
+                            match a.result {
+                                Sub1Result::Infeasible { at } if at_pose(&at) => seen[0] += 1,
+                                Sub1Result::Exceeded { at, .. } if at_pose(&at) => seen[1] += 1,
+                                Sub1Result::Feasible { .. } => seen[2] += 1,
+                                _ => {}
+                            }
+                        }
+                    }
+                }
+            });
+        }
+        assert!(seen.iter().all(|&n| n > 0), "{seen:?}");
     }
 
     /// An evaluator that counts its pose data loads.

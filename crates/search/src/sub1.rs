@@ -342,6 +342,151 @@ fn fold(
     None
 }
 
+/// One pose's part of [`sub1`], in its evaluation order.
+pub(crate) struct PoseRun {
+    /// Solves performed.
+    pub(crate) solves: usize,
+    /// Best value of the pose (tie rule of [`fold`]), if any was evaluated.
+    pub(crate) best: Option<(f64, VertexIdx)>,
+    /// The end of the evaluation (infeasible, or above the bound) if it
+    /// came at this pose.
+    pub(crate) end: Option<Sub1Result>,
+    /// A NaN value was met (the tie rule then depends on the order:
+    /// [`merge_run`] is not exact).
+    pub(crate) nan: bool,
+}
+
+/// The state of [`sub1`] after the known values: the best so far, or the
+/// end, and the hint to evaluate first (not known, in the task).
+pub(crate) fn sub1_start<E: Evaluator + ?Sized>(
+    eval: &E,
+    opts: &Sub1Options<'_>,
+) -> Result<(
+    Option<(f64, VertexIdx)>,
+    Option<Sub1Result>,
+    Option<VertexIdx>,
+)> {
+    let tv = eval.vertices();
+    tv.validate()?;
+    let mut best: Option<(f64, VertexIdx)> = None;
+    for &(v, val) in opts.known {
+        if !tv.contains(v) {
+            return Err(Error::Dimension(format!(
+                "known vertex {v:?} is not in the task"
+            )));
+        }
+        if let Some(result) = fold(val, v, &mut best, opts.bound) {
+            return Ok((best, Some(result), None));
+        }
+    }
+    let hint = opts
+        .hint
+        .filter(|&h| tv.contains(h) && !opts.known.iter().any(|&(kv, _)| kv == h));
+    Ok((best, None, hint))
+}
+
+/// The poses in [`sub1`]'s order: the hint's first, then the others ascending.
+pub(crate) fn pose_order(n_poses: usize, hint: Option<VertexIdx>) -> Vec<usize> {
+    let first_pose = hint.map_or(0, |h| h.pose);
+    std::iter::once(first_pose)
+        .chain((0..n_poses).filter(|&p| p != first_pose))
+        .collect()
+}
+
+/// Evaluates pose `pose` of `candidate` in [`sub1`]'s order (the hint
+/// first if it is at this pose, then `(j, xi)` lexicographically, known
+/// triples skipped), stopping at the first infeasible triple or value above
+/// the bound, its best folded from `best` (the running best of a
+/// sequential evaluation, or `None`). `abort` is asked before each solve;
+/// `Ok(None)` if it said to stop.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn run_pose<E: Evaluator + ?Sized>(
+    ws: &mut Sub2Solver,
+    eval: &E,
+    candidate: usize,
+    pose: usize,
+    hint: Option<VertexIdx>,
+    opts: &Sub1Options<'_>,
+    best: Option<(f64, VertexIdx)>,
+    abort: &dyn Fn() -> bool,
+) -> Result<Option<PoseRun>> {
+    let tv = eval.vertices();
+    let is_known = |v: VertexIdx| opts.known.iter().any(|&(kv, _)| kv == v);
+    let (na, nf) = (tv.acc[pose].len(), tv.force[pose].len());
+    let order = hint
+        .filter(|h| h.pose == pose)
+        .into_iter()
+        .chain((0..na).flat_map(|acc| (0..nf).map(move |force| VertexIdx { pose, acc, force })))
+        .filter(|&v| !is_known(v));
+    let mut run = PoseRun {
+        solves: 0,
+        best,
+        end: None,
+        nan: false,
+    };
+    let mut buf = BufGuard::take();
+    let mut loaded: Option<&PoseData> = None;
+    for (n, v) in order.enumerate() {
+        if n > 0 && Some(v) == hint {
+            continue; // already evaluated first
+        }
+        if abort() {
+            return Ok(None);
+        }
+        if loaded.is_none() {
+            let pd = eval.pose_data_buf(candidate, pose, buf.get())?;
+            ws.set_grasp(&pd.inst)?;
+            loaded = Some(pd);
+        }
+        let Some(pd) = loaded else {
+            continue;
+        };
+        let value = ws.solve_value(
+            &tv.acc[pose][v.acc],
+            &tv.force[pose][v.force],
+            pd.g_r_for(v.force)?,
+        )?;
+        run.solves += 1;
+        let Some(val) = value.rho() else {
+            run.end = Some(Sub1Result::Infeasible { at: v });
+            return Ok(Some(run));
+        };
+        run.nan |= val.is_nan();
+        if let Some(result) = fold(val, v, &mut run.best, opts.bound) {
+            run.end = Some(result);
+            return Ok(Some(run));
+        }
+    }
+    Ok(Some(run))
+}
+
+/// Folds a pose's run, evaluated from no best, into the running state of
+/// [`sub1`]: adds its solves, merges its best (without NaN, the tie rule of
+/// [`fold`] picks the largest value, then the smallest triple, whatever the
+/// grouping) and returns its end, if any.
+pub(crate) fn merge_run(
+    run: PoseRun,
+    best: &mut Option<(f64, VertexIdx)>,
+    solves: &mut usize,
+) -> Option<Sub1Result> {
+    *solves += run.solves;
+    if let Some((val, v)) = run.best {
+        fold(val, v, best, None);
+    }
+    run.end
+}
+
+/// The outcome of a completed [`sub1`] (no end on the way).
+pub(crate) fn sub1_finish(best: Option<(f64, VertexIdx)>, solves: usize) -> Result<Sub1Outcome> {
+    match best {
+        Some((rho, argmax)) => Ok(Sub1Outcome {
+            result: Sub1Result::Feasible { rho, argmax },
+            solves,
+        }),
+        None => Err(Error::Dimension("the task has no vertex triple".into())),
+    }
+}
+
 /// Subproblem 1 of candidate `candidate` (see the module docs for the
 /// evaluation order and the tie rule).
 pub fn sub1<E: Evaluator + ?Sized>(
@@ -350,69 +495,21 @@ pub fn sub1<E: Evaluator + ?Sized>(
     candidate: usize,
     opts: &Sub1Options<'_>,
 ) -> Result<Sub1Outcome> {
-    let tv = eval.vertices();
-    tv.validate()?;
-    let mut best: Option<(f64, VertexIdx)> = None;
+    let (mut best, end, hint) = sub1_start(eval, opts)?;
     let mut solves = 0usize;
-    for &(v, val) in opts.known {
-        if !tv.contains(v) {
-            return Err(Error::Dimension(format!(
-                "known vertex {v:?} is not in the task"
-            )));
-        }
-        if let Some(result) = fold(val, v, &mut best, opts.bound) {
+    if let Some(result) = end {
+        return Ok(Sub1Outcome { result, solves });
+    }
+    for pose in pose_order(eval.vertices().n_poses(), hint) {
+        let run = run_pose(ws, eval, candidate, pose, hint, opts, best, &|| false)?
+            .ok_or_else(|| Error::Dimension("pose evaluation aborted".into()))?;
+        solves += run.solves;
+        best = run.best;
+        if let Some(result) = run.end {
             return Ok(Sub1Outcome { result, solves });
         }
     }
-    let is_known = |v: VertexIdx| opts.known.iter().any(|&(kv, _)| kv == v);
-    let hint = opts.hint.filter(|&h| tv.contains(h) && !is_known(h));
-    let first_pose = hint.map_or(0, |h| h.pose);
-    let poses = std::iter::once(first_pose).chain((0..tv.n_poses()).filter(|&p| p != first_pose));
-    let mut buf = BufGuard::take();
-    for pose in poses {
-        let (na, nf) = (tv.acc[pose].len(), tv.force[pose].len());
-        let order = hint
-            .filter(|h| h.pose == pose)
-            .into_iter()
-            .chain((0..na).flat_map(|acc| (0..nf).map(move |force| VertexIdx { pose, acc, force })))
-            .filter(|&v| !is_known(v));
-        let mut loaded: Option<&PoseData> = None;
-        for (n, v) in order.enumerate() {
-            if n > 0 && Some(v) == hint {
-                continue; // already evaluated first
-            }
-            if loaded.is_none() {
-                let pd = eval.pose_data_buf(candidate, pose, buf.get())?;
-                ws.set_grasp(&pd.inst)?;
-                loaded = Some(pd);
-            }
-            let Some(pd) = loaded else {
-                continue;
-            };
-            let value = ws.solve_value(
-                &tv.acc[pose][v.acc],
-                &tv.force[pose][v.force],
-                pd.g_r_for(v.force)?,
-            )?;
-            solves += 1;
-            let Some(val) = value.rho() else {
-                return Ok(Sub1Outcome {
-                    result: Sub1Result::Infeasible { at: v },
-                    solves,
-                });
-            };
-            if let Some(result) = fold(val, v, &mut best, opts.bound) {
-                return Ok(Sub1Outcome { result, solves });
-            }
-        }
-    }
-    match best {
-        Some((rho, argmax)) => Ok(Sub1Outcome {
-            result: Sub1Result::Feasible { rho, argmax },
-            solves,
-        }),
-        None => Err(Error::Dimension("the task has no vertex triple".into())),
-    }
+    sub1_finish(best, solves)
 }
 
 #[cfg(test)]
