@@ -356,16 +356,16 @@ pub(crate) struct PoseRun {
     pub(crate) nan: bool,
 }
 
-/// The state of [`sub1`] after the known values: the best so far, or the
-/// end, and the hint to evaluate first (not known, in the task).
-pub(crate) fn sub1_start<E: Evaluator + ?Sized>(
-    eval: &E,
-    opts: &Sub1Options<'_>,
-) -> Result<(
+/// What [`sub1_start`] returns: (best so far, end, hint).
+pub(crate) type Start = (
     Option<(f64, VertexIdx)>,
     Option<Sub1Result>,
     Option<VertexIdx>,
-)> {
+);
+
+/// The state of [`sub1`] after the known values: the best so far, or the
+/// end, and the hint to evaluate first (not known, in the task).
+pub(crate) fn sub1_start<E: Evaluator + ?Sized>(eval: &E, opts: &Sub1Options<'_>) -> Result<Start> {
     let tv = eval.vertices();
     tv.validate()?;
     let mut best: Option<(f64, VertexIdx)> = None;
