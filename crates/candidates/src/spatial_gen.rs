@@ -235,7 +235,6 @@ struct FingerOpt {
 /// Per-base, per-thread scratch.
 struct Scratch {
     data: HandData,
-    jac: DMat,
     q: Vec<f64>,
     finger_scratch: Vec<CheckScratch>,
     palm_scratch: CheckScratch,
@@ -410,7 +409,6 @@ fn generate_spatial_impl(
         .map_init(
             || Scratch {
                 data: HandData::new(hand),
-                jac: DMat::zeros(3, hand.nq()),
                 q: hand.q_mid(),
                 finger_scratch: prep.finger_shapes.iter().map(CheckScratch::new).collect(),
                 palm_scratch: CheckScratch::new(&prep.palm_shapes),
@@ -483,7 +481,6 @@ fn generate_spatial_impl(
         .map_init(
             || Scratch {
                 data: HandData::new(hand),
-                jac: DMat::zeros(3, hand.nq()),
                 q: hand.q_mid(),
                 finger_scratch: vec![],
                 palm_scratch: CheckScratch::new(&prep.palm_shapes),
@@ -668,7 +665,6 @@ fn generate_base(
                 &prep.seeds[f],
                 s.gen.ik_distinct,
                 &prep.ik,
-                &mut sc.jac,
             );
             if sols.is_empty() {
                 st.no_ik += 1;
@@ -698,15 +694,7 @@ fn generate_base(
                         out.work.ik_solves += 1;
                         let c = geometry::tip_center(&tip.p_W, &tip.n_W, fi.tip_radius);
                         let t = x_pw.transform_point(&c.into()).coords;
-                        match dls_tip_ik(
-                            hand,
-                            &mut sc.data,
-                            f,
-                            &t,
-                            &mut sc.q,
-                            &prep.ik,
-                            &mut sc.jac,
-                        ) {
+                        match dls_tip_ik(hand, &mut sc.data, f, &t, &mut sc.q, &prep.ik) {
                             DlsOutcome::Converged { .. } => {}
                             DlsOutcome::Failed { .. } => {
                                 st.later_unreachable += 1;

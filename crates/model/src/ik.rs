@@ -234,8 +234,13 @@ pub enum DlsOutcome {
 /// joint limits, so a converged solution is always within them. `data` is
 /// left at the FK of the final `q` on the finger's path only
 /// ([`crate::kinematics::forward_kinematics_finger`]; run
-/// [`forward_kinematics`] for the other links). No allocation beyond a 3 x M Jacobian
-/// kept in `jac` (resized once).
+/// [`forward_kinematics`] for the other links). No allocation.
+///
+/// One iteration is a function of the finger's coordinates alone (the
+/// other coordinates and the target are fixed during a solve), so when they
+/// repeat bit for bit (Brent's cycle detection) the solve can never
+/// converge: the iterations that are left are skipped by whole periods and
+/// the outcome, the final `q` and `data` are exactly those of running them.
 pub fn dls_tip_ik(
     hand: &Hand,
     data: &mut HandData,
@@ -243,7 +248,6 @@ pub fn dls_tip_ik(
     target: &Vec3,
     q: &mut [f64],
     opts: &DlsOptions,
-    jac: &mut crate::math::DMat,
 ) -> DlsOutcome {
     let f = &hand.fingers[finger];
     let range = f.q_range.clone();
@@ -251,8 +255,15 @@ pub fn dls_tip_ik(
     for (i, v) in q.iter_mut().enumerate().take(range.end).skip(range.start) {
         *v = v.clamp(hand.q_lower[i], hand.q_upper[i]);
     }
-    let mut err = f64::INFINITY;
-    for it in 0..=opts.max_iter {
+    let n = range.len().min(MAX_COORDS);
+    // Brent's cycle detection over the finger's coordinates (bits).
+    let mut tortoise = [0u64; MAX_COORDS];
+    store_bits(&mut tortoise, &q[range.clone()]);
+    let (mut power, mut lam, mut detect) = (1usize, 0usize, range.len() <= MAX_COORDS);
+    let mut jac = [[0.0f64; 3]; MAX_COORDS];
+    let mut err;
+    let mut it = 0usize;
+    loop {
         // Only the finger's path: the tip position and Jacobian are exactly
         // those of a full FK (see `forward_kinematics_finger`).
         crate::kinematics::forward_kinematics_finger(hand, data, q, finger);
@@ -267,23 +278,41 @@ pub fn dls_tip_ik(
         if it == opts.max_iter {
             break;
         }
-        crate::kinematics::point_jacobian(hand, data, f.tip_link, &f.p_LT, jac);
+        crate::kinematics::point_jacobian_columns(
+            hand,
+            data,
+            f.tip_link,
+            &f.p_LT,
+            range.start,
+            &mut jac[..n],
+        );
         // A = J J^T + lambda^2 I over the finger's free columns; a
         // coordinate at a limit whose step pushes outward is frozen and the
         // step solved again without it (one active-set pass per frozen set).
         let mut frozen: u64 = 0;
-        let mut dqs = [0.0f64; 64];
-        let n = range.len().min(64);
+        let mut dqs = [0.0f64; MAX_COORDS];
         for _pass in 0..=n {
-            let mut a = crate::math::Mat3::identity() * lam2;
-            for (k, c) in range.clone().enumerate().take(n) {
+            // (The entries of `lam2 I` and the sums are never -0, so adding
+            // the products gives the bits of nalgebra's `identity() * lam2`
+            // plus `col * col.transpose()`, whatever the sign of a zero
+            // product.)
+            let mut a = [[0.0f64; 3]; 3];
+            for (r, row) in a.iter_mut().enumerate() {
+                for (c, v) in row.iter_mut().enumerate() {
+                    *v = if r == c { lam2 } else { 0.0 * lam2 };
+                }
+            }
+            for (k, col) in jac.iter().enumerate().take(n) {
                 if frozen & (1 << k) != 0 {
                     continue;
                 }
-                let col = Vec3::new(jac[(0, c)], jac[(1, c)], jac[(2, c)]);
-                a += col * col.transpose();
+                for (r, row) in a.iter_mut().enumerate() {
+                    for (c, v) in row.iter_mut().enumerate() {
+                        *v += col[r] * col[c];
+                    }
+                }
             }
-            let Some(y) = a.lu().solve(&e) else {
+            let Some(y) = lu3_solve(&a, &[e.x, e.y, e.z]) else {
                 return DlsOutcome::Failed { error: err };
             };
             let mut newly = false;
@@ -292,7 +321,8 @@ pub fn dls_tip_ik(
                     dqs[k] = 0.0;
                     continue;
                 }
-                let dq = jac[(0, c)] * y.x + jac[(1, c)] * y.y + jac[(2, c)] * y.z;
+                let col = &jac[k];
+                let dq = col[0] * y[0] + col[1] * y[1] + col[2] * y[2];
                 dqs[k] = dq;
                 let at_lo = q[c] <= hand.q_lower[c] && dq < 0.0;
                 let at_hi = q[c] >= hand.q_upper[c] && dq > 0.0;
@@ -321,8 +351,102 @@ pub fn dls_tip_ik(
             // Stuck against the limits (or at a singularity).
             break;
         }
+        it += 1;
+        if detect {
+            lam += 1;
+            if same_bits(&tortoise, &q[range.clone()]) {
+                // q_it == q_(it - lam): periodic from here on, and every
+                // state of the period failed. Skip whole periods.
+                it = opts.max_iter - (opts.max_iter - it) % lam;
+                detect = false;
+            } else if lam == power {
+                store_bits(&mut tortoise, &q[range.clone()]);
+                power *= 2;
+                lam = 0;
+            }
+        }
     }
     DlsOutcome::Failed { error: err }
+}
+
+/// Most finger coordinates [`dls_tip_ik`] handles (frozen-set bit mask).
+const MAX_COORDS: usize = 64;
+
+fn store_bits(out: &mut [u64; MAX_COORDS], v: &[f64]) {
+    for (o, x) in out.iter_mut().zip(v) {
+        *o = x.to_bits();
+    }
+}
+
+fn same_bits(a: &[u64; MAX_COORDS], v: &[f64]) -> bool {
+    a.iter().zip(v).all(|(&b, x)| b == x.to_bits())
+}
+
+/// `A x = b` for a 3 x 3 `a` (row-major `a[row][col]`) by LU with partial
+/// pivoting, the same floating-point operations in the same order as
+/// nalgebra's `Matrix3::lu().solve(&b)` (0.34: `LU::new` with `icamax`
+/// pivots, `gauss_step(_swap)` scaling by the reciprocal of the pivot,
+/// then the row permutations, the unit lower solve and the upper solve
+/// dividing by the diagonal), so the result is bit for bit nalgebra's;
+/// `None` when nalgebra returns `None` (a zero pivot).
+pub fn lu3_solve(a: &[[f64; 3]; 3], b: &[f64; 3]) -> Option<[f64; 3]> {
+    let mut m = *a;
+    let mut perm = [(0usize, 0usize); 3];
+    let mut np = 0;
+    for i in 0..3 {
+        // icamax over rows i.. of column i: the first largest |value|.
+        let mut piv = i;
+        let mut best = m[i][i].abs();
+        for (r, row) in m.iter().enumerate().skip(i + 1) {
+            let v = row[i].abs();
+            if v > best {
+                best = v;
+                piv = r;
+            }
+        }
+        let diag = m[piv][i];
+        if diag == 0.0 {
+            continue;
+        }
+        if piv != i {
+            perm[np] = (i, piv);
+            np += 1;
+            m.swap(i, piv);
+        }
+        let inv = 1.0 / diag;
+        for row in m.iter_mut().skip(i + 1) {
+            row[i] *= inv;
+        }
+        let pivot_row = m[i];
+        for row in m.iter_mut().skip(i + 1) {
+            for k in i + 1..3 {
+                row[k] += -pivot_row[k] * row[i];
+            }
+        }
+    }
+    let mut x = *b;
+    for &(i, p) in &perm[..np] {
+        x.swap(i, p);
+    }
+    // Unit lower triangle (nalgebra divides by the unit diagonal: exact).
+    for i in 0..2 {
+        let coeff = x[i];
+        for j in i + 1..3 {
+            x[j] += -coeff * m[j][i];
+        }
+    }
+    for i in (0..3).rev() {
+        let d = m[i][i];
+        if d == 0.0 {
+            return None;
+        }
+        let coeff = x[i] / d;
+        x[i] = coeff;
+        for j in 0..i {
+            x[j] += -coeff * m[j][i];
+        }
+    }
+    Some(x)
 }
 
 /// `n` deterministic seeds for finger `finger` (its coordinates only, rad or
@@ -392,14 +516,13 @@ pub fn dls_solutions(
     seeds: &[Vec<f64>],
     distinct: f64,
     opts: &DlsOptions,
-    jac: &mut crate::math::DMat,
 ) -> Vec<Vec<f64>> {
     let r = hand.fingers[finger].q_range.clone();
     let saved: Vec<f64> = q[r.clone()].to_vec();
     let mut out: Vec<Vec<f64>> = Vec::new();
     for s in seeds {
         q[r.clone()].copy_from_slice(s);
-        if let DlsOutcome::Converged { .. } = dls_tip_ik(hand, data, finger, target, q, opts, jac) {
+        if let DlsOutcome::Converged { .. } = dls_tip_ik(hand, data, finger, target, q, opts) {
             let sol = q[r.clone()].to_vec();
             let dup = out
                 .iter()
@@ -414,6 +537,7 @@ pub fn dls_solutions(
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)]
 mod tests {
     use super::*;
     use crate::testutil::r1_hand;
@@ -424,7 +548,6 @@ mod tests {
         // prismatic, continuous, revolute) and the R1 hand.
         for hand in [crate::testutil::test_hand(), r1_hand()] {
             let mut d = HandData::new(&hand);
-            let mut jac = crate::math::DMat::zeros(3, hand.nq());
             let opts = DlsOptions::default();
             for f in 0..hand.fingers.len() {
                 let seeds = dls_seeds(&hand, f, 8);
@@ -439,9 +562,8 @@ mod tests {
                     forward_kinematics(&hand, &mut d, &q);
                     let target = tip_position(&hand, &d, f);
                     let mut q2 = hand.q_mid();
-                    let sols = dls_solutions(
-                        &hand, &mut d, f, &target, &mut q2, &seeds, 1e-3, &opts, &mut jac,
-                    );
+                    let sols =
+                        dls_solutions(&hand, &mut d, f, &target, &mut q2, &seeds, 1e-3, &opts);
                     assert_eq!(q2, hand.q_mid(), "other coordinates untouched");
                     for s in &sols {
                         let mut q3 = hand.q_mid();
@@ -460,11 +582,313 @@ mod tests {
             let mut q = hand.q_mid();
             let far = Vec3::new(5.0, 5.0, 5.0);
             let seeds = dls_seeds(&hand, 0, 3);
-            assert!(
-                dls_solutions(&hand, &mut d, 0, &far, &mut q, &seeds, 1e-3, &opts, &mut jac)
-                    .is_empty()
-            );
+            assert!(dls_solutions(&hand, &mut d, 0, &far, &mut q, &seeds, 1e-3, &opts).is_empty());
         }
+    }
+
+    /// The damped-least-squares IK as it was before the hand-written LU,
+    /// Jacobian columns and cycle skip (nalgebra's LU, the 3 x M Jacobian,
+    /// every iteration run), verbatim but for `repeated` (set when a state
+    /// comes back bit for bit): the reference [`dls_tip_ik`] must equal.
+    #[allow(clippy::too_many_arguments)]
+    fn reference_dls(
+        hand: &Hand,
+        data: &mut HandData,
+        finger: usize,
+        target: &Vec3,
+        q: &mut [f64],
+        opts: &DlsOptions,
+        jac: &mut crate::math::DMat,
+        repeated: &mut bool,
+    ) -> DlsOutcome {
+        let mut seen = std::collections::HashSet::new();
+        let f = &hand.fingers[finger];
+        let range = f.q_range.clone();
+        let lam2 = opts.damping * opts.damping;
+        for (i, v) in q.iter_mut().enumerate().take(range.end).skip(range.start) {
+            *v = v.clamp(hand.q_lower[i], hand.q_upper[i]);
+        }
+        let mut err = f64::INFINITY;
+        for it in 0..=opts.max_iter {
+            let key: Vec<u64> = q[range.clone()].iter().map(|v| v.to_bits()).collect();
+            if !seen.insert(key) {
+                *repeated = true;
+            }
+            // Only the finger's path: the tip position and Jacobian are exactly
+            // those of a full FK (see `forward_kinematics_finger`).
+            crate::kinematics::forward_kinematics_finger(hand, data, q, finger);
+            let e = target - tip_position(hand, data, finger);
+            err = e.norm();
+            if err < opts.tol {
+                return DlsOutcome::Converged {
+                    iters: it,
+                    error: err,
+                };
+            }
+            if it == opts.max_iter {
+                break;
+            }
+            crate::kinematics::point_jacobian(hand, data, f.tip_link, &f.p_LT, jac);
+            // A = J J^T + lambda^2 I over the finger's free columns; a
+            // coordinate at a limit whose step pushes outward is frozen and the
+            // step solved again without it (one active-set pass per frozen set).
+            let mut frozen: u64 = 0;
+            let mut dqs = [0.0f64; 64];
+            let n = range.len().min(64);
+            for _pass in 0..=n {
+                let mut a = crate::math::Mat3::identity() * lam2;
+                for (k, c) in range.clone().enumerate().take(n) {
+                    if frozen & (1 << k) != 0 {
+                        continue;
+                    }
+                    let col = Vec3::new(jac[(0, c)], jac[(1, c)], jac[(2, c)]);
+                    a += col * col.transpose();
+                }
+                let Some(y) = a.lu().solve(&e) else {
+                    return DlsOutcome::Failed { error: err };
+                };
+                let mut newly = false;
+                for (k, c) in range.clone().enumerate().take(n) {
+                    if frozen & (1 << k) != 0 {
+                        dqs[k] = 0.0;
+                        continue;
+                    }
+                    let dq = jac[(0, c)] * y.x + jac[(1, c)] * y.y + jac[(2, c)] * y.z;
+                    dqs[k] = dq;
+                    let at_lo = q[c] <= hand.q_lower[c] && dq < 0.0;
+                    let at_hi = q[c] >= hand.q_upper[c] && dq > 0.0;
+                    if at_lo || at_hi {
+                        frozen |= 1 << k;
+                        newly = true;
+                    }
+                }
+                if !newly {
+                    break;
+                }
+            }
+            let mut scale: f64 = 1.0;
+            for &dq in dqs.iter().take(n) {
+                if dq.abs() * scale > opts.max_step {
+                    scale = opts.max_step / dq.abs();
+                }
+            }
+            let mut moved = 0.0f64;
+            for (k, c) in range.clone().enumerate().take(n) {
+                let nv = (q[c] + scale * dqs[k]).clamp(hand.q_lower[c], hand.q_upper[c]);
+                moved = moved.max((nv - q[c]).abs());
+                q[c] = nv;
+            }
+            if moved < 1e-12 {
+                // Stuck against the limits (or at a singularity).
+                break;
+            }
+        }
+        DlsOutcome::Failed { error: err }
+    }
+
+    /// Deterministic pseudo-random numbers in [0, 1) (a 64-bit LCG).
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    fn nalgebra_lu_solve(a: &[[f64; 3]; 3], b: &[f64; 3]) -> Option<[f64; 3]> {
+        let m = crate::math::Mat3::from_fn(|r, c| a[r][c]);
+        m.lu()
+            .solve(&Vec3::new(b[0], b[1], b[2]))
+            .map(|x| [x.x, x.y, x.z])
+    }
+
+    fn assert_lu_equal(a: &[[f64; 3]; 3], b: &[f64; 3]) -> bool {
+        let mine = lu3_solve(a, b);
+        let theirs = nalgebra_lu_solve(a, b);
+        match (mine, theirs) {
+            (None, None) => false,
+            (Some(x), Some(y)) => {
+                for k in 0..3 {
+                    assert_eq!(
+                        x[k].to_bits(),
+                        y[k].to_bits(),
+                        "{a:?} {b:?}: {x:?} vs {y:?}"
+                    );
+                }
+                true
+            }
+            _ => panic!("{a:?} {b:?}: {mine:?} vs {theirs:?}"),
+        }
+    }
+
+    #[test]
+    fn lu3_equals_nalgebra_lu_bit_for_bit() {
+        let mut g = Lcg(12345);
+        let (mut solved, mut none) = (0, 0);
+        for case in 0..20000 {
+            let mut a = [[0.0; 3]; 3];
+            let b = [g.next() - 0.5, g.next() - 0.5, g.next() * 1e-3];
+            for row in a.iter_mut() {
+                for v in row.iter_mut() {
+                    *v = (g.next() - 0.5) * 10f64.powi((case % 7) as i32 - 3);
+                }
+            }
+            match case % 6 {
+                // Near-singular: row 2 = row 0 + row 1 up to a tiny change.
+                1 => {
+                    for c in 0..3 {
+                        a[2][c] = a[0][c] + a[1][c] + (g.next() - 0.5) * 1e-14;
+                    }
+                }
+                // Exactly singular: a zero column, or equal rows.
+                2 => {
+                    let c = case % 3;
+                    for row in a.iter_mut() {
+                        row[c] = 0.0;
+                    }
+                }
+                3 => a[1] = a[0],
+                // Pivot ties (equal magnitudes, both signs) and signed zeros.
+                4 => {
+                    a[1][0] = -a[0][0];
+                    a[2][0] = a[0][0];
+                    a[0][1] = -0.0;
+                    a[2][2] = 0.0;
+                }
+                // The IK's matrices: J J^T + lambda^2 I with tiny columns.
+                5 => {
+                    let lam2 = 2.5e-5;
+                    let mut m = [[0.0; 3]; 3];
+                    for (r, row) in m.iter_mut().enumerate() {
+                        row[r] = lam2;
+                    }
+                    for _ in 0..4 {
+                        let col = [g.next() * 0.1, g.next() * 0.1 - 0.05, g.next() * 1e-9];
+                        for r in 0..3 {
+                            for c in 0..3 {
+                                m[r][c] += col[r] * col[c];
+                            }
+                        }
+                    }
+                    a = m;
+                }
+                _ => {}
+            }
+            if assert_lu_equal(&a, &b) {
+                solved += 1;
+            } else {
+                none += 1;
+            }
+        }
+        assert!(
+            solved > 10000 && none > 3000,
+            "{solved} solved, {none} singular"
+        );
+        // All-zero, identity, and a zero in the last pivot only.
+        assert!(!assert_lu_equal(&[[0.0; 3]; 3], &[1.0, 2.0, 3.0]));
+        assert!(assert_lu_equal(
+            &[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            &[1.0, -2.0, 3.0]
+        ));
+        assert!(!assert_lu_equal(
+            &[[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 1.0, 5.0]],
+            &[1.0, 1.0, 1.0]
+        ));
+    }
+
+    fn allegro() -> Option<Hand> {
+        let dir = crate::testutil::shared_data()?;
+        let root = crate::testutil::workspace_root();
+        let desc = crate::HandDesc::from_file(&root.join("robots/allegro_right.toml")).unwrap();
+        Some(
+            crate::load_hand(
+                &dir.join("hands/allegro_right/allegro_hand_right.urdf"),
+                &crate::LoadOptions {
+                    description: Some(desc),
+                    ..Default::default()
+                },
+            )
+            .unwrap(),
+        )
+    }
+
+    #[test]
+    fn dls_ik_equals_the_reference_bit_for_bit() {
+        // Outcome (iterations, error bits), final q and the FK left in
+        // `data`, from every seed, on targets around the fingers' reach
+        // (inside, at the border, outside), on three hands (mimic,
+        // prismatic and continuous joints in the test hand).
+        let mut hands = vec![crate::testutil::test_hand(), r1_hand()];
+        hands.extend(allegro());
+        let opts = DlsOptions::default();
+        let mut g = Lcg(99);
+        let (mut converged, mut failed, mut cycling) = (0, 0, 0);
+        for hand in &hands {
+            let mut da = HandData::new(hand);
+            let mut jac = crate::math::DMat::zeros(3, hand.nq());
+            let q_mid = hand.q_mid();
+            forward_kinematics(hand, &mut da, &q_mid);
+            let mut db = da.clone();
+            for f in 0..hand.fingers.len() {
+                let seeds = dls_seeds(hand, f, 6);
+                let base = tip_position(hand, &da, f);
+                let range = hand.fingers[f].q_range.clone();
+                for k in 0..60 {
+                    // Radius from 0 to ~2x the finger's size about its
+                    // mid-configuration tip.
+                    let scale = 0.2 * (k as f64 / 60.0);
+                    let t =
+                        base + Vec3::new(g.next() - 0.5, g.next() - 0.5, g.next() - 0.5) * scale;
+                    for s in &seeds {
+                        let mut qa = q_mid.clone();
+                        qa[range.clone()].copy_from_slice(s);
+                        let mut qb = qa.clone();
+                        let mut rep = false;
+                        let ra =
+                            reference_dls(hand, &mut da, f, &t, &mut qa, &opts, &mut jac, &mut rep);
+                        let rb = dls_tip_ik(hand, &mut db, f, &t, &mut qb, &opts);
+                        match (ra, rb) {
+                            (
+                                DlsOutcome::Converged {
+                                    iters: i1,
+                                    error: e1,
+                                },
+                                DlsOutcome::Converged {
+                                    iters: i2,
+                                    error: e2,
+                                },
+                            ) => {
+                                assert_eq!((i1, e1.to_bits()), (i2, e2.to_bits()));
+                                converged += 1;
+                            }
+                            (
+                                DlsOutcome::Failed { error: e1 },
+                                DlsOutcome::Failed { error: e2 },
+                            ) => {
+                                assert_eq!(e1.to_bits(), e2.to_bits());
+                                failed += 1;
+                                cycling += rep as usize;
+                            }
+                            other => panic!("{}: finger {f}: {other:?}", hand.name),
+                        }
+                        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                        assert_eq!(bits(&qa), bits(&qb), "{}: finger {f}: q", hand.name);
+                        assert_eq!(da.X_PL, db.X_PL);
+                        assert_eq!(da.p_PJ, db.p_PJ);
+                        assert_eq!(da.a_P, db.a_P);
+                    }
+                }
+            }
+        }
+        // Both outcomes and the cycle skip are exercised.
+        assert!(
+            converged > 200 && failed > 200,
+            "{converged} converged, {failed} failed"
+        );
+        assert!(cycling > 10, "{cycling} failed solves revisit a state");
     }
 
     #[test]

@@ -145,6 +145,40 @@ pub fn point_jacobian(hand: &Hand, data: &HandData, link: usize, p_L: &Vec3, out
     });
 }
 
+/// Columns `start..start + out.len()` of [`point_jacobian`], bit for bit
+/// (the same sums in the same order), one `[x, y, z]` per column: what a
+/// finger's IK reads, without zeroing and indexing a 3 x M matrix. Uses the
+/// last FK.
+#[allow(non_snake_case)]
+pub fn point_jacobian_columns(
+    hand: &Hand,
+    data: &HandData,
+    link: usize,
+    p_L: &Vec3,
+    start: usize,
+    out: &mut [[f64; 3]],
+) {
+    let p = point_position(data, link, p_L);
+    for c in out.iter_mut() {
+        *c = [0.0; 3];
+    }
+    let end = start + out.len();
+    for_each_driving_joint(hand, link, |ji, qi, c| {
+        if qi < start || qi >= end {
+            return;
+        }
+        let a = data.a_P[ji];
+        let col = match hand.joints[ji].kind {
+            JointKind::Prismatic => a,
+            _ => a.cross(&(p - data.p_PJ[ji])),
+        };
+        let o = &mut out[qi - start];
+        for r in 0..3 {
+            o[r] += c * col[r];
+        }
+    });
+}
+
 /// Angular Jacobian (3 x M) of `link`, written into `out`. Uses the last FK.
 pub fn angular_jacobian(hand: &Hand, data: &HandData, link: usize, out: &mut DMat) {
     ensure_shape(out, 3, hand.nq());
@@ -216,6 +250,52 @@ mod tests {
                     assert_eq!(part.q, q);
                 }
             }
+        }
+    }
+
+    #[test]
+    fn jacobian_columns_equal_point_jacobian_bits() {
+        // Every link, several points, every column window (the fingers'
+        // ranges, the whole q, an empty one), against the 3 x M matrix.
+        for hand in [test_hand(), r1_hand()] {
+            let mut d = HandData::new(&hand);
+            let mut jm = DMat::zeros(0, 0);
+            let nq = hand.nq();
+            let mut windows: Vec<(usize, usize)> = hand
+                .fingers
+                .iter()
+                .map(|f| (f.q_range.start, f.q_range.len()))
+                .collect();
+            windows.extend([(0, nq), (1, nq - 1), (nq, 0)]);
+            let mut compared = 0;
+            for q in spread_configs(&hand, 9, [5, 11, 3], 0.7548) {
+                forward_kinematics(&hand, &mut d, &q);
+                for link in 0..hand.links.len() {
+                    for p_l in [
+                        Vec3::zeros(),
+                        Vec3::new(0.011, -0.007, 0.013),
+                        Vec3::new(-0.03, 0.0, 0.02),
+                    ] {
+                        point_jacobian(&hand, &d, link, &p_l, &mut jm);
+                        for &(start, len) in &windows {
+                            let mut cols = vec![[f64::NAN; 3]; len];
+                            point_jacobian_columns(&hand, &d, link, &p_l, start, &mut cols);
+                            for (k, col) in cols.iter().enumerate() {
+                                for r in 0..3 {
+                                    assert_eq!(
+                                        col[r].to_bits(),
+                                        jm[(r, start + k)].to_bits(),
+                                        "link {link} column {} row {r}",
+                                        start + k
+                                    );
+                                    compared += 1;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            assert!(compared > 100);
         }
     }
 
