@@ -642,12 +642,14 @@ fn dense_allegro_reduced_bnb_equals_exhaustive() {
 }
 
 /// The generation's whole-hand check reusing the per-finger and palm checks
-/// (`HandShapes::check_reusing`, issue 12) gives what the generation with
-/// every whole-hand check run in full gives: the same candidates (compared by
-/// their `Debug` text, which prints every float's shortest round-trip
-/// digits), stage counts, generation counts and pruned records, on four
-/// Allegro fingers (the dense cut), the Barrett and the Robotiq hands (mimic
-/// joints), and the reuse does happen.
+/// (`HandShapes::check_reusing`, issue 12) and its reachability cull (a
+/// target's remaining IK seeds skipped when `TipReach` proves it out of
+/// reach) give what the generation with every whole-hand check run in full
+/// and every seed run gives: the same candidates (compared by their `Debug`
+/// text, which prints every float's shortest round-trip digits), stage
+/// counts, generation counts and pruned records, on four Allegro fingers
+/// (the dense cut), the Barrett and the Robotiq hands (mimic joints), and
+/// the reuse and the cull do happen.
 #[test]
 fn whole_hand_check_reuse_equals_full_checks() {
     let Some(data) = model::testutil::shared_data() else {
@@ -660,14 +662,21 @@ fn whole_hand_check_reuse_equals_full_checks() {
         std::fs::write(&p, common::shipped_task_text(name, &data)).unwrap();
         paths.push(p);
     }
-    for p in &paths {
+    for (pi, p) in paths.iter().enumerate() {
         let s = spatial_setup(&Task::from_file(p).unwrap()).unwrap();
         let a = candidates::spatial_gen::generate_spatial(&s, true);
-        let b = candidates::spatial_gen::generate_spatial_full_checks(&s, true);
+        let b = candidates::spatial_gen::generate_spatial_reference(&s, true);
         let what = p.display();
         assert!(!a.candidates.is_empty(), "{what}: no candidate");
         assert!(a.work.reused_checks > 0, "{what}: no reuse");
         assert_eq!(b.work.reused_checks, 0, "{what}");
+        assert_eq!(b.work.ik_culled, 0, "{what}");
+        // The Allegro fingers have reachability bounds (revolute joints,
+        // finite limits): targets are culled there, with fewer IK runs.
+        if pi == 0 {
+            assert!(a.work.ik_culled > 0, "{what}: no target culled");
+            assert!(a.work.ik_solves < b.work.ik_solves, "{what}");
+        }
         assert_eq!(a.candidates.len(), b.candidates.len(), "{what}");
         for (i, (x, y)) in a.candidates.iter().zip(&b.candidates).enumerate() {
             assert_eq!(format!("{x:?}"), format!("{y:?}"), "{what}: candidate {i}");

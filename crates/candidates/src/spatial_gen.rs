@@ -9,7 +9,11 @@
 //!    test, then damped-least-squares IK of the tip-ball centre
 //!    (`p + r n`, n outward) from `generation.ik_seeds` seeds with joint
 //!    limits; distinct solutions (`generation.ik_distinct`) are separate
-//!    options. An option must have its distal direction within
+//!    options. When the first seed fails, a branch and bound over the
+//!    finger's joint-limit box ([`model::reach::TipReach`], a bounded
+//!    effort) may prove that no configuration within the limits reaches
+//!    the target; then the other seeds, which could not converge, are
+//!    skipped (same `no_ik` outcome; counted in [`GenWork::ik_culled`]). An option must have its distal direction within
 //!    `generation.approach_angle` of the inward normal, and pass the
 //!    finger's own interference check (the finger's shapes only: finger /
 //!    object beyond the tip and link contacts) which also finds its link
@@ -38,9 +42,10 @@ use crate::progress::WorkCounter;
 use crate::spatial_setup::SpatialSetup;
 use geometry::interference::CheckScratch;
 use geometry::{HandShapes, LinkContact, PruneReason as GeoPrune, TipContact};
-use model::ik::{dls_seeds, dls_solutions, dls_tip_ik, DlsOptions, DlsOutcome};
+use model::ik::{dls_seeds, dls_solutions_or_unreachable, dls_tip_ik, DlsOptions, DlsOutcome};
 use model::kinematics::{forward_kinematics_finger, point_jacobian};
 use model::math::{DMat, Iso3, Vec3};
+use model::reach::{ReachWork, TipReach};
 use model::{forward_kinematics, tip_position, Hand, HandData};
 use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
 use rayon::prelude::*;
@@ -179,6 +184,13 @@ pub struct GenWork {
     /// Whole-hand checks (counted in `interference_checks`) that reused the
     /// per-finger and palm checks ([`HandShapes::check_reusing`]).
     pub reused_checks: u64,
+    /// (Palm pose, finger, point) targets whose remaining IK seeds were
+    /// skipped: after the first seed failed, [`TipReach::unreachable`]
+    /// proved that no configuration within the limits reaches them (they
+    /// count as `no_ik`, as running the seeds would have found).
+    pub ik_culled: u64,
+    /// Boxes the reachability proofs evaluated (one path FK each).
+    pub reach_boxes: u64,
 }
 
 impl GenWork {
@@ -187,6 +199,8 @@ impl GenWork {
         self.interference_checks += o.interference_checks;
         self.pair_queries += o.pair_queries;
         self.reused_checks += o.reused_checks;
+        self.ik_culled += o.ik_culled;
+        self.reach_boxes += o.reach_boxes;
     }
 }
 
@@ -313,7 +327,18 @@ struct Prep {
     /// [`build_candidate`]): asked for by the caller, and
     /// [`HandShapes::finger_bodies_disjoint`] of the whole hand.
     reuse: bool,
+    /// Per finger: its reachability bound (other fingers at `q_mid`, as in
+    /// the IK at B_r), when the caller asks for the cull and the finger has
+    /// one (see [`TipReach::new`]).
+    tip_reach: Vec<Option<TipReach>>,
 }
+
+/// Most boxes one reachability proof may evaluate before the IK's other
+/// seeds run anyway (a budget: the outcome does not depend on it).
+const CULL_BOXES: u64 = 1000;
+/// A proof gives up as soon as a box centre puts the tip this close to the
+/// target (m): the target is then probably reachable (speed only).
+const CULL_GIVE_UP: f64 = 3e-3;
 
 /// Generate the spatial candidates of `s` (see the module docs).
 pub fn generate_spatial(s: &SpatialSetup, record_pruned: bool) -> SpatialGenerated {
@@ -329,14 +354,22 @@ pub fn generate_spatial_with(
     record_pruned: bool,
     work: &WorkCounter,
 ) -> SpatialGenerated {
-    generate_spatial_impl(s, record_pruned, work, true)
+    generate_spatial_impl(s, record_pruned, work, true, true)
 }
 
 /// [`generate_spatial`] with every whole-hand check run in full (no reuse of
 /// the per-finger and palm checks): the reference the reusing generation
 /// must equal (candidates, counts, pruned records). For tests and benchmarks.
 pub fn generate_spatial_full_checks(s: &SpatialSetup, record_pruned: bool) -> SpatialGenerated {
-    generate_spatial_impl(s, record_pruned, &WorkCounter::default(), false)
+    generate_spatial_impl(s, record_pruned, &WorkCounter::default(), false, true)
+}
+
+/// [`generate_spatial`] with every IK seed run at B_r (no reachability
+/// proof skips a target's remaining seeds) and every whole-hand check run
+/// in full: the reference of both shortcuts (candidates, counts, pruned
+/// records; only [`GenWork`] differs). For tests and benchmarks.
+pub fn generate_spatial_reference(s: &SpatialSetup, record_pruned: bool) -> SpatialGenerated {
+    generate_spatial_impl(s, record_pruned, &WorkCounter::default(), false, false)
 }
 
 fn generate_spatial_impl(
@@ -344,6 +377,7 @@ fn generate_spatial_impl(
     record_pruned: bool,
     work: &WorkCounter,
     reuse: bool,
+    cull: bool,
 ) -> SpatialGenerated {
     let hand = &s.hand;
     let nf = hand.fingers.len();
@@ -397,6 +431,15 @@ fn generate_spatial_impl(
         finger_links,
         palm_links,
         reuse: reuse && s.shapes.finger_bodies_disjoint(),
+        tip_reach: (0..nf)
+            .map(|f| {
+                if cull {
+                    TipReach::new(hand, f, &hand.q_mid())
+                } else {
+                    None
+                }
+            })
+            .collect(),
     };
     work.start(
         "generation: palm poses x fingers",
@@ -655,8 +698,8 @@ fn generate_base(
                 reject(&mut out, Some(f), Some(point), None, "out_of_reach", 0);
                 continue;
             }
-            out.work.ik_solves += prep.seeds[f].len() as u64;
-            let sols = dls_solutions(
+            let mut rw = ReachWork::default();
+            let res = dls_solutions_or_unreachable(
                 hand,
                 &mut sc.data,
                 f,
@@ -665,7 +708,16 @@ fn generate_base(
                 &prep.seeds[f],
                 s.gen.ik_distinct,
                 &prep.ik,
+                || {
+                    prep.tip_reach[f].as_ref().is_some_and(|tr| {
+                        tr.unreachable(&target, prep.ik.tol, CULL_BOXES, CULL_GIVE_UP, &mut rw)
+                    })
+                },
             );
+            out.work.ik_solves += res.runs as u64;
+            out.work.ik_culled += res.proved_unreachable as u64;
+            out.work.reach_boxes += rw.boxes;
+            let sols = res.solutions;
             if sols.is_empty() {
                 st.no_ik += 1;
                 reject(&mut out, Some(f), Some(point), None, "no_ik", 0);

@@ -859,7 +859,9 @@ fn spatial_bench(
     );
     let _ = writeln!(
         rep,
-        "(IK runs: damped least squares from one seed at B_r or from the previous pose; interference: HandShapes::check calls, {} of them whole-hand checks reusing the per-finger and palm checks; pair query: finger/finger shape pairs given to parry; peak RSS: VmHWM of this process{})",
+        "(IK runs: damped least squares from one seed at B_r or from the previous pose, {} targets' remaining seeds skipped by a proof of unreachability ({} boxes); interference: HandShapes::check calls, {} of them whole-hand checks reusing the per-finger and palm checks; pair query: finger/finger shape pairs given to parry; peak RSS: VmHWM of this process{})",
+        w.ik_culled,
+        w.reach_boxes,
         w.reused_checks,
         if rss_reset { ", reset before each run" } else { ", NOT reset between runs (cumulative)" }
     );
@@ -884,6 +886,8 @@ fn spatial_bench(
         "interference_checks": w.interference_checks,
         "finger_pair_queries": w.pair_queries,
         "whole_hand_checks_reusing": w.reused_checks,
+        "ik_targets_proved_unreachable": w.ik_culled,
+        "reach_proof_boxes": w.reach_boxes,
         "sub2_solves": solves,
         "sub2_solves_per_s": solves as f64 / search.max(1e-12),
         "probe_sweeps": st.probe_sweeps,

@@ -517,18 +517,66 @@ pub fn dls_solutions(
     distinct: f64,
     opts: &DlsOptions,
 ) -> Vec<Vec<f64>> {
+    dls_solutions_or_unreachable(hand, data, finger, target, q, seeds, distinct, opts, || {
+        false
+    })
+    .solutions
+}
+
+/// What [`dls_solutions_or_unreachable`] did.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct DlsSolutions {
+    /// The distinct solutions, as [`dls_solutions`] returns them.
+    pub solutions: Vec<Vec<f64>>,
+    /// IK runs made (seeds tried).
+    pub runs: usize,
+    /// The remaining seeds were skipped because `unreachable` proved that
+    /// none can converge (then `solutions` is empty, as running them would
+    /// have left it).
+    pub proved_unreachable: bool,
+}
+
+/// [`dls_solutions`], asking `unreachable()` once, after the first seed
+/// fails with no solution found yet, whether the target is out of reach of
+/// every configuration within the limits (to within `opts.tol`). It must
+/// answer `true` only with a proof (e.g. [`crate::reach::TipReach`]); then
+/// no later seed can converge (a converged solve ends inside the limits
+/// with a tip error below `opts.tol`), so skipping them leaves the same,
+/// empty, result. A first seed that converges shows the target reachable
+/// and `unreachable` is not asked.
+#[allow(clippy::too_many_arguments)]
+pub fn dls_solutions_or_unreachable(
+    hand: &Hand,
+    data: &mut HandData,
+    finger: usize,
+    target: &Vec3,
+    q: &mut [f64],
+    seeds: &[Vec<f64>],
+    distinct: f64,
+    opts: &DlsOptions,
+    mut unreachable: impl FnMut() -> bool,
+) -> DlsSolutions {
     let r = hand.fingers[finger].q_range.clone();
     let saved: Vec<f64> = q[r.clone()].to_vec();
-    let mut out: Vec<Vec<f64>> = Vec::new();
+    let mut out = DlsSolutions::default();
+    let mut asked = false;
     for s in seeds {
         q[r.clone()].copy_from_slice(s);
+        out.runs += 1;
         if let DlsOutcome::Converged { .. } = dls_tip_ik(hand, data, finger, target, q, opts) {
             let sol = q[r.clone()].to_vec();
             let dup = out
+                .solutions
                 .iter()
                 .any(|o| o.iter().zip(&sol).all(|(a, b)| (a - b).abs() < distinct));
             if !dup {
-                out.push(sol);
+                out.solutions.push(sol);
+            }
+        } else if !asked && out.solutions.is_empty() && out.runs < seeds.len() {
+            asked = true;
+            if unreachable() {
+                out.proved_unreachable = true;
+                break;
             }
         }
     }

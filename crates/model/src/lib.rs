@@ -19,6 +19,7 @@ pub mod ik;
 pub mod kinematics;
 pub mod load;
 pub mod math;
+pub mod reach;
 pub mod resolve;
 #[doc(hidden)]
 pub mod testutil;

@@ -1,0 +1,541 @@
+//! Conservative reachability of a fingertip point over the joint-limit box.
+//!
+//! [`TipReach::unreachable`] proves, by branch and bound over the box of a
+//! finger's coordinates, that no configuration within the limits puts the
+//! finger's tip point within a distance `tol` of a target. A proof is
+//! certain (bounds, never samples), so a damped-least-squares IK of that
+//! target, which only visits configurations inside the limits and
+//! converges only where its tip error is below `tol`
+//! ([`crate::ik::dls_tip_ik`]), cannot converge from any seed
+//! ([`crate::ik::dls_solutions_or_unreachable`] then skips the seeds left).
+//!
+//! The bounds. Along the finger's path (palm to tip link) every joint is
+//! revolute (or continuous with finite coordinate limits) or fixed, so each
+//! joint origin sits at a fixed distance from the next one (the length of
+//! the next joint's `X_PJ` translation) and the tip point at `|p_LT|` from
+//! the tip link's origin. Let `D(m, P)` be the sum of those lengths from
+//! joint m's origin to a point P downstream of it: a bound on `|P - o_m|`,
+//! hence on P's distance to joint m's axis. For a box with centre `c` and
+//! half-widths `h_k` (coordinate k drives the joints m with coefficient
+//! `c_m`, mimic joints included), at every configuration of the box:
+//!
+//! - zeroth order: rotating joint m by `a` moves P by at most
+//!   `|a| D(m, P)`, so P stays within `sum_k h_k L_k(P)` of its position at
+//!   the centre, `L_k(P) = sum_(m driven by k) |c_m| D(m, P)`;
+//! - joint spheres: the tip is within `D(j, tip)` of joint j's origin,
+//!   which is within `sum_k h_k L_k(o_j)` of its centre position;
+//! - second order: `d2 tip / d theta_m d theta_n = a_m x (a_n x (tip -
+//!   o_n))` for m upstream of (or equal to) n, of norm at most `D(n, tip)`;
+//!   with `M_kl = sum |c_m c_n| D(max(m, n), tip)` and Taylor's remainder,
+//!   `|tip(q) - t| >= u . (tip(q) - t) >= e - sum_k |u . J_k| h_k - 1/2
+//!   sum_kl M_kl h_k h_l`, where `e = |tip(c) - t|`, `u` its direction and
+//!   `J` the tip Jacobian at the centre.
+//!
+//! A box whose best bound exceeds `tol` (plus 1e-9 m, and every constant
+//! inflated by a relative 1e-9: far above the rounding of the centre's
+//! forward kinematics, ~1e-16 m on a 0.2 m finger) holds no solution;
+//! otherwise it is halved along the coordinate where the second-order bound
+//! loses most, smallest bound first. The search stops without a proof when
+//! a box centre puts the tip within `give_up` of the target (the target is
+//! probably reachable) or after `max_boxes` boxes.
+//!
+//! Joints driven by coordinates of other fingers (or locked) are held at
+//! the configuration given to [`TipReach::new`].
+
+use crate::hand::{Hand, JointCoord, JointKind};
+use crate::math::{Mat3, Vec3};
+
+/// Most coordinates of a finger with a bound.
+const MAX_DIM: usize = 8;
+/// Most joints on a finger's path with a bound.
+const MAX_PATH: usize = 32;
+const REL: f64 = 1e-9;
+const ABS: f64 = 1e-9;
+
+/// How a joint rotates about its axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum AxisKind {
+    /// About +-(a unit coordinate axis k) of the joint frame: sign, k.
+    Coord(f64, usize),
+    /// Any other unit axis (Rodrigues' formula).
+    General,
+}
+
+/// One joint of the path from the palm to the tip link.
+#[derive(Debug, Clone)]
+struct PathJoint {
+    /// Rotation of the joint frame in the parent link frame; `None`: identity.
+    r_pj: Option<Mat3>,
+    /// Origin of the joint frame in the parent link frame (m).
+    t_pj: Vec3,
+    /// Unit axis (joint frame), its outer product and cross matrix.
+    axis: Vec3,
+    aat: Mat3,
+    ax: Mat3,
+    kind: AxisKind,
+    /// Revolute (or continuous); `false`: fixed.
+    revolute: bool,
+    /// `(box coordinate, multiplier, offset)` when driven by one of the
+    /// finger's coordinates; otherwise the joint is held at `held`.
+    drive: Option<(usize, f64, f64)>,
+    /// Position of a joint not driven by the finger (rad).
+    held: f64,
+    /// Per box coordinate: `L_k(o_j)`, bound on the origin's speed (m/rad).
+    lip_origin: [f64; MAX_DIM],
+    /// `D(j, tip)`: bound on the distance from the origin to the tip (m).
+    to_tip: f64,
+}
+
+/// Reachability bound of one finger's tip point (see the module docs).
+#[derive(Debug, Clone)]
+pub struct TipReach {
+    joints: Vec<PathJoint>,
+    p_lt: Vec3,
+    n: usize,
+    lo: [f64; MAX_DIM],
+    hi: [f64; MAX_DIM],
+    /// `L_k(tip)` (m/rad).
+    lip_tip: [f64; MAX_DIM],
+    /// `M_kl` at `[k * MAX_DIM + l]` (m/rad^2).
+    hess: [f64; MAX_DIM * MAX_DIM],
+}
+
+/// Work of [`TipReach::unreachable`] (for statistics).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ReachWork {
+    /// Boxes evaluated (one forward kinematics of the path each).
+    pub boxes: u64,
+}
+
+impl TipReach {
+    /// The bound of finger `finger`, with the joints its coordinates do not
+    /// drive held at configuration `q` (full length). `None` when the path
+    /// holds a prismatic joint, a finger coordinate has an infinite limit
+    /// (no finite box), or the finger has more than 8 coordinates or its
+    /// path more than 32 joints.
+    pub fn new(hand: &Hand, finger: usize, q: &[f64]) -> Option<Self> {
+        let f = &hand.fingers[finger];
+        let range = f.q_range.clone();
+        let n = range.len();
+        if n == 0 || n > MAX_DIM {
+            return None;
+        }
+        let mut lo = [0.0; MAX_DIM];
+        let mut hi = [0.0; MAX_DIM];
+        for (k, i) in range.clone().enumerate() {
+            let (a, b) = (hand.q_lower[i], hand.q_upper[i]);
+            if !a.is_finite() || !b.is_finite() || a > b {
+                return None;
+            }
+            lo[k] = a;
+            hi[k] = b;
+        }
+        let mut path = Vec::new();
+        let mut k = f.tip_link;
+        while let Some(ji) = hand.links[k].joint {
+            path.push(ji);
+            k = hand.joints[ji].parent;
+        }
+        path.reverse();
+        if path.len() > MAX_PATH {
+            return None;
+        }
+        let mut joints = Vec::with_capacity(path.len());
+        for &ji in &path {
+            let j = &hand.joints[ji];
+            let revolute = match j.kind {
+                JointKind::Revolute | JointKind::Continuous => true,
+                JointKind::Fixed => false,
+                JointKind::Prismatic => return None,
+            };
+            let drive = match j.coord {
+                JointCoord::Independent { index } if range.contains(&index) => {
+                    Some((index - range.start, 1.0, 0.0))
+                }
+                JointCoord::Mimic {
+                    index,
+                    multiplier,
+                    offset,
+                } if range.contains(&index) => Some((index - range.start, multiplier, offset)),
+                _ => None,
+            };
+            let axis = j.axis.normalize();
+            let kind = (0..3)
+                .find(|&c| axis[c].abs() == 1.0)
+                .map_or(AxisKind::General, |c| AxisKind::Coord(axis[c], c));
+            let r = j.X_PJ.rotation.to_rotation_matrix().into_inner();
+            joints.push(PathJoint {
+                r_pj: (r != Mat3::identity()).then_some(r),
+                t_pj: j.X_PJ.translation.vector,
+                axis,
+                aat: axis * axis.transpose(),
+                ax: crate::math::skew(&axis),
+                kind,
+                revolute,
+                drive,
+                held: j.position(q),
+                lip_origin: [0.0; MAX_DIM],
+                to_tip: 0.0,
+            });
+        }
+        let up = 1.0 + REL;
+        // seg[i]: distance from the parent link's origin (the previous
+        // joint's origin) to joint i's origin.
+        let seg: Vec<f64> = joints.iter().map(|j| j.t_pj.norm()).collect();
+        let m = joints.len();
+        let tip_len = f.p_LT.norm();
+        for i in 0..m {
+            joints[i].to_tip = (seg[i + 1..].iter().sum::<f64>() + tip_len) * up;
+        }
+        let mut lip_tip = [0.0; MAX_DIM];
+        let mut hess = [0.0; MAX_DIM * MAX_DIM];
+        for a in 0..m {
+            let Some((k, ca, _)) = joints[a].drive.filter(|_| joints[a].revolute) else {
+                continue;
+            };
+            for j in a + 1..m {
+                let d: f64 = seg[a + 1..=j].iter().sum();
+                joints[j].lip_origin[k] += ca.abs() * d * up;
+            }
+            lip_tip[k] += ca.abs() * joints[a].to_tip * up;
+            for b in 0..m {
+                let Some((l, cb, _)) = joints[b].drive.filter(|_| joints[b].revolute) else {
+                    continue;
+                };
+                hess[k * MAX_DIM + l] += (ca * cb).abs() * joints[a.max(b)].to_tip * up;
+            }
+        }
+        Some(Self {
+            joints,
+            p_lt: f.p_LT,
+            n,
+            lo,
+            hi,
+            lip_tip,
+            hess,
+        })
+    }
+
+    /// Lower bound of `|tip(q) - target|` over the box `[lo, hi]`, the tip
+    /// error at the box's centre, and the coordinate to split.
+    #[allow(clippy::needless_range_loop)] // parallel arrays of length n
+    fn bound(&self, lo: &[f64; MAX_DIM], hi: &[f64; MAX_DIM], target: &Vec3) -> (f64, f64, usize) {
+        let n = self.n;
+        let mut c = [0.0f64; MAX_DIM];
+        let mut h = [0.0f64; MAX_DIM];
+        for k in 0..n {
+            c[k] = 0.5 * (lo[k] + hi[k]);
+            h[k] = 0.5 * (hi[k] - lo[k]);
+        }
+        // Forward kinematics at the centre with rotation matrices (its
+        // rounding is far below the margins): joint origins and axes in P.
+        let mut org = [Vec3::zeros(); MAX_PATH];
+        let mut axs = [Vec3::zeros(); MAX_PATH];
+        let mut rot = Mat3::identity();
+        let mut pos = Vec3::zeros();
+        let mut lb = f64::NEG_INFINITY;
+        for (i, j) in self.joints.iter().enumerate() {
+            pos += rot * j.t_pj;
+            if let Some(r) = &j.r_pj {
+                rot *= r;
+            }
+            let mut r = 0.0;
+            for k in 0..n {
+                r += h[k] * j.lip_origin[k];
+            }
+            lb = lb.max((pos - target).norm() - r - j.to_tip);
+            if !j.revolute {
+                continue;
+            }
+            let v = match j.drive {
+                Some((k, mult, off)) => mult * c[k] + off,
+                None => j.held,
+            };
+            org[i] = pos;
+            match j.kind {
+                AxisKind::Coord(sign, a) => {
+                    axs[i] = rot.column(a) * sign;
+                    // Rotation about +-e_a mixes the two other columns.
+                    let (s, co) = (sign * v).sin_cos();
+                    let (b, d) = ((a + 1) % 3, (a + 2) % 3);
+                    let cb = rot.column(b).into_owned();
+                    let cd = rot.column(d).into_owned();
+                    rot.set_column(b, &(cb * co + cd * s));
+                    rot.set_column(d, &(cd * co - cb * s));
+                }
+                AxisKind::General => {
+                    axs[i] = rot * j.axis;
+                    let (s, co) = v.sin_cos();
+                    // Rodrigues: cos I + sin [a]x + (1 - cos) a a^T.
+                    rot *= Mat3::identity() * co + j.ax * s + j.aat * (1.0 - co);
+                }
+            }
+        }
+        let tip = pos + rot * self.p_lt;
+        let ev = tip - target;
+        let e = ev.norm();
+        let mut r = 0.0;
+        for k in 0..n {
+            r += h[k] * self.lip_tip[k];
+        }
+        lb = lb.max(e - r);
+        let mut g = [0.0f64; MAX_DIM];
+        if e > 0.0 {
+            let u = ev / e;
+            for (i, j) in self.joints.iter().enumerate() {
+                if let (true, Some((k, mult, _))) = (j.revolute, j.drive) {
+                    g[k] += mult * u.dot(&axs[i].cross(&(tip - org[i])));
+                }
+            }
+            let mut first = 0.0;
+            let mut second = 0.0;
+            for k in 0..n {
+                first += g[k].abs() * h[k];
+                for l in 0..n {
+                    second += self.hess[k * MAX_DIM + l] * h[k] * h[l];
+                }
+            }
+            let slack = 1e-12 * (1.0 + first + second);
+            lb = lb.max(e - first - 0.5 * second - slack);
+        }
+        // Split where the second-order bound loses most.
+        let mut best = 0;
+        let mut wbest = -1.0;
+        for k in 0..n {
+            let mut hk = 0.0;
+            for l in 0..n {
+                hk += self.hess[k * MAX_DIM + l] * h[l];
+            }
+            let w = h[k] * (g[k].abs() + hk + 1e-3 * self.lip_tip[k]);
+            if w > wbest {
+                wbest = w;
+                best = k;
+            }
+        }
+        (lb, e, best)
+    }
+
+    /// Whether no configuration in the limit box puts the tip within `tol`
+    /// of `target` (palm frame, m): `true` is a proof. Evaluates at most
+    /// `max_boxes` boxes, and gives up (`false`) as soon as a box centre
+    /// puts the tip within `give_up` of the target.
+    pub fn unreachable(
+        &self,
+        target: &Vec3,
+        tol: f64,
+        max_boxes: u64,
+        give_up: f64,
+        work: &mut ReachWork,
+    ) -> bool {
+        let thresh = tol + ABS;
+        let mut used = 0u64;
+        let proved = (|| {
+            // Smallest lower bound first: a reachable target's boxes come
+            // first, so the give-up test fires early.
+            let mut heap = std::collections::BinaryHeap::new();
+            used += 1;
+            let (lb, e, k) = self.bound(&self.lo, &self.hi, target);
+            if e <= give_up {
+                return false;
+            }
+            if lb <= thresh {
+                heap.push(Boxed {
+                    lb,
+                    lo: self.lo,
+                    hi: self.hi,
+                    split: k,
+                });
+            }
+            while let Some(b) = heap.pop() {
+                let k = b.split;
+                if b.hi[k] - b.lo[k] <= 0.0 {
+                    return false;
+                }
+                let mid = 0.5 * (b.lo[k] + b.hi[k]);
+                let (mut lo2, mut hi1) = (b.lo, b.hi);
+                hi1[k] = mid;
+                lo2[k] = mid;
+                for (lo, hi) in [(b.lo, hi1), (lo2, b.hi)] {
+                    if used >= max_boxes {
+                        return false;
+                    }
+                    used += 1;
+                    let (lb, e, k) = self.bound(&lo, &hi, target);
+                    if e <= give_up {
+                        return false;
+                    }
+                    if lb <= thresh {
+                        heap.push(Boxed {
+                            lb,
+                            lo,
+                            hi,
+                            split: k,
+                        });
+                    }
+                }
+            }
+            true
+        })();
+        work.boxes += used;
+        proved
+    }
+}
+
+/// A box of the search, ordered for a min-heap on its lower bound.
+struct Boxed {
+    lb: f64,
+    lo: [f64; MAX_DIM],
+    hi: [f64; MAX_DIM],
+    split: usize,
+}
+
+impl PartialEq for Boxed {
+    fn eq(&self, o: &Self) -> bool {
+        self.lb.total_cmp(&o.lb).is_eq()
+    }
+}
+impl Eq for Boxed {}
+impl PartialOrd for Boxed {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Boxed {
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        o.lb.total_cmp(&self.lb)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ik::{dls_seeds, dls_solutions, DlsOptions};
+    use crate::kinematics::{forward_kinematics, tip_position, HandData};
+
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    fn hands() -> Vec<Hand> {
+        let mut v = vec![crate::testutil::test_hand(), crate::testutil::r1_hand()];
+        if let Some(dir) = crate::testutil::shared_data() {
+            let root = crate::testutil::workspace_root();
+            let desc = crate::HandDesc::from_file(&root.join("robots/allegro_right.toml")).unwrap();
+            v.push(
+                crate::load_hand(
+                    &dir.join("hands/allegro_right/allegro_hand_right.urdf"),
+                    &crate::LoadOptions {
+                        description: Some(desc),
+                        ..Default::default()
+                    },
+                )
+                .unwrap(),
+            );
+        }
+        v
+    }
+
+    #[test]
+    fn reachable_targets_are_never_proved_unreachable() {
+        // Tips of configurations in the box (inside, on faces and at
+        // corners, where the reachable set's border is), moved by less than
+        // the tolerance: reachable within `tol`, so no proof may exist.
+        let tol = 1e-7;
+        let mut g = Lcg(7);
+        let mut tried = 0;
+        for hand in hands() {
+            let mut d = HandData::new(&hand);
+            let q_mid = hand.q_mid();
+            for f in 0..hand.fingers.len() {
+                let Some(tr) = TipReach::new(&hand, f, &q_mid) else {
+                    continue;
+                };
+                let range = hand.fingers[f].q_range.clone();
+                for k in 0..120 {
+                    let mut q = q_mid.clone();
+                    for i in range.clone() {
+                        let u = match k % 3 {
+                            0 => g.next(),
+                            1 => (g.next() < 0.5) as u8 as f64,
+                            _ => [0.0, g.next(), 1.0][(g.next() * 3.0) as usize % 3],
+                        };
+                        q[i] = hand.q_lower[i] + u * (hand.q_upper[i] - hand.q_lower[i]);
+                    }
+                    forward_kinematics(&hand, &mut d, &q);
+                    let dir = Vec3::new(g.next() - 0.5, g.next() - 0.5, g.next() - 0.5);
+                    let t = tip_position(&hand, &d, f) + dir.normalize() * (0.9 * tol);
+                    let mut w = ReachWork::default();
+                    assert!(
+                        !tr.unreachable(&t, tol, 4000, 0.0, &mut w),
+                        "{}: finger {f}: q {q:?} reaches {t:?}",
+                        hand.name
+                    );
+                    tried += 1;
+                }
+            }
+        }
+        assert!(tried >= 3 * 120, "{tried}");
+    }
+
+    #[test]
+    fn proofs_hold_where_every_seed_fails() {
+        // Targets around each finger (its mid tip +- twice its size): the
+        // proofs found are checked against 40 IK seeds (none may converge;
+        // a consequence of the proof, not the proof), and some targets
+        // inside the reach sphere about the first joint are proved (the
+        // cull does more than the sphere).
+        let opts = DlsOptions::default();
+        let mut g = Lcg(11);
+        let (mut proved, mut inside) = (0, 0);
+        for hand in hands() {
+            let mut d = HandData::new(&hand);
+            let q_mid = hand.q_mid();
+            forward_kinematics(&hand, &mut d, &q_mid);
+            for f in 0..hand.fingers.len() {
+                let Some(tr) = TipReach::new(&hand, f, &q_mid) else {
+                    continue;
+                };
+                let seeds = dls_seeds(&hand, f, 40);
+                let base = tip_position(&hand, &d, f);
+                let o0 = d.p_PJ[hand.fingers[f].joints[0]];
+                let size = tr.joints[0].to_tip;
+                for _ in 0..150 {
+                    let dir = Vec3::new(g.next() - 0.5, g.next() - 0.5, g.next() - 0.5);
+                    let t = base + dir * (4.0 * size);
+                    let mut w = ReachWork::default();
+                    if tr.unreachable(&t, opts.tol, 3000, 1e-3, &mut w) {
+                        proved += 1;
+                        if (t - o0).norm() < size {
+                            inside += 1;
+                        }
+                        let mut q = q_mid.clone();
+                        let sols = dls_solutions(&hand, &mut d, f, &t, &mut q, &seeds, 1e-3, &opts);
+                        assert!(sols.is_empty(), "{}: finger {f}: {t:?}", hand.name);
+                    }
+                }
+            }
+        }
+        assert!(
+            proved > 100 && inside > 5,
+            "{proved} proved, {inside} inside"
+        );
+    }
+
+    #[test]
+    fn fingers_with_prismatic_joints_or_unlimited_coordinates_have_no_bound() {
+        let hand = crate::testutil::test_hand();
+        let q = hand.q_mid();
+        // Finger b of the test hand slides (prismatic) and has a continuous joint.
+        let b = hand.finger_index("b").expect("finger b");
+        assert!(TipReach::new(&hand, b, &q).is_none());
+        let a = hand.finger_index("a").expect("finger a");
+        assert!(TipReach::new(&hand, a, &q).is_some());
+    }
+}
