@@ -114,6 +114,8 @@ pub(super) struct Ipm {
     x: Vec<f64>,
     dx: Vec<f64>,
     rx: Vec<f64>,
+    /// Rounding scales of `rx` (work).
+    rxs: Vec<f64>,
     bx: Vec<f64>,
     s: Vec<f64>,
     z: Vec<f64>,
@@ -177,6 +179,7 @@ impl Ipm {
             x: v(n),
             dx: v(n),
             rx: v(n),
+            rxs: v(n),
             bx: v(n),
             s: v(rows),
             z: v(rows),
@@ -269,15 +272,7 @@ impl Ipm {
                 |i| (s[i] - h[i], h[i].abs() + s[i].abs()),
                 |i| (0..n).map(move |j| g[i * n + j] * x[j]),
             );
-            let (dres, dscale) = residuals(
-                &mut self.rx,
-                1.0,
-                |j| {
-                    let e = if j == n - 1 { 1.0 } else { 0.0 };
-                    (e, e)
-                },
-                |j| (0..rows).map(move |i| g[i * n + j] * z[i]),
-            );
+            let (dres, dscale) = dual_residuals(&mut self.rx, &mut self.rxs, g, z, rows, n);
             let gap: f64 = self.s.iter().zip(&self.z).map(|(a, b)| a * b).sum();
             let pcost = self.x[n - 1];
             let dcost: f64 = -h.iter().zip(&self.z).map(|(a, b)| a * b).sum::<f64>();
@@ -422,4 +417,84 @@ fn residuals<I: Iterator<Item = f64>>(
         scale = scale.max(sc);
     }
     (res, scale)
+}
+
+/// The dual residual `rx = G^T z + e_t` with its rounding scales `sc`:
+/// what [`residuals`] computes with `init(j) = (e_j, e_j)` (`e` = the last
+/// unit vector) and `terms(j) = (g_ij z_i for i in 0..rows)`, bit for bit
+/// (every `rx_j` and `sc_j` sums its terms in increasing `i`), with the
+/// `n` sums accumulated side by side in one pass over the rows of `g`
+/// (row-major) instead of `n` strided passes.
+fn dual_residuals(
+    rx: &mut [f64],
+    sc: &mut [f64],
+    g: &[f64],
+    z: &[f64],
+    rows: usize,
+    n: usize,
+) -> (f64, f64) {
+    let (rx, sc) = (&mut rx[..n], &mut sc[..n]);
+    rx.fill(0.0);
+    sc.fill(0.0);
+    rx[n - 1] = 1.0;
+    sc[n - 1] = 1.0;
+    for (row, &zi) in g[..rows * n].chunks_exact(n).zip(&z[..rows]) {
+        for ((v, s), &gij) in rx.iter_mut().zip(sc.iter_mut()).zip(row) {
+            let p = gij * zi;
+            *v += p;
+            *s += p.abs();
+        }
+    }
+    let (mut res, mut scale) = (0.0f64, 1.0f64);
+    for (v, s) in rx.iter().zip(sc.iter()) {
+        res = res.max(v.abs());
+        scale = scale.max(*s);
+    }
+    (res, scale)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dual_residuals_are_the_strided_residuals_bit_for_bit() {
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        for (rows, n) in [(33, 7), (27, 4), (21, 1), (50, 12)] {
+            for t in 0..100 {
+                let g: Vec<f64> = (0..rows * n)
+                    .map(|i| {
+                        if (i + t) % 7 == 0 {
+                            0.0
+                        } else {
+                            next() * 10f64.powi((t % 9) as i32 - 4)
+                        }
+                    })
+                    .collect();
+                let z: Vec<f64> = (0..rows).map(|_| next().abs() * 1e3).collect();
+                let mut want = vec![0.0; n];
+                let (gr, zr) = (&g, &z);
+                let (r0, s0) = residuals(
+                    &mut want,
+                    1.0,
+                    |j| {
+                        let e = if j == n - 1 { 1.0 } else { 0.0 };
+                        (e, e)
+                    },
+                    |j| (0..rows).map(move |i| gr[i * n + j] * zr[i]),
+                );
+                let (mut got, mut sc) = (vec![0.0; n], vec![0.0; n]);
+                let (r1, s1) = dual_residuals(&mut got, &mut sc, &g, &z, rows, n);
+                assert_eq!((r0.to_bits(), s0.to_bits()), (r1.to_bits(), s1.to_bits()));
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&want), bits(&got));
+            }
+        }
+    }
 }
