@@ -38,6 +38,15 @@ const NEGLIGIBLE: f64 = 1e-15;
 
 /// [`jacobi_svd`], also returning the number of sweeps that rotated.
 fn jacobi_svd_counted(a: &DMatrix<f64>) -> (Vec<f64>, DMatrix<f64>, DMatrix<f64>, usize) {
+    jacobi_svd_impl(a, true)
+}
+
+/// [`jacobi_svd_counted`]; `skip_disjoint = false` computes every pair's
+/// sums (the loop before issue 12, session 4; the tests' reference).
+fn jacobi_svd_impl(
+    a: &DMatrix<f64>,
+    skip_disjoint: bool,
+) -> (Vec<f64>, DMatrix<f64>, DMatrix<f64>, usize) {
     let (r, c) = a.shape();
     let mut w = a.clone();
     let mut v = DMatrix::identity(c, c);
@@ -47,10 +56,29 @@ fn jacobi_svd_counted(a: &DMatrix<f64>) -> (Vec<f64>, DMatrix<f64>, DMatrix<f64>
     // (LAPACK's dgesvj uses sqrt(m) eps): a tighter test can fail forever on
     // rows >= 9 (a 9 x 12 Jacobian ran all 60 sweeps at 1e-16).
     let orth = f64::EPSILON * (r as f64).sqrt();
+    // Rows where each column may be nonzero (bit i: row i), when every
+    // entry is finite and there are at most 64 rows: a pair whose supports
+    // are disjoint has every product x y = +-0, so gamma = 0 and the pair
+    // is skipped below without the sums (a block-diagonal J: the pairs of
+    // different fingers). A rotation gives both columns the union.
+    let mut support: Vec<u64> = Vec::new();
+    if skip_disjoint && r <= 64 && w.iter().all(|x| x.is_finite()) {
+        support = (0..c)
+            .map(|j| {
+                w.column(j)
+                    .iter()
+                    .enumerate()
+                    .fold(0u64, |m, (i, &x)| if x != 0.0 { m | (1 << i) } else { m })
+            })
+            .collect();
+    }
     for _sweep in 0..60 {
         let mut rotated = false;
         for p in 0..c {
             for q in p + 1..c {
+                if !support.is_empty() && support[p] & support[q] == 0 {
+                    continue;
+                }
                 // Columns p < q of the column-major W (contiguous): the
                 // sums and rotations run over their rows in increasing i.
                 let (wp, wq) = column_pair(w.as_mut_slice(), r, p, q);
@@ -72,6 +100,11 @@ fn jacobi_svd_counted(a: &DMatrix<f64>) -> (Vec<f64>, DMatrix<f64>, DMatrix<f64>
                 rotate(wp, wq, cs, sn);
                 let (vp, vq) = column_pair(v.as_mut_slice(), c, p, q);
                 rotate(vp, vq, cs, sn);
+                if !support.is_empty() {
+                    let u = support[p] | support[q];
+                    support[p] = u;
+                    support[q] = u;
+                }
             }
         }
         if !rotated {
@@ -147,6 +180,42 @@ mod tests {
             }
         }
         sweeps
+    }
+
+    #[test]
+    fn skipping_disjoint_pairs_is_bit_identical() {
+        // Block-diagonal matrices (a J of 3 or 4 fingers with 3-4 joints,
+        // exact zeros off the blocks, some inside), dense ones and G-like
+        // sparse ones: the SVD with the support rule equals the one
+        // computing every pair's sums, bit for bit.
+        let bits = |m: &DMatrix<f64>| m.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let mut seed = 100;
+        for (blocks, br, bc) in [(3, 3, 4), (3, 3, 3), (4, 3, 4), (2, 2, 3), (1, 6, 9)] {
+            for t in 0..30 {
+                seed += 1;
+                let (r, c) = (blocks * br, blocks * bc);
+                let mut a = DMatrix::zeros(r, c);
+                let m = matrix(r, c, seed);
+                for b in 0..blocks {
+                    for i in 0..br {
+                        for j in 0..bc {
+                            if (i + j + t) % 5 != 0 {
+                                a[(b * br + i, b * bc + j)] = m[(b * br + i, b * bc + j)];
+                            }
+                        }
+                    }
+                }
+                let (s1, w1, v1, n1) = jacobi_svd_impl(&a, true);
+                let (s2, w2, v2, n2) = jacobi_svd_impl(&a, false);
+                assert_eq!(n1, n2);
+                assert_eq!(
+                    s1.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                    s2.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+                );
+                assert_eq!(bits(&w1), bits(&w2));
+                assert_eq!(bits(&v1), bits(&v2));
+            }
+        }
     }
 
     #[test]
