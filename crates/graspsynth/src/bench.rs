@@ -759,6 +759,7 @@ fn spatial_bench(
     let mut rss: Vec<u64> = Vec::new();
     let mut last = None;
     let mut rss_reset = true;
+    let mut effort_shortcuts = 0u64;
     for r in 0..o.repeat.max(1) {
         rss_reset &= reset_peak_rss();
         let t = Instant::now();
@@ -779,8 +780,12 @@ fn spatial_bench(
             seed: None,
         };
         ensure!(opts.top_k >= 1, "--top must be >= 1");
-        let out = search::solve::run_spatial(&s, &opts, &Progress::default())?;
+        let progress = Progress::default();
+        let out = search::solve::run_spatial(&s, &opts, &progress)?;
         let total = t.elapsed().as_secs_f64();
+        effort_shortcuts = progress
+            .effort_shortcuts
+            .load(std::sync::atomic::Ordering::Relaxed);
         rss.push(peak_rss().unwrap_or(0));
         let st = out.run.search.clone().unwrap_or_default();
         let tm = &out.run.timings;
@@ -859,6 +864,15 @@ fn spatial_bench(
     );
     let _ = writeln!(
         rep,
+        "search work: {} probe sweeps; Subproblem 2 solves: first {}, probe {}, Subproblem 1 {}; {} effort-limit tests without a solve",
+        st.probe_sweeps,
+        st.sub2_first,
+        st.sub2_probe,
+        st.sub2_sub1,
+        effort_shortcuts
+    );
+    let _ = writeln!(
+        rep,
         "(IK runs: damped least squares from one seed at B_r or from the previous pose, {} targets' remaining seeds skipped by a proof of unreachability ({} boxes); interference: HandShapes::check calls, {} of them whole-hand checks reusing the per-finger and palm checks; pair query: finger/finger shape pairs given to parry; peak RSS: VmHWM of this process{})",
         w.ik_culled,
         w.reach_boxes,
@@ -891,6 +905,10 @@ fn spatial_bench(
         "sub2_solves": solves,
         "sub2_solves_per_s": solves as f64 / search.max(1e-12),
         "probe_sweeps": st.probe_sweeps,
+        "sub2_first": st.sub2_first,
+        "sub2_probe": st.sub2_probe,
+        "sub2_sub1": st.sub2_sub1,
+        "effort_tests_without_solve": effort_shortcuts,
         "peak_rss_bytes": peak,
         "peak_rss_reset_per_run": rss_reset,
         "best": out.run.table.first().map(|r| json!({"candidate": r.candidate, "rho": r.rho})),
