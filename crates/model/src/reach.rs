@@ -160,8 +160,12 @@ impl TipReach {
                 _ => None,
             };
             let axis = j.axis.normalize();
+            // Exactly +-e_c only (a component of 1e-8 would rotate the
+            // finger by more than the margins if it were ignored).
             let kind = (0..3)
-                .find(|&c| axis[c].abs() == 1.0)
+                .find(|&c| {
+                    axis[c].abs() == 1.0 && axis[(c + 1) % 3] == 0.0 && axis[(c + 2) % 3] == 0.0
+                })
                 .map_or(AxisKind::General, |c| AxisKind::Coord(axis[c], c));
             let r = j.X_PJ.rotation.to_rotation_matrix().into_inner();
             joints.push(PathJoint {
@@ -526,6 +530,44 @@ mod tests {
             proved > 100 && inside > 5,
             "{proved} proved, {inside} inside"
         );
+    }
+
+    #[test]
+    fn centre_kinematics_equals_the_model_on_both_axis_paths() {
+        // The bound's own FK (coordinate-axis shortcut, and Rodrigues for
+        // any axis) puts the tip where the model's FK does, to rounding.
+        let mut g = Lcg(5);
+        let mut compared = 0;
+        for hand in hands() {
+            let mut d = HandData::new(&hand);
+            let q_mid = hand.q_mid();
+            for f in 0..hand.fingers.len() {
+                let Some(tr) = TipReach::new(&hand, f, &q_mid) else {
+                    continue;
+                };
+                let mut general = tr.clone();
+                for j in &mut general.joints {
+                    j.kind = AxisKind::General;
+                }
+                let range = hand.fingers[f].q_range.clone();
+                for _ in 0..50 {
+                    let mut q = q_mid.clone();
+                    let mut b = [0.0; MAX_DIM];
+                    for (k, i) in range.clone().enumerate() {
+                        q[i] = hand.q_lower[i] + g.next() * (hand.q_upper[i] - hand.q_lower[i]);
+                        b[k] = q[i];
+                    }
+                    forward_kinematics(&hand, &mut d, &q);
+                    let t = tip_position(&hand, &d, f);
+                    for r in [&tr, &general] {
+                        let (_, e, _) = r.bound(&b, &b, &t);
+                        assert!(e < 1e-14, "{}: finger {f}: {e}", hand.name);
+                        compared += 1;
+                    }
+                }
+            }
+        }
+        assert!(compared >= 2 * 50 * 3, "{compared}");
     }
 
     #[test]
