@@ -20,8 +20,8 @@ use crate::check::SolverCheck;
 use crate::clarabel::{solve_tight_value, tuned_settings, KeptSolvers, Origin as ClarabelOrigin};
 use crate::error::{Error, Result};
 use crate::instance::{check_vertex_dims, Sub2Counters, Sub2Instance, Sub2Result, Sub2Value};
-use crate::math::DVec;
-use crate::reduced::{Reduced, ReducedValue};
+use crate::math::{DMat, DVec};
+use crate::reduced::{Reduced, ReducedScratch, ReducedValue};
 use std::sync::Arc;
 
 /// What a [`Sub2Solver`] runs.
@@ -68,6 +68,11 @@ pub struct Sub2Solver {
     red: Option<Reduced>,
     /// The loaded grasp, for a lazy clarabel load on a reduced fallback.
     red_inst: Option<Sub2Instance>,
+    /// Storage of a reduction not in use (the last declined grasp's), for
+    /// the next [`Reduced::rebuild`].
+    red_spare: Option<Reduced>,
+    /// Work buffers of [`Reduced::rebuild`].
+    red_scratch: ReducedScratch,
 }
 
 impl Default for Sub2Solver {
@@ -103,6 +108,8 @@ impl Sub2Solver {
             backend,
             red: None,
             red_inst: None,
+            red_spare: None,
+            red_scratch: ReducedScratch::default(),
         }
     }
 
@@ -125,25 +132,33 @@ impl Sub2Solver {
     /// [`Sub2Backend::Check`] both are loaded.
     pub fn set_grasp(&mut self, inst: &Sub2Instance) -> Result<()> {
         self.clarabel.unload();
-        self.red = None;
+        if let Some(r) = self.red.take() {
+            self.red_spare = Some(r);
+        }
         inst.validate()?;
         match self.backend {
             Sub2Backend::Clarabel => self.load_clarabel(inst),
-            Sub2Backend::Reduced => match Reduced::new(inst) {
-                Ok(r) => {
-                    self.red = Some(r);
-                    match &mut self.red_inst {
-                        Some(k) => k.clone_from(inst),
-                        None => self.red_inst = Some(inst.clone()),
+            Sub2Backend::Reduced => {
+                // Rebuilt in the storage of the previous reduction: no
+                // allocation for a grasp of a shape seen before.
+                let mut r = self.red_spare.take().unwrap_or_else(Reduced::empty);
+                match r.rebuild(inst, &mut self.red_scratch) {
+                    Ok(()) => {
+                        self.red = Some(r);
+                        match &mut self.red_inst {
+                            Some(k) => copy_instance(k, inst),
+                            None => self.red_inst = Some(inst.clone()),
+                        }
+                        self.counters.reduced_grasps += 1;
+                        Ok(())
                     }
-                    self.counters.reduced_grasps += 1;
-                    Ok(())
+                    Err(_) => {
+                        self.red_spare = Some(r);
+                        self.counters.reduced_declined += 1;
+                        self.load_clarabel(inst)
+                    }
                 }
-                Err(_) => {
-                    self.counters.reduced_declined += 1;
-                    self.load_clarabel(inst)
-                }
-            },
+            }
             Sub2Backend::Check(_) => {
                 self.load_clarabel(inst)?;
                 match Reduced::new(inst) {
@@ -244,6 +259,57 @@ impl Sub2Solver {
             });
         }
         Ok(out)
+    }
+}
+
+/// `dst = src` in `dst`'s storage where the shapes match (nalgebra's
+/// derived `clone_from` reallocates).
+fn copy_mat(dst: &mut DMat, src: &DMat) {
+    if dst.shape() == src.shape() {
+        dst.copy_from(src);
+    } else {
+        *dst = src.clone();
+    }
+}
+
+/// `dst = src.clone()`, without allocation when the shapes match.
+fn copy_instance(dst: &mut Sub2Instance, src: &Sub2Instance) {
+    // Exhaustive: a new field must be copied here too.
+    let Sub2Instance {
+        m_r,
+        j,
+        g,
+        m_b,
+        normals,
+        mu,
+        cone,
+        fingers,
+    } = src;
+    copy_mat(&mut dst.m_r, m_r);
+    copy_mat(&mut dst.j, j);
+    copy_mat(&mut dst.g, g);
+    copy_mat(&mut dst.m_b, m_b);
+    if dst.normals.len() == normals.len()
+        && dst
+            .normals
+            .iter()
+            .zip(normals)
+            .all(|(a, b)| a.len() == b.len())
+    {
+        for (a, b) in dst.normals.iter_mut().zip(normals) {
+            a.copy_from(b);
+        }
+    } else {
+        dst.normals = normals.clone();
+    }
+    dst.mu.clone_from(mu);
+    dst.cone = *cone;
+    match (&mut dst.fingers, fingers) {
+        (Some(a), Some(b)) => {
+            a.joints.clone_from(&b.joints);
+            a.contact_finger.clone_from(&b.contact_finger);
+        }
+        (a, b) => a.clone_from(b),
     }
 }
 

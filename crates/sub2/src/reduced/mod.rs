@@ -115,6 +115,8 @@
 mod dense;
 mod ipm;
 mod reduce;
+#[cfg(test)]
+mod reduce_ref;
 mod residual;
 mod simplex;
 #[cfg(test)]
@@ -127,6 +129,7 @@ pub use ipm::{
 
 use crate::math::{DMat, DVec};
 use ipm::Ipm;
+pub use reduce::ReducedScratch;
 use residual::{abs_acc, classify, matvec_acc};
 
 /// Singular values `<= RANK_ZERO * sigma_max` are exact null directions.
@@ -230,17 +233,23 @@ pub struct Reduced {
     s_w: Vec<f64>,
     s_r_abs: Vec<f64>,
     s_w_abs: Vec<f64>,
-    /// Kinematic residual map `(I - U U^T) G^T` (L d x D), if `J` is not of
-    /// full row rank; with its rounding-scale map.
-    kin_res: Option<(Vec<f64>, Vec<f64>)>,
-    /// Wrench residual map `I - U U^T` (D x D), if `G` is not of full row
-    /// rank.
-    wr_res: Option<Vec<f64>>,
+    /// Whether `J` is not of full row rank: then `kin_res` is the kinematic
+    /// residual map `(I - U U^T) G^T` (L d x D) and `kin_gt_abs` its
+    /// rounding-scale map `|G^T|` (else both are stale storage).
+    has_kin_res: bool,
+    kin_res: Vec<f64>,
+    kin_gt_abs: Vec<f64>,
+    /// Whether `G` is not of full row rank: then `wr_res` is the wrench
+    /// residual map `I - U U^T` (D x D).
+    has_wr_res: bool,
+    wr_res: Vec<f64>,
     m_b: Vec<f64>,
     /// LP matrix (rows x n), row-major.
     a: Vec<f64>,
     basis0: Vec<usize>,
-    /// Interior-point method of the exact spatial cones (`None`: linear).
+    /// Exact spatial cones: solved by `ipm` (else the dual simplex).
+    soc: bool,
+    /// Interior-point method of the exact spatial cones (built per grasp).
     ipm: Option<Ipm>,
     // Full-solution maps.
     q_r: DMat,
@@ -301,7 +310,8 @@ impl Reduced {
     pub fn solve(&mut self, r_dd: &[f64], w_d: &[f64], g_r: &[f64]) -> ReducedValue {
         let (m, dd, ld) = (self.m, self.dd, self.ld);
         // Kinematic residual.
-        if let Some((res_map, gt_abs)) = &self.kin_res {
+        if self.has_kin_res {
+            let (res_map, gt_abs) = (&self.kin_res, &self.kin_gt_abs);
             let (res, mag) = (&mut self.res[..ld], &mut self.resmag[..ld]);
             res.fill(0.0);
             mag.fill(0.0);
@@ -312,7 +322,8 @@ impl Reduced {
             }
         }
         // Wrench residual on w = M_B r_dd + w_d.
-        if let Some(res_map) = &self.wr_res {
+        if self.has_wr_res {
+            let res_map = &self.wr_res;
             self.wtot.copy_from_slice(w_d);
             for (x, w) in self.wmag.iter_mut().zip(w_d) {
                 *x = w.abs();
@@ -357,7 +368,7 @@ impl Reduced {
             abs_acc(&self.s_r_abs, dd, r_dd, mag);
             abs_acc(&self.s_w_abs, dd, w_d, mag);
         }
-        if let Some(ipm) = self.ipm.as_mut() {
+        if let (true, Some(ipm)) = (self.soc, self.ipm.as_mut()) {
             let (v, it) = ipm.solve(&self.a, &self.b, &self.mag);
             self.last_iterations = it;
             if matches!(v, ReducedValue::Optimal(_)) {

@@ -9,24 +9,69 @@
 
 use super::dense::jacobi_svd::jacobi_svd;
 use super::ipm::Ipm;
-use super::simplex::initial_basis;
+use super::simplex::initial_basis_in;
 use super::{Fallback, Reduced, RANK_FULL, RANK_ZERO, SOC_SUPPORTED, Z_RANK};
 use crate::friction::{friction_coefs, FrictionModel};
 use crate::instance::Sub2Instance;
 use crate::math::{DMat, DVec};
 
-/// The entries of `m`, row by row.
-fn to_rowmajor(m: &DMat) -> Vec<f64> {
-    let mut v = Vec::with_capacity(m.len());
+/// Gives `m` the shape `r x c`, keeping its storage (no allocation unless
+/// the capacity grows); the entries are unspecified.
+pub(super) fn reshape(m: &mut DMat, r: usize, c: usize) {
+    if m.shape() == (r, c) {
+        return;
+    }
+    let old = std::mem::replace(m, DMat::zeros(0, 0));
+    let mut v: Vec<f64> = old.data.into();
+    v.resize(r * c, 0.0);
+    *m = DMat::from_vec(r, c, v);
+}
+
+/// `m = zeros(r, c)` in `m`'s storage.
+fn zeros_in(m: &mut DMat, r: usize, c: usize) {
+    reshape(m, r, c);
+    m.fill(0.0);
+}
+
+/// `v = vec![x; len]` in `v`'s storage.
+fn fill_vec<T: Clone>(v: &mut Vec<T>, len: usize, x: T) {
+    v.clear();
+    v.resize(len, x);
+}
+
+/// `out = a * b` (nalgebra's product, the same operations as `a * b`).
+fn mul_in(a: &DMat, b: &DMat, out: &mut DMat) {
+    reshape(out, a.nrows(), b.ncols());
+    a.mul_to(b, out);
+}
+
+/// `out = a^T`.
+fn transpose_in(a: &DMat, out: &mut DMat) {
+    reshape(out, a.ncols(), a.nrows());
+    a.transpose_to(out);
+}
+
+/// The entries of `m`, row by row, into `v`.
+fn to_rowmajor_in(m: &DMat, v: &mut Vec<f64>) {
+    v.clear();
+    v.reserve(m.len());
     for i in 0..m.nrows() {
         for j in 0..m.ncols() {
             v.push(m[(i, j)]);
         }
     }
-    v
 }
 
-/// Range basis, pseudo-inverse pieces and null space of `a` (`r x c`).
+/// Entrywise absolute value of `m` into `out`.
+fn abs_in(m: &DMat, out: &mut DMat) {
+    reshape(out, m.nrows(), m.ncols());
+    for (o, x) in out.iter_mut().zip(m.iter()) {
+        *o = x.abs();
+    }
+}
+
+/// Range basis, pseudo-inverse pieces and null space of a matrix (`r x c`).
+#[derive(Clone, Debug)]
 struct Factor {
     /// Orthonormal basis of the range (r x rank).
     range: DMat,
@@ -36,24 +81,103 @@ struct Factor {
     null: DMat,
 }
 
-/// Rank-revealing SVD with the `RANK_ZERO` / `RANK_FULL` classification.
-fn factor(a: &DMat) -> Option<Factor> {
+impl Default for Factor {
+    fn default() -> Self {
+        Factor {
+            range: DMat::zeros(0, 0),
+            pinv: DMat::zeros(0, 0),
+            null: DMat::zeros(0, 0),
+        }
+    }
+}
+
+/// Work buffers of [`Reduced::rebuild`], kept across grasps so that the
+/// reduction of a grasp whose shapes were seen before allocates only in the
+/// SVDs (the entries are overwritten; nothing is carried over).
+#[derive(Clone, Debug)]
+pub struct ReducedScratch {
+    coef: Vec<f64>,
+    cmat: DMat,
+    fj: Factor,
+    fg: Factor,
+    regular: Vec<usize>,
+    zero: Vec<usize>,
+    keep: Vec<usize>,
+    gt: DMat,
+    jt: DMat,
+    prod: DMat,
+    tau_r: DMat,
+    tau_w: DMat,
+    abs_a: DMat,
+    abs_b: DMat,
+    abs_c: DMat,
+    abs_d: DMat,
+    rt: DMat,
+    p: DMat,
+    t0: DMat,
+    s0: DMat,
+    kmat: DMat,
+    dcol: DVec,
+    basis_z: DMat,
+    s_mat: DMat,
+    q: Vec<f64>,
+    w: Vec<f64>,
+}
+
+impl Default for ReducedScratch {
+    fn default() -> Self {
+        let z = || DMat::zeros(0, 0);
+        ReducedScratch {
+            coef: Vec::new(),
+            cmat: z(),
+            fj: Factor::default(),
+            fg: Factor::default(),
+            regular: Vec::new(),
+            zero: Vec::new(),
+            keep: Vec::new(),
+            gt: z(),
+            jt: z(),
+            prod: z(),
+            tau_r: z(),
+            tau_w: z(),
+            abs_a: z(),
+            abs_b: z(),
+            abs_c: z(),
+            abs_d: z(),
+            rt: z(),
+            p: z(),
+            t0: z(),
+            s0: z(),
+            kmat: z(),
+            dcol: DVec::zeros(0),
+            basis_z: z(),
+            s_mat: z(),
+            q: Vec::new(),
+            w: Vec::new(),
+        }
+    }
+}
+
+/// Rank-revealing SVD with the `RANK_ZERO` / `RANK_FULL` classification,
+/// into `f`; `false` if ill-conditioned.
+fn factor(a: &DMat, f: &mut Factor, regular: &mut Vec<usize>, zero: &mut Vec<usize>) -> bool {
     let (r, c) = a.shape();
     let (sv, w, v) = jacobi_svd(a);
     let smax = sv.iter().fold(0.0f64, |m, &x| m.max(x));
-    let mut regular = Vec::new();
-    let mut zero = Vec::new();
+    regular.clear();
+    zero.clear();
     for (i, &x) in sv.iter().enumerate() {
         if smax > 0.0 && x >= RANK_FULL * smax {
             regular.push(i);
         } else if x <= RANK_ZERO * smax || smax == 0.0 {
             zero.push(i);
         } else {
-            return None;
+            return false;
         }
     }
-    let mut range = DMat::zeros(r, regular.len());
-    let mut pinv = DMat::zeros(c, r);
+    let (range, pinv, null) = (&mut f.range, &mut f.pinv, &mut f.null);
+    zeros_in(range, r, regular.len());
+    zeros_in(pinv, c, r);
     for (q, &i) in regular.iter().enumerate() {
         let inv = 1.0 / sv[i];
         for row in 0..r {
@@ -65,24 +189,93 @@ fn factor(a: &DMat) -> Option<Factor> {
             }
         }
     }
-    let mut null = DMat::zeros(c, zero.len());
+    zeros_in(null, c, zero.len());
     for (q, &i) in zero.iter().enumerate() {
         for col in 0..c {
             null[(col, q)] = v[(col, i)];
         }
     }
-    Some(Factor { range, pinv, null })
+    true
 }
 
-/// Entrywise absolute value.
-fn abs_mat(m: &DMat) -> DMat {
-    m.map(f64::abs)
+/// `p = I - range range^T` (`n x n`), `rt` holding `range^T`.
+fn projector_in(range: &DMat, n: usize, rt: &mut DMat, prod: &mut DMat, p: &mut DMat) {
+    transpose_in(range, rt);
+    mul_in(range, rt, prod);
+    reshape(p, n, n);
+    p.fill_with_identity();
+    *p -= &*prod;
 }
 
 impl Reduced {
     /// Reduces a (validated) instance. `Err` means clarabel must be used for
     /// this grasp.
     pub fn new(inst: &Sub2Instance) -> Result<Self, Fallback> {
+        let mut red = Reduced::empty();
+        red.rebuild(inst, &mut ReducedScratch::default())?;
+        Ok(red)
+    }
+
+    /// A reduction of nothing (storage for [`Reduced::rebuild`]).
+    pub fn empty() -> Self {
+        let z = || DMat::zeros(0, 0);
+        Reduced {
+            m: 0,
+            ld: 0,
+            dd: 0,
+            nr: 0,
+            k: 0,
+            n: 0,
+            rows: 0,
+            tau_r: Vec::new(),
+            tau_w: Vec::new(),
+            tau_r_abs: Vec::new(),
+            tau_w_abs: Vec::new(),
+            s_r: Vec::new(),
+            s_w: Vec::new(),
+            s_r_abs: Vec::new(),
+            s_w_abs: Vec::new(),
+            has_kin_res: false,
+            kin_res: Vec::new(),
+            kin_gt_abs: Vec::new(),
+            has_wr_res: false,
+            wr_res: Vec::new(),
+            m_b: Vec::new(),
+            a: Vec::new(),
+            basis0: Vec::new(),
+            soc: false,
+            ipm: None,
+            q_r: z(),
+            f_r: z(),
+            f_w: z(),
+            zq: z(),
+            zf: z(),
+            t_mat: z(),
+            b: Vec::new(),
+            mag: Vec::new(),
+            tau_p: Vec::new(),
+            tau_mag: Vec::new(),
+            wtot: Vec::new(),
+            wmag: Vec::new(),
+            res: Vec::new(),
+            resmag: Vec::new(),
+            u: Vec::new(),
+            y: Vec::new(),
+            lam: Vec::new(),
+            lu: Vec::new(),
+            piv: Vec::new(),
+            tmp: Vec::new(),
+            basis: Vec::new(),
+            in_basis: Vec::new(),
+            last_iterations: 0,
+        }
+    }
+
+    /// [`Reduced::new`] in place: the same operations in the same order on
+    /// the same inputs, into this reduction's storage and `s`'s work buffers
+    /// (which grow on a new shape and are otherwise reused). After an `Err`
+    /// the reduction is unusable until the next successful rebuild.
+    pub fn rebuild(&mut self, inst: &Sub2Instance, s: &mut ReducedScratch) -> Result<(), Fallback> {
         let (m, l, d, dd) = (
             inst.n_joints(),
             inst.n_contacts(),
@@ -96,87 +289,134 @@ impl Reduced {
             return Err(Fallback::SecondOrderCone);
         }
         let nr = l * fr;
-        let mut coef = vec![0.0; nr * d];
-        friction_coefs(inst, &mut coef);
+        fill_vec(&mut s.coef, nr * d, 0.0);
+        friction_coefs(inst, &mut s.coef);
         // C: nr x ld, block diagonal by contact.
-        let mut cmat = DMat::zeros(nr, ld);
+        let cmat = &mut s.cmat;
+        zeros_in(cmat, nr, ld);
         for c in 0..l {
             for q in 0..fr {
                 for a in 0..d {
-                    cmat[(c * fr + q, c * d + a)] = coef[(c * fr + q) * d + a];
+                    cmat[(c * fr + q, c * d + a)] = s.coef[(c * fr + q) * d + a];
                 }
             }
         }
-        let fj = factor(&inst.j).ok_or(Fallback::IllConditionedJ)?;
-        let fg = factor(&inst.g).ok_or(Fallback::IllConditionedG)?;
-        let gt = inst.g.transpose();
-        let jt = inst.j.transpose();
-        let q_r = &fj.pinv * &gt; // M x D
-        let f_w = fg.pinv.clone(); // Ld x D
-        let f_r = &fg.pinv * &inst.m_b; // Ld x D
-        let tau_r = &inst.m_r * &q_r + &jt * &f_r;
-        let tau_w = &jt * &f_w;
-        let tau_r_abs = abs_mat(&inst.m_r) * abs_mat(&q_r) + abs_mat(&jt) * abs_mat(&f_r);
-        let tau_w_abs = abs_mat(&jt) * abs_mat(&f_w);
-        let s_r = &cmat * &f_r;
-        let s_w = &cmat * &f_w;
-        let s_r_abs = abs_mat(&cmat) * abs_mat(&f_r);
-        let s_w_abs = abs_mat(&cmat) * abs_mat(&f_w);
-        let kin_res = (fj.range.ncols() < ld).then(|| {
-            let p = DMat::identity(ld, ld) - &fj.range * fj.range.transpose();
-            (to_rowmajor(&(&p * &gt)), to_rowmajor(&abs_mat(&gt)))
-        });
-        let wr_res = (fg.range.ncols() < dd).then(|| {
-            let p = DMat::identity(dd, dd) - &fg.range * fg.range.transpose();
-            to_rowmajor(&p)
-        });
+        if !factor(&inst.j, &mut s.fj, &mut s.regular, &mut s.zero) {
+            return Err(Fallback::IllConditionedJ);
+        }
+        if !factor(&inst.g, &mut s.fg, &mut s.regular, &mut s.zero) {
+            return Err(Fallback::IllConditionedG);
+        }
+        let (fj, fg) = (&s.fj, &s.fg);
+        transpose_in(&inst.g, &mut s.gt);
+        transpose_in(&inst.j, &mut s.jt);
+        let (gt, jt) = (&s.gt, &s.jt);
+        mul_in(&fj.pinv, gt, &mut self.q_r); // M x D
+        reshape(&mut self.f_w, fg.pinv.nrows(), fg.pinv.ncols()); // Ld x D
+        self.f_w.copy_from(&fg.pinv);
+        mul_in(&fg.pinv, &inst.m_b, &mut self.f_r); // Ld x D
+        let (q_r, f_r, f_w) = (&self.q_r, &self.f_r, &self.f_w);
+        // tau_r = M_r q_r + J^T f_r, tau_w = J^T f_w.
+        mul_in(&inst.m_r, q_r, &mut s.tau_r);
+        mul_in(jt, f_r, &mut s.prod);
+        s.tau_r += &s.prod;
+        to_rowmajor_in(&s.tau_r, &mut self.tau_r);
+        mul_in(jt, f_w, &mut s.tau_w);
+        to_rowmajor_in(&s.tau_w, &mut self.tau_w);
+        // tau_r_abs = |M_r| |q_r| + |J^T| |f_r|, tau_w_abs = |J^T| |f_w|.
+        abs_in(&inst.m_r, &mut s.abs_a);
+        abs_in(q_r, &mut s.abs_b);
+        mul_in(&s.abs_a, &s.abs_b, &mut s.tau_r);
+        abs_in(jt, &mut s.abs_a);
+        abs_in(f_r, &mut s.abs_b);
+        mul_in(&s.abs_a, &s.abs_b, &mut s.prod);
+        s.tau_r += &s.prod;
+        to_rowmajor_in(&s.tau_r, &mut self.tau_r_abs);
+        abs_in(f_w, &mut s.abs_c);
+        mul_in(&s.abs_a, &s.abs_c, &mut s.tau_w);
+        to_rowmajor_in(&s.tau_w, &mut self.tau_w_abs);
+        // s_r = C f_r, s_w = C f_w and their scales (|f_r| in abs_b, |f_w|
+        // in abs_c).
+        mul_in(&s.cmat, f_r, &mut s.prod);
+        to_rowmajor_in(&s.prod, &mut self.s_r);
+        mul_in(&s.cmat, f_w, &mut s.prod);
+        to_rowmajor_in(&s.prod, &mut self.s_w);
+        abs_in(&s.cmat, &mut s.abs_d);
+        mul_in(&s.abs_d, &s.abs_b, &mut s.prod);
+        to_rowmajor_in(&s.prod, &mut self.s_r_abs);
+        mul_in(&s.abs_d, &s.abs_c, &mut s.prod);
+        to_rowmajor_in(&s.prod, &mut self.s_w_abs);
+        self.has_kin_res = fj.range.ncols() < ld;
+        if self.has_kin_res {
+            projector_in(&fj.range, ld, &mut s.rt, &mut s.prod, &mut s.p);
+            mul_in(&s.p, gt, &mut s.prod);
+            to_rowmajor_in(&s.prod, &mut self.kin_res);
+            abs_in(gt, &mut s.abs_a);
+            to_rowmajor_in(&s.abs_a, &mut self.kin_gt_abs);
+        }
+        self.has_wr_res = fg.range.ncols() < dd;
+        if self.has_wr_res {
+            projector_in(&fg.range, dd, &mut s.rt, &mut s.prod, &mut s.p);
+            to_rowmajor_in(&s.p, &mut self.wr_res);
+        }
         // z = (z_q, z_f); T0 = [M_r N_q, J^T N_f], S0 = [0, C N_f].
         let (kq, kf) = (fj.null.ncols(), fg.null.ncols());
         let k0 = kq + kf;
-        let mut t0 = DMat::zeros(m, k0);
-        let mut s0 = DMat::zeros(nr, k0);
+        zeros_in(&mut s.t0, m, k0);
+        zeros_in(&mut s.s0, nr, k0);
         if kq > 0 {
-            t0.view_mut((0, 0), (m, kq))
-                .copy_from(&(&inst.m_r * &fj.null));
+            mul_in(&inst.m_r, &fj.null, &mut s.prod);
+            s.t0.view_mut((0, 0), (m, kq)).copy_from(&s.prod);
         }
         if kf > 0 {
-            t0.view_mut((0, kq), (m, kf)).copy_from(&(&jt * &fg.null));
-            s0.view_mut((0, kq), (nr, kf))
-                .copy_from(&(&cmat * &fg.null));
+            mul_in(jt, &fg.null, &mut s.prod);
+            s.t0.view_mut((0, kq), (m, kf)).copy_from(&s.prod);
+            mul_in(&s.cmat, &fg.null, &mut s.prod);
+            s.s0.view_mut((0, kq), (nr, kf)).copy_from(&s.prod);
         }
         // Remove directions that change nothing (column-normalised SVD).
-        let mut kmat = DMat::zeros(m + nr, k0);
-        kmat.view_mut((0, 0), (m, k0)).copy_from(&t0);
-        kmat.view_mut((m, 0), (nr, k0)).copy_from(&s0);
-        let mut dcol = DVec::zeros(k0);
+        let kmat = &mut s.kmat;
+        zeros_in(kmat, m + nr, k0);
+        kmat.view_mut((0, 0), (m, k0)).copy_from(&s.t0);
+        kmat.view_mut((m, 0), (nr, k0)).copy_from(&s.s0);
+        if s.dcol.len() != k0 {
+            s.dcol = DVec::zeros(k0);
+        }
+        let dcol = &mut s.dcol;
+        dcol.fill(0.0);
         for j in 0..k0 {
             let nrm = kmat.column(j).norm();
             dcol[j] = if nrm > 0.0 { 1.0 / nrm } else { 0.0 };
             let mut col = kmat.column_mut(j);
             col *= dcol[j];
         }
-        let mut basis_z = DMat::zeros(k0, 0);
+        zeros_in(&mut s.basis_z, k0, 0);
         if k0 > 0 {
-            let (sv, _, vz) = jacobi_svd(&kmat);
+            let (sv, _, vz) = jacobi_svd(kmat);
             let smax = sv.iter().fold(0.0f64, |m, &x| m.max(x));
-            let keep: Vec<usize> = (0..k0)
-                .filter(|&i| smax > 0.0 && sv[i] > Z_RANK * smax)
-                .collect();
-            basis_z = DMat::zeros(k0, keep.len());
-            for (q, &i) in keep.iter().enumerate() {
+            s.keep.clear();
+            s.keep
+                .extend((0..k0).filter(|&i| smax > 0.0 && sv[i] > Z_RANK * smax));
+            zeros_in(&mut s.basis_z, k0, s.keep.len());
+            for (q, &i) in s.keep.iter().enumerate() {
                 for j in 0..k0 {
-                    basis_z[(j, q)] = dcol[j] * vz[(j, i)];
+                    s.basis_z[(j, q)] = dcol[j] * vz[(j, i)];
                 }
             }
         }
+        let basis_z = &s.basis_z;
         let k = basis_z.ncols();
         let n = k + 1;
-        let t_mat = &t0 * &basis_z; // M x k
-        let s_mat = &s0 * &basis_z; // nr x k
-        let zq = &fj.null * basis_z.rows(0, kq);
-        let zf = &fg.null * basis_z.rows(kq, kf);
+        mul_in(&s.t0, basis_z, &mut self.t_mat); // M x k
+        mul_in(&s.s0, basis_z, &mut s.s_mat); // nr x k
+        reshape(&mut self.zq, fj.null.nrows(), k);
+        fj.null.mul_to(&basis_z.rows(0, kq), &mut self.zq);
+        reshape(&mut self.zf, fg.null.nrows(), k);
+        fg.null.mul_to(&basis_z.rows(kq, kf), &mut self.zf);
+        let (t_mat, s_mat) = (&self.t_mat, &s.s_mat);
         let rows = 2 * m + nr;
-        let mut a = vec![0.0; rows * n];
+        let a = &mut self.a;
+        fill_vec(a, rows * n, 0.0);
         for i in 0..m {
             for j in 0..k {
                 a[i * n + j] = t_mat[(i, j)];
@@ -190,60 +430,38 @@ impl Reduced {
                 a[(2 * m + r) * n + j] = -s_mat[(r, j)];
             }
         }
-        let (basis0, ipm) = if soc {
-            (Vec::new(), Some(Ipm::new(2 * m, l, n)))
-        } else {
-            (
-                initial_basis(&a, rows, n, m).ok_or(Fallback::NoBasis)?,
-                None,
-            )
-        };
-        Ok(Reduced {
-            m,
-            ld,
-            dd,
-            nr,
-            k,
-            n,
-            rows,
-            tau_r: to_rowmajor(&tau_r),
-            tau_w: to_rowmajor(&tau_w),
-            tau_r_abs: to_rowmajor(&tau_r_abs),
-            tau_w_abs: to_rowmajor(&tau_w_abs),
-            s_r: to_rowmajor(&s_r),
-            s_w: to_rowmajor(&s_w),
-            s_r_abs: to_rowmajor(&s_r_abs),
-            s_w_abs: to_rowmajor(&s_w_abs),
-            kin_res,
-            wr_res,
-            m_b: to_rowmajor(&inst.m_b),
-            a,
-            basis0,
-            ipm,
-            q_r,
-            f_r,
-            f_w,
-            zq,
-            zf,
-            t_mat,
-            b: vec![0.0; rows],
-            mag: vec![0.0; rows],
-            tau_p: vec![0.0; m],
-            tau_mag: vec![0.0; m],
-            wtot: vec![0.0; dd],
-            wmag: vec![0.0; dd],
-            res: vec![0.0; ld.max(dd)],
-            resmag: vec![0.0; ld.max(dd)],
-            u: vec![0.0; n],
-            y: vec![0.0; n],
-            lam: vec![0.0; n],
-            lu: vec![0.0; n * n],
-            piv: vec![0; n],
-            tmp: vec![0.0; n],
-            basis: Vec::with_capacity(n),
-            in_basis: vec![false; rows],
-            last_iterations: 0,
-        })
+        self.soc = soc;
+        if soc {
+            self.basis0.clear();
+            // A new interior-point method per grasp: it caches a function of
+            // the grasp's matrix (the certificates' range basis), so it is
+            // not reused across grasps.
+            self.ipm = Some(Ipm::new(2 * m, l, n));
+        } else if !initial_basis_in(a, rows, n, m, &mut self.basis0, &mut s.q, &mut s.w) {
+            return Err(Fallback::NoBasis);
+        }
+        to_rowmajor_in(&inst.m_b, &mut self.m_b);
+        (self.m, self.ld, self.dd, self.nr) = (m, ld, dd, nr);
+        (self.k, self.n, self.rows) = (k, n, rows);
+        fill_vec(&mut self.b, rows, 0.0);
+        fill_vec(&mut self.mag, rows, 0.0);
+        fill_vec(&mut self.tau_p, m, 0.0);
+        fill_vec(&mut self.tau_mag, m, 0.0);
+        fill_vec(&mut self.wtot, dd, 0.0);
+        fill_vec(&mut self.wmag, dd, 0.0);
+        fill_vec(&mut self.res, ld.max(dd), 0.0);
+        fill_vec(&mut self.resmag, ld.max(dd), 0.0);
+        fill_vec(&mut self.u, n, 0.0);
+        fill_vec(&mut self.y, n, 0.0);
+        fill_vec(&mut self.lam, n, 0.0);
+        fill_vec(&mut self.lu, n * n, 0.0);
+        fill_vec(&mut self.piv, n, 0);
+        fill_vec(&mut self.tmp, n, 0.0);
+        self.basis.clear();
+        self.basis.reserve(n);
+        fill_vec(&mut self.in_basis, rows, false);
+        self.last_iterations = 0;
+        Ok(())
     }
 }
 
@@ -262,7 +480,8 @@ mod tests {
             } else {
                 random_spatial_instance(&mut rng, ConeKind::Exact).0.g
             };
-            let f = factor(&a).unwrap();
+            let mut f = Factor::default();
+            assert!(factor(&a, &mut f, &mut Vec::new(), &mut Vec::new()));
             let r = a.nrows();
             assert!((&a * &f.pinv - DMat::identity(r, r)).amax() < 1e-13);
             assert!((&a * &f.null).amax() < 1e-14);
@@ -272,10 +491,11 @@ mod tests {
         }
         // Exactly singular: a stretched finger's Jacobian.
         let j = DMat::from_row_slice(2, 2, &[-0.1, -0.05, 0.0, 0.0]);
-        let f = factor(&j).unwrap();
+        let mut f = Factor::default();
+        assert!(factor(&j, &mut f, &mut Vec::new(), &mut Vec::new()));
         assert_eq!((f.range.ncols(), f.null.ncols()), (1, 1));
         // Ill-conditioned: refused.
         let j = DMat::from_row_slice(2, 2, &[-0.1, -0.05, 0.0, 1e-9]);
-        assert!(factor(&j).is_none());
+        assert!(!factor(&j, &mut f, &mut Vec::new(), &mut Vec::new()));
     }
 }

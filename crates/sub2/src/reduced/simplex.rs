@@ -174,11 +174,112 @@ impl Reduced {
     }
 }
 
+/// Gram-Schmidt step of [`initial_basis_in`]: orthonormalises `v` against
+/// the `q.len() / v.len()` rows of `q` (in `w`), appends it to `q`, and
+/// returns the relative norm left (`0` for a zero `v`).
+fn push_orth(v: &[f64], q: &mut Vec<f64>, w: &mut Vec<f64>) -> f64 {
+    let n = v.len();
+    w.clear();
+    w.extend_from_slice(v);
+    for qq in q.chunks_exact(n) {
+        let d: f64 = w.iter().zip(qq).map(|(x, y)| x * y).sum();
+        for (x, y) in w.iter_mut().zip(qq) {
+            *x -= d * y;
+        }
+    }
+    let nw = w.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let nv = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    if nw > 0.0 {
+        for x in w.iter_mut() {
+            *x /= nw;
+        }
+    }
+    q.extend_from_slice(w);
+    if nv > 0.0 {
+        nw / nv
+    } else {
+        0.0
+    }
+}
+
+/// [`initial_basis`] into `basis` (`false`: none), with `q`, `w` as work
+/// storage: the same operations in the same order, no allocation once the
+/// buffers have grown.
+pub(super) fn initial_basis_in(
+    a: &[f64],
+    rows: usize,
+    n: usize,
+    m: usize,
+    basis: &mut Vec<usize>,
+    q: &mut Vec<f64>,
+    w: &mut Vec<f64>,
+) -> bool {
+    let k = n - 1;
+    let tnorm = |i: usize| (0..k).map(|j| a[i * n + j].powi(2)).sum::<f64>().sqrt();
+    let mut best = 0;
+    for i in 1..m {
+        if tnorm(i) > tnorm(best) {
+            best = i;
+        }
+    }
+    let tmax = (0..rows).map(&tnorm).fold(0.0f64, f64::max);
+    basis.clear();
+    basis.push(best);
+    if k > 0 && tnorm(best) > 1e-9 * tmax.max(f64::MIN_POSITIVE) {
+        basis.push(m + best);
+    }
+    // Orthonormal basis of the chosen rows (row-major, n per row).
+    q.clear();
+    for b in 0..basis.len() {
+        let i = basis[b];
+        if push_orth(&a[i * n..i * n + n], q, w) < 1e-9 {
+            return false;
+        }
+    }
+    while basis.len() < n {
+        let mut pick = None;
+        let mut pick_val = 0.0;
+        for i in 0..rows {
+            if basis.contains(&i) {
+                continue;
+            }
+            let v = &a[i * n..i * n + n];
+            let nv = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if nv == 0.0 {
+                continue;
+            }
+            w.clear();
+            w.extend_from_slice(v);
+            for qq in q.chunks_exact(n) {
+                let d: f64 = w.iter().zip(qq).map(|(x, y)| x * y).sum();
+                for (x, y) in w.iter_mut().zip(qq) {
+                    *x -= d * y;
+                }
+            }
+            let rel = w.iter().map(|x| x * x).sum::<f64>().sqrt() / nv;
+            if rel > pick_val {
+                pick_val = rel;
+                pick = Some(i);
+            }
+        }
+        let Some(i) = pick else {
+            return false;
+        };
+        if pick_val < 1e-6 {
+            return false;
+        }
+        push_orth(&a[i * n..i * n + n], q, w);
+        basis.push(i);
+    }
+    true
+}
+
 /// A dual-feasible starting basis (`A_B^T y = -e_t`, `y >= 0`, `A_B`
 /// well-conditioned), depending on `A` only: the torque pair `(i+, i-)` of
 /// the joint with the largest row of `T` (`y = 1/2` each; or `i+` alone with
 /// `y = 1` if `T = 0`), completed greedily (pivoted Gram-Schmidt, ties by
 /// index) with rows of `y = 0`.
+#[cfg(test)]
 pub(super) fn initial_basis(a: &[f64], rows: usize, n: usize, m: usize) -> Option<Vec<usize>> {
     let k = n - 1;
     let tnorm = |i: usize| (0..k).map(|j| a[i * n + j].powi(2)).sum::<f64>().sqrt();

@@ -2,6 +2,7 @@
 //! (random planar, pyramid and second-order-cone grasps; feasible and
 //! infeasible), and its determinism.
 
+use super::reduce_ref;
 use super::*;
 use crate::check::{tight_tol, CheckReport};
 use crate::instance::{ConeKind, PyramidPlacement, Sub2Instance};
@@ -416,7 +417,7 @@ fn planar_finger_in_plane_acceleration_agrees_with_clarabel() {
         for _ in 0..20 {
             let (inst, n, lift) = planar_finger_case(&mut rng, tilt);
             let mut red = Reduced::new(&inst).expect("exactly rank-deficient J is reduced");
-            assert!(red.kin_res.is_some(), "J must be row-rank deficient");
+            assert!(red.has_kin_res, "J must be row-rank deficient");
             clar.set_grasp(&inst).unwrap();
             red_backend.set_grasp(&inst).unwrap();
             for sign in [1.0, -1.0] {
@@ -471,4 +472,308 @@ fn planar_finger_in_plane_acceleration_agrees_with_clarabel() {
     }
     eprintln!("planar finger: {optimal} optimal, {infeasible} infeasible (friction)");
     assert!(optimal >= 150, "{optimal} optimal of 200");
+}
+
+/// The bits of every map, dimension and starting basis of a reduction.
+fn reduction_bits(r: &Reduced) -> Vec<u64> {
+    let mut out = vec![r.m, r.ld, r.dd, r.nr, r.k, r.n, r.rows]
+        .into_iter()
+        .map(|x| x as u64)
+        .collect::<Vec<_>>();
+    out.push(r.has_kin_res as u64);
+    out.push(r.has_wr_res as u64);
+    out.push(r.soc as u64);
+    let mut maps: Vec<&[f64]> = vec![
+        &r.tau_r,
+        &r.tau_w,
+        &r.tau_r_abs,
+        &r.tau_w_abs,
+        &r.s_r,
+        &r.s_w,
+        &r.s_r_abs,
+        &r.s_w_abs,
+        &r.m_b,
+        &r.a,
+    ];
+    if r.has_kin_res {
+        maps.push(&r.kin_res);
+        maps.push(&r.kin_gt_abs);
+    }
+    if r.has_wr_res {
+        maps.push(&r.wr_res);
+    }
+    for mat in [&r.q_r, &r.f_r, &r.f_w, &r.zq, &r.zf, &r.t_mat] {
+        out.push(mat.nrows() as u64);
+        out.push(mat.ncols() as u64);
+        maps.push(mat.as_slice());
+    }
+    for map in maps {
+        out.push(map.len() as u64);
+        out.extend(map.iter().map(|x| x.to_bits()));
+    }
+    out.push(r.basis0.len() as u64);
+    out.extend(r.basis0.iter().map(|&b| b as u64));
+    out
+}
+
+/// The bits of one solve: outcome, `rho` and the full solution.
+fn solve_bits(r: &mut Reduced, v: &(DVec, DVec, DVec)) -> Vec<u64> {
+    let (r_dd, w_d, g_r) = v;
+    let value = r.solve(r_dd.as_slice(), w_d.as_slice(), g_r.as_slice());
+    let mut out = vec![r.last_iterations as u64];
+    match value {
+        ReducedValue::Optimal(rho) => {
+            let s = r.solution(r_dd, w_d, g_r);
+            out.push(rho.to_bits());
+            out.push(s.rho.to_bits());
+            for x in s.tau.iter().chain(s.f.iter()).chain(s.q_dd.iter()) {
+                out.push(x.to_bits());
+            }
+        }
+        ReducedValue::Infeasible => out.push(1),
+        ReducedValue::Fallback(f) => out.push(100 + f as u64),
+    }
+    out
+}
+
+/// Issue 12: a reduction rebuilt in place in dirty storage (one `Reduced`
+/// and one scratch over a sequence of grasps of changing shapes: planar
+/// with one and two contacts per finger, single contact, singular and
+/// ill-conditioned fingers, pyramids, exact cones) is bit for bit the
+/// reduction of the pre-issue-12 code (`reduce_ref.rs`, every temporary
+/// freshly allocated), and so is every solve of it; declined grasps decline
+/// with the same reason.
+#[test]
+fn rebuild_in_place_is_bit_identical_to_fresh_reduction() {
+    let mut rng = SplitMix64::new(1212);
+    let mut red = Reduced::empty();
+    let mut scratch = ReducedScratch::default();
+    let (mut kinds, mut solved, mut declined) = (std::collections::HashSet::new(), 0, 0);
+    for i in 0..600 {
+        let (inst, verts) = if i % 5 == 4 {
+            random_soc_case(&mut rng, 3)
+        } else {
+            random_case(&mut rng, 3)
+        };
+        let fresh = reduce_ref::new_reference(&inst);
+        let kept = red.rebuild(&inst, &mut scratch);
+        match (fresh, kept) {
+            (Ok(mut fresh), Ok(())) => {
+                assert_eq!(reduction_bits(&fresh), reduction_bits(&red), "grasp {i}");
+                kinds.insert((red.m, red.ld, red.dd, red.nr, red.k, red.soc));
+                for v in &verts {
+                    assert_eq!(
+                        solve_bits(&mut fresh, v),
+                        solve_bits(&mut red, v),
+                        "grasp {i}"
+                    );
+                    solved += 1;
+                }
+            }
+            (Err(a), Err(b)) => {
+                assert_eq!(a, b, "grasp {i}");
+                declined += 1;
+            }
+            (a, b) => panic!("grasp {i}: fresh {:?} vs in place {b:?}", a.map(|_| ())),
+        }
+    }
+    // The sequence really changes shapes (buffers reused dirty) and
+    // exercises declines.
+    assert!(kinds.len() >= 6, "{kinds:?}");
+    assert!(solved >= 1500 && declined >= 1, "{solved} {declined}");
+}
+
+/// Issue 12 at the solver: one `Sub2Solver` loading a sequence of grasps
+/// (reduced backend, storage reused) answers bit for bit like a new solver
+/// per grasp.
+#[test]
+fn kept_solver_is_bit_identical_to_new_solver_per_grasp() {
+    let mut rng = SplitMix64::new(77);
+    let mut kept = Sub2Solver::with_backend(Sub2Backend::Reduced);
+    for i in 0..300 {
+        let (inst, verts) = if i % 4 == 3 {
+            random_soc_case(&mut rng, 2)
+        } else {
+            random_case(&mut rng, 2)
+        };
+        let mut new = Sub2Solver::with_backend(Sub2Backend::Reduced);
+        kept.set_grasp(&inst).unwrap();
+        new.set_grasp(&inst).unwrap();
+        for (r, w, g) in &verts {
+            let (a, b) = (kept.solve_value(r, w, g), new.solve_value(r, w, g));
+            match (a.unwrap(), b.unwrap()) {
+                (
+                    Sub2Value::Optimal {
+                        rho: x,
+                        reduced_accuracy: p,
+                    },
+                    Sub2Value::Optimal {
+                        rho: y,
+                        reduced_accuracy: q,
+                    },
+                ) => assert_eq!((x.to_bits(), p), (y.to_bits(), q), "grasp {i}"),
+                (x, y) => assert_eq!(x, y, "grasp {i}"),
+            }
+            let (a, b) = (kept.solve(r, w, g).unwrap(), new.solve(r, w, g).unwrap());
+            assert_eq!(format!("{a:?}"), format!("{b:?}"), "grasp {i}");
+        }
+    }
+    let c = kept.counters();
+    assert!(c.reduced_grasps > 200 && c.reduced_declined > 0, "{c:?}");
+}
+
+/// Heap allocations of the current thread (for the issue 12 measurements).
+mod alloc_count {
+    use std::alloc::{GlobalAlloc, Layout, System};
+    use std::cell::Cell;
+
+    thread_local! {
+        static ALLOCS: Cell<u64> = const { Cell::new(0) };
+    }
+
+    /// The system allocator, counting allocations and reallocations.
+    struct Counting;
+
+    fn bump() {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+    }
+
+    // SAFETY: forwards to the system allocator unchanged.
+    unsafe impl GlobalAlloc for Counting {
+        unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+            bump();
+            unsafe { System.alloc(l) }
+        }
+        unsafe fn alloc_zeroed(&self, l: Layout) -> *mut u8 {
+            bump();
+            unsafe { System.alloc_zeroed(l) }
+        }
+        unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+            bump();
+            unsafe { System.realloc(p, l, n) }
+        }
+        unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+            unsafe { System.dealloc(p, l) }
+        }
+    }
+
+    #[global_allocator]
+    static COUNTING: Counting = Counting;
+
+    /// Allocations of this thread so far.
+    pub(super) fn count() -> u64 {
+        ALLOCS.with(|c| c.get())
+    }
+}
+
+/// Sets of 16 reducible grasps of one shape each: planar (1 and 2 contacts
+/// per finger), spatial pyramid-8 and exact cones.
+fn same_shape_sets() -> Vec<(&'static str, Vec<Sub2Instance>)> {
+    let mut rng = SplitMix64::new(4242);
+    let mut sets = Vec::new();
+    let pyr = ConeKind::Pyramid {
+        edges: 8,
+        placement: PyramidPlacement::Inscribed,
+    };
+    for (name, kind) in [
+        ("planar 1/finger", 0),
+        ("planar 2/finger", 1),
+        ("pyramid-8", 2),
+        ("soc", 3),
+    ] {
+        let mut v: Vec<Sub2Instance> = Vec::new();
+        while v.len() < 16 {
+            let inst = match kind {
+                0 | 1 => random_planar_grasp(&mut rng, kind + 1).instance(),
+                2 => random_spatial_instance(&mut rng, pyr).0,
+                _ => random_spatial_instance(&mut rng, ConeKind::Exact).0,
+            };
+            let same = v.first().is_none_or(|f| {
+                (f.j.shape(), f.g.shape(), f.n_contacts())
+                    == (inst.j.shape(), inst.g.shape(), inst.n_contacts())
+            });
+            if same && Reduced::new(&inst).is_ok() {
+                v.push(inst);
+            }
+        }
+        sets.push((name, v));
+    }
+    sets
+}
+
+/// Issue 12: loading a planar grasp of a shape seen before allocates only
+/// in the three Jacobi SVDs (`W`, `V` and the singular values each); every
+/// shape allocates far less than the pre-issue-12 reduction
+/// (`reduce_ref.rs`) with the instance's derived `clone_from`.
+#[test]
+fn set_grasp_of_a_seen_shape_allocates_little() {
+    for (name, insts) in same_shape_sets() {
+        let mut kept = insts[0].clone();
+        let a0 = alloc_count::count();
+        for inst in &insts[1..] {
+            inst.validate().unwrap();
+            let r = reduce_ref::new_reference(inst).unwrap();
+            kept.clone_from(inst);
+            std::hint::black_box(&r);
+        }
+        let old = (alloc_count::count() - a0) as f64 / 15.0;
+        let mut ws = Sub2Solver::with_backend(Sub2Backend::Reduced);
+        ws.set_grasp(&insts[0]).unwrap();
+        let a0 = alloc_count::count();
+        for inst in &insts[1..] {
+            ws.set_grasp(inst).unwrap();
+        }
+        let new = (alloc_count::count() - a0) as f64 / 15.0;
+        eprintln!("{name}: allocations per set_grasp: before {old:.1}, after {new:.1}");
+        assert_eq!(ws.counters().reduced_grasps, 16);
+        if name.starts_with("planar") {
+            assert!(new <= 9.0, "{name}: {new}");
+        }
+        // Spatial: also matrixmultiply's packing buffers (nalgebra's product
+        // of matrices with every dimension above 5) and, for exact cones,
+        // the interior-point method's buffers.
+        let factor = if name == "soc" { 2.0 } else { 4.0 };
+        assert!(new * factor < old, "{name}: {new} vs {old}");
+    }
+}
+
+/// Timing of the set-up, pre-issue-12 path vs in place, interleaved
+/// (`cargo test --release -p graspsynth-sub2 --lib -- --ignored
+/// set_grasp_timing --nocapture`).
+#[test]
+#[ignore]
+fn set_grasp_timing() {
+    use std::time::Instant;
+    for (name, insts) in same_shape_sets() {
+        let mut kept = insts[0].clone();
+        let mut ws = Sub2Solver::with_backend(Sub2Backend::Reduced);
+        let (mut t_old, mut t_new) = (Vec::new(), Vec::new());
+        for _round in 0..11 {
+            let t = Instant::now();
+            for _ in 0..200 {
+                for inst in &insts {
+                    inst.validate().unwrap();
+                    let r = reduce_ref::new_reference(inst).unwrap();
+                    kept.clone_from(inst);
+                    std::hint::black_box(&r);
+                }
+            }
+            t_old.push(t.elapsed().as_nanos() as f64 / 3200.0);
+            let t = Instant::now();
+            for _ in 0..200 {
+                for inst in &insts {
+                    ws.set_grasp(inst).unwrap();
+                }
+            }
+            t_new.push(t.elapsed().as_nanos() as f64 / 3200.0);
+        }
+        t_old.sort_by(f64::total_cmp);
+        t_new.sort_by(f64::total_cmp);
+        eprintln!(
+            "{name}: ns per set-up, median of 11 rounds: before {:.0}, after {:.0} ({:.2}x)",
+            t_old[5],
+            t_new[5],
+            t_new[5] / t_old[5]
+        );
+    }
 }
