@@ -726,8 +726,14 @@ fn set_grasp_of_a_seen_shape_allocates_little() {
         let new = (alloc_count::count() - a0) as f64 / 15.0;
         eprintln!("{name}: allocations per set_grasp: before {old:.1}, after {new:.1}");
         assert_eq!(ws.counters().reduced_grasps, 16);
+        // Planar: nothing but the three Jacobi SVDs (of J, G and the
+        // column-normalised [T; S]).
+        let a0 = alloc_count::count();
+        std::hint::black_box(super::dense::jacobi_svd::jacobi_svd(&insts[1].j));
+        let per_svd = (alloc_count::count() - a0) as f64;
+        eprintln!("{name}: allocations per Jacobi SVD: {per_svd}");
         if name.starts_with("planar") {
-            assert!(new <= 9.0, "{name}: {new}");
+            assert!(new <= 3.0 * per_svd, "{name}: {new} vs {per_svd} per SVD");
         }
         // Spatial: also matrixmultiply's packing buffers (nalgebra's product
         // of matrices with every dimension above 5) and, for exact cones,
