@@ -29,7 +29,10 @@
 //!   with `M_kl = sum |c_m c_n| D(max(m, n), tip)` and Taylor's remainder,
 //!   `|tip(q) - t| >= u . (tip(q) - t) >= e - sum_k |u . J_k| h_k - 1/2
 //!   sum_kl M_kl h_k h_l`, where `e = |tip(c) - t|`, `u` its direction and
-//!   `J` the tip Jacobian at the centre.
+//!   `J` the tip Jacobian at the centre. Per box, `D(n, tip)` may be
+//!   replaced by `|tip(c) - o_n(c)| + sum_(m > n) |c_m| h D(m, tip)` (the
+//!   joints up to n move the tip and `o_n` rigidly together), the smaller
+//!   of the two sums kept.
 //!
 //! A box whose best bound exceeds `tol` (plus 1e-9 m, and every constant
 //! inflated by a relative 1e-9: far above the rounding of the centre's
@@ -98,6 +101,8 @@ pub struct TipReach {
     lip_tip: [f64; MAX_DIM],
     /// `M_kl` at `[k * MAX_DIM + l]` (m/rad^2).
     hess: [f64; MAX_DIM * MAX_DIM],
+    /// Path indices of the revolute joints driven by the box, palm first.
+    driven: Vec<usize>,
 }
 
 /// Work of [`TipReach::unreachable`] (for statistics).
@@ -209,7 +214,11 @@ impl TipReach {
                 hess[k * MAX_DIM + l] += (ca * cb).abs() * joints[a.max(b)].to_tip * up;
             }
         }
+        let driven = (0..m)
+            .filter(|&i| joints[i].revolute && joints[i].drive.is_some())
+            .collect();
         Some(Self {
+            driven,
             joints,
             p_lt: f.p_LT,
             n,
@@ -299,6 +308,30 @@ impl TipReach {
                     second += self.hess[k * MAX_DIM + l] * h[k] * h[l];
                 }
             }
+            // Tighter second-order term for this box: joints up to n move
+            // the tip and o_n rigidly together, so over the box
+            // |tip - o_n| <= |tip(c) - o_n(c)| + sum_(m > n) |c_m| h D(m, tip).
+            let mut bn = [0.0f64; MAX_PATH];
+            let mut suffix = 0.0;
+            for &i in self.driven.iter().rev() {
+                let j = &self.joints[i];
+                let Some((k, mult, _)) = j.drive else {
+                    continue;
+                };
+                bn[i] = (((tip - org[i]).norm() + suffix) * (1.0 + REL)).min(j.to_tip);
+                suffix += mult.abs() * h[k] * j.to_tip;
+            }
+            let mut second2 = 0.0;
+            for (x, &a) in self.driven.iter().enumerate() {
+                let (ka, ca, _) = self.joints[a].drive.expect("driven");
+                for &b in &self.driven[x..] {
+                    let (kb, cb, _) = self.joints[b].drive.expect("driven");
+                    // (a, b) and (b, a): b is downstream of a.
+                    let t = (ca * cb).abs() * h[ka] * h[kb] * bn[b];
+                    second2 += if a == b { t } else { 2.0 * t };
+                }
+            }
+            let second = second.min(second2 * (1.0 + REL));
             let slack = 1e-12 * (1.0 + first + second);
             lb = lb.max(e - first - 0.5 * second - slack);
         }
