@@ -115,8 +115,6 @@
 mod dense;
 mod ipm;
 mod reduce;
-#[cfg(test)]
-mod reduce_ref;
 mod residual;
 mod simplex;
 #[cfg(test)]

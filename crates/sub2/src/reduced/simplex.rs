@@ -5,7 +5,7 @@
 //!
 //! The dual `min b.y, A^T y = -e_t, y >= 0` is always feasible and dual
 //! feasibility of a basis does not depend on `b`, so one dual-feasible
-//! basis is computed per grasp ([`initial_basis`]) and every vertex runs
+//! basis is computed per grasp ([`initial_basis_in`]) and every vertex runs
 //! phase 2 only from it. Entering row: most violated (relative to its
 //! rounding scale), ties by index; after [`BLAND_AFTER`] iterations Bland's
 //! rule (smallest violated index), which cannot cycle. Leaving row: minimum
@@ -202,9 +202,12 @@ fn push_orth(v: &[f64], q: &mut Vec<f64>, w: &mut Vec<f64>) -> f64 {
     }
 }
 
-/// [`initial_basis`] into `basis` (`false`: none), with `q`, `w` as work
-/// storage: the same operations in the same order, no allocation once the
-/// buffers have grown.
+/// A dual-feasible starting basis (`A_B^T y = -e_t`, `y >= 0`, `A_B`
+/// well-conditioned), depending on `A` only: the torque pair `(i+, i-)` of
+/// the joint with the largest row of `T` (`y = 1/2` each; or `i+` alone with
+/// `y = 1` if `T = 0`), completed greedily (pivoted Gram-Schmidt, ties by
+/// index) with rows of `y = 0`. Into `basis` (`false`: none), with `q`, `w`
+/// as work storage (no allocation once the buffers have grown).
 pub(super) fn initial_basis_in(
     a: &[f64],
     rows: usize,
@@ -272,88 +275,4 @@ pub(super) fn initial_basis_in(
         basis.push(i);
     }
     true
-}
-
-/// A dual-feasible starting basis (`A_B^T y = -e_t`, `y >= 0`, `A_B`
-/// well-conditioned), depending on `A` only: the torque pair `(i+, i-)` of
-/// the joint with the largest row of `T` (`y = 1/2` each; or `i+` alone with
-/// `y = 1` if `T = 0`), completed greedily (pivoted Gram-Schmidt, ties by
-/// index) with rows of `y = 0`.
-#[cfg(test)]
-pub(super) fn initial_basis(a: &[f64], rows: usize, n: usize, m: usize) -> Option<Vec<usize>> {
-    let k = n - 1;
-    let tnorm = |i: usize| (0..k).map(|j| a[i * n + j].powi(2)).sum::<f64>().sqrt();
-    let mut best = 0;
-    for i in 1..m {
-        if tnorm(i) > tnorm(best) {
-            best = i;
-        }
-    }
-    let tmax = (0..rows).map(&tnorm).fold(0.0f64, f64::max);
-    let mut basis = vec![best];
-    if k > 0 && tnorm(best) > 1e-9 * tmax.max(f64::MIN_POSITIVE) {
-        basis.push(m + best);
-    }
-    // Orthonormal basis of the chosen rows.
-    let mut q: Vec<Vec<f64>> = Vec::new();
-    let push = |v: &[f64], q: &mut Vec<Vec<f64>>| -> f64 {
-        let mut w = v.to_vec();
-        for qq in q.iter() {
-            let d: f64 = w.iter().zip(qq).map(|(x, y)| x * y).sum();
-            for (x, y) in w.iter_mut().zip(qq) {
-                *x -= d * y;
-            }
-        }
-        let nw = w.iter().map(|x| x * x).sum::<f64>().sqrt();
-        let nv = v.iter().map(|x| x * x).sum::<f64>().sqrt();
-        if nw > 0.0 {
-            for x in &mut w {
-                *x /= nw;
-            }
-        }
-        q.push(w);
-        if nv > 0.0 {
-            nw / nv
-        } else {
-            0.0
-        }
-    };
-    for &i in &basis.clone() {
-        if push(&a[i * n..i * n + n], &mut q) < 1e-9 {
-            return None;
-        }
-    }
-    while basis.len() < n {
-        let mut pick = None;
-        let mut pick_val = 0.0;
-        for i in 0..rows {
-            if basis.contains(&i) {
-                continue;
-            }
-            let v = &a[i * n..i * n + n];
-            let nv = v.iter().map(|x| x * x).sum::<f64>().sqrt();
-            if nv == 0.0 {
-                continue;
-            }
-            let mut w = v.to_vec();
-            for qq in &q {
-                let d: f64 = w.iter().zip(qq).map(|(x, y)| x * y).sum();
-                for (x, y) in w.iter_mut().zip(qq) {
-                    *x -= d * y;
-                }
-            }
-            let rel = w.iter().map(|x| x * x).sum::<f64>().sqrt() / nv;
-            if rel > pick_val {
-                pick_val = rel;
-                pick = Some(i);
-            }
-        }
-        let i = pick?;
-        if pick_val < 1e-6 {
-            return None;
-        }
-        push(&a[i * n..i * n + n], &mut q);
-        basis.push(i);
-    }
-    Some(basis)
 }

@@ -2,7 +2,6 @@
 //! (random planar, pyramid and second-order-cone grasps; feasible and
 //! infeasible), and its determinism.
 
-use super::reduce_ref;
 use super::*;
 use crate::check::{tight_tol, CheckReport};
 use crate::instance::{ConeKind, PyramidPlacement, Sub2Instance};
@@ -540,9 +539,11 @@ fn solve_bits(r: &mut Reduced, v: &(DVec, DVec, DVec)) -> Vec<u64> {
 /// and one scratch over a sequence of grasps of changing shapes: planar
 /// with one and two contacts per finger, single contact, singular and
 /// ill-conditioned fingers, pyramids, exact cones) is bit for bit the
-/// reduction of the pre-issue-12 code (`reduce_ref.rs`, every temporary
-/// freshly allocated), and so is every solve of it; declined grasps decline
-/// with the same reason.
+/// reduction built in fresh storage (`Reduced::new`, every buffer newly
+/// allocated), and so is every solve of it; declined grasps decline with the
+/// same reason. (When the in-place rebuild was written, the reference was a
+/// verbatim copy of the former allocating code; every shipped table stayed
+/// identical, and the copy was then dropped.)
 #[test]
 fn rebuild_in_place_is_bit_identical_to_fresh_reduction() {
     let mut rng = SplitMix64::new(1212);
@@ -555,7 +556,7 @@ fn rebuild_in_place_is_bit_identical_to_fresh_reduction() {
         } else {
             random_case(&mut rng, 3)
         };
-        let fresh = reduce_ref::new_reference(&inst);
+        let fresh = Reduced::new(&inst);
         let kept = red.rebuild(&inst, &mut scratch);
         match (fresh, kept) {
             (Ok(mut fresh), Ok(())) => {
@@ -703,8 +704,9 @@ fn same_shape_sets() -> Vec<(&'static str, Vec<Sub2Instance>)> {
 
 /// Issue 12: loading a planar grasp of a shape seen before allocates only
 /// in the three Jacobi SVDs (`W`, `V` and the singular values each); every
-/// shape allocates far less than the pre-issue-12 reduction
-/// (`reduce_ref.rs`) with the instance's derived `clone_from`.
+/// shape allocates far less than a reduction in fresh storage
+/// (`Reduced::new`) with the instance's derived `clone_from`, which is what
+/// `set_grasp` did before issue 12.
 #[test]
 fn set_grasp_of_a_seen_shape_allocates_little() {
     for (name, insts) in same_shape_sets() {
@@ -712,7 +714,7 @@ fn set_grasp_of_a_seen_shape_allocates_little() {
         let a0 = alloc_count::count();
         for inst in &insts[1..] {
             inst.validate().unwrap();
-            let r = reduce_ref::new_reference(inst).unwrap();
+            let r = Reduced::new(inst).unwrap();
             kept.clone_from(inst);
             std::hint::black_box(&r);
         }
@@ -743,7 +745,7 @@ fn set_grasp_of_a_seen_shape_allocates_little() {
     }
 }
 
-/// Timing of the set-up, pre-issue-12 path vs in place, interleaved
+/// Timing of the set-up, fresh storage (the pre-issue-12 path) vs in place, interleaved
 /// (`cargo test --release -p graspsynth-sub2 --lib -- --ignored
 /// set_grasp_timing --nocapture`).
 #[test]
@@ -759,7 +761,7 @@ fn set_grasp_timing() {
             for _ in 0..200 {
                 for inst in &insts {
                     inst.validate().unwrap();
-                    let r = reduce_ref::new_reference(inst).unwrap();
+                    let r = Reduced::new(inst).unwrap();
                     kept.clone_from(inst);
                     std::hint::black_box(&r);
                 }
