@@ -763,7 +763,13 @@ fn build_candidate(
             q[q0 + 1] = o.q[i][1];
         }
         forward_kinematics(hand, data, &q);
-        let mut contacts = Vec::new();
+        // Exactly the contacts pushed below: one tip per finger and its
+        // link-vertex contacts (no regrowth of the vector).
+        let n_contacts = combo
+            .iter()
+            .map(|o| 1 + o.vertex_at(i).map_or(0, |v| v.len()))
+            .sum();
+        let mut contacts = Vec::with_capacity(n_contacts);
         for (f, o) in combo.iter().enumerate() {
             let finger = &hand.fingers[f];
             let cand = &p.points[o.tip];

@@ -376,11 +376,23 @@ pub fn run_solve_task(t: &Task, a: &RunArgs) -> Result<(TableFile, PathBuf)> {
         opts: &opts,
         out: &out,
     };
-    finish.write(
+    let r = finish.write(
         table,
         || search::solve::planar_evaluator(&s, &out.candidates),
         || planar_pruned_csv(&s, &out),
-    )
+    );
+    drop_aside(out);
+    r
+}
+
+/// Frees a run's output (every candidate's poses and contacts: tens of
+/// thousands of small allocations) on another thread, so the caller does
+/// not wait for it (about 10 ms of Case I's 0.3 s); nothing reads it again.
+fn drop_aside<T: Send + 'static>(x: T) {
+    // If no thread can be started, `x` is dropped here with the closure.
+    let _ = std::thread::Builder::new()
+        .name("drop".into())
+        .spawn(move || drop(x));
 }
 
 /// The common end of `solve` in both modes, once the table is made.
@@ -575,11 +587,13 @@ fn run_solve_spatial(t: &Task, a: &RunArgs) -> Result<(TableFile, PathBuf)> {
         opts: &opts,
         out: &out.run,
     };
-    finish.write(
+    let r = finish.write(
         table,
         || search::solve::spatial_evaluator(&s, &out.run.candidates),
         || spatial_pruned_csv(&s, &out, PRUNED_FINGER_ROWS_CAP).0,
-    )
+    );
+    drop_aside(out);
+    r
 }
 
 /// The "why" explanation of a table shorter than K (None when full).

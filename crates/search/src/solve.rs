@@ -897,16 +897,20 @@ fn search_generated(
     // Grasp groups of every searched candidate (a shard groups the whole
     // list, so its group ids and sizes are the unsharded run's), then of
     // this run's part.
-    let groups_all: Option<Vec<u32>> = match opts.distinct {
-        DistinctMode::Contacts { tol } if opts.shard.is_none() => {
-            Some(candidates::candidate::grasp_groups(&kept, tol))
-        }
-        DistinctMode::Contacts { tol } => {
-            let all: Vec<Candidate> = searched.iter().map(|&k| candidates[k].clone()).collect();
-            Some(candidates::candidate::grasp_groups(&all, tol))
-        }
-        DistinctMode::Candidates => None,
-    };
+    // (Both serial passes over the candidates; run side by side.)
+    let (groups_all, on_table) = rayon::join(
+        || match opts.distinct {
+            DistinctMode::Contacts { tol } if opts.shard.is_none() => {
+                Some(candidates::candidate::grasp_groups(&kept, tol))
+            }
+            DistinctMode::Contacts { tol } => {
+                let all: Vec<Candidate> = searched.iter().map(|&k| candidates[k].clone()).collect();
+                Some(candidates::candidate::grasp_groups(&all, tol))
+            }
+            DistinctMode::Candidates => None,
+        },
+        || checkpoint_observer(progress, &kept),
+    );
     let groups = groups_all
         .as_ref()
         .map(|g| std::sync::Arc::new(part_pos.iter().map(|&i| g[i]).collect::<Vec<u32>>()));
@@ -914,7 +918,7 @@ fn search_generated(
         top_k: opts.top_k.max(1),
         early_exit: opts.early_exit,
         solver: opts.solver.clone(),
-        on_table: checkpoint_observer(progress, &kept),
+        on_table,
         groups: groups.clone(),
         progress: crate::bnb::ProgressSink(Some(progress.work.clone())),
         seed: opts.seed,
