@@ -849,18 +849,7 @@ mod tests {
 
     fn allegro() -> Option<Hand> {
         let dir = crate::testutil::shared_data()?;
-        let root = crate::testutil::workspace_root();
-        let desc = crate::HandDesc::from_file(&root.join("robots/allegro_right.toml")).unwrap();
-        Some(
-            crate::load_hand(
-                &dir.join("hands/allegro_right/allegro_hand_right.urdf"),
-                &crate::LoadOptions {
-                    description: Some(desc),
-                    ..Default::default()
-                },
-            )
-            .unwrap(),
-        )
+        Some(crate::testutil::allegro_right(&dir, true))
     }
 
     #[test]

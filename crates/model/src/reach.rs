@@ -463,18 +463,22 @@ mod tests {
     fn hands() -> Vec<Hand> {
         let mut v = vec![crate::testutil::test_hand(), crate::testutil::r1_hand()];
         if let Some(dir) = crate::testutil::shared_data() {
-            let root = crate::testutil::workspace_root();
-            let desc = crate::HandDesc::from_file(&root.join("robots/allegro_right.toml")).unwrap();
-            v.push(
-                crate::load_hand(
-                    &dir.join("hands/allegro_right/allegro_hand_right.urdf"),
-                    &crate::LoadOptions {
-                        description: Some(desc),
-                        ..Default::default()
-                    },
-                )
-                .unwrap(),
-            );
+            v.push(crate::testutil::allegro_right(&dir, true));
+        }
+        v
+    }
+
+    /// Every finger of [`hands`] that has a bound (mid-range palm group):
+    /// its hand, index and bound.
+    fn bounded_fingers() -> Vec<(Hand, usize, TipReach)> {
+        let mut v = Vec::new();
+        for hand in hands() {
+            let q_mid = hand.q_mid();
+            for f in 0..hand.fingers.len() {
+                if let Some(tr) = TipReach::new(&hand, f, &q_mid) {
+                    v.push((hand.clone(), f, tr));
+                }
+            }
         }
         v
     }
@@ -487,35 +491,30 @@ mod tests {
         let tol = 1e-7;
         let mut g = Lcg(7);
         let mut tried = 0;
-        for hand in hands() {
+        for (hand, f, tr) in bounded_fingers() {
             let mut d = HandData::new(&hand);
             let q_mid = hand.q_mid();
-            for f in 0..hand.fingers.len() {
-                let Some(tr) = TipReach::new(&hand, f, &q_mid) else {
-                    continue;
-                };
-                let range = hand.fingers[f].q_range.clone();
-                for k in 0..120 {
-                    let mut q = q_mid.clone();
-                    for i in range.clone() {
-                        let u = match k % 3 {
-                            0 => g.next(),
-                            1 => (g.next() < 0.5) as u8 as f64,
-                            _ => [0.0, g.next(), 1.0][(g.next() * 3.0) as usize % 3],
-                        };
-                        q[i] = hand.q_lower[i] + u * (hand.q_upper[i] - hand.q_lower[i]);
-                    }
-                    forward_kinematics(&hand, &mut d, &q);
-                    let dir = Vec3::new(g.next() - 0.5, g.next() - 0.5, g.next() - 0.5);
-                    let t = tip_position(&hand, &d, f) + dir.normalize() * (0.9 * tol);
-                    let mut w = ReachWork::default();
-                    assert!(
-                        !tr.unreachable(&t, tol, 4000, 0.0, &mut w),
-                        "{}: finger {f}: q {q:?} reaches {t:?}",
-                        hand.name
-                    );
-                    tried += 1;
+            let range = hand.fingers[f].q_range.clone();
+            for k in 0..120 {
+                let mut q = q_mid.clone();
+                for i in range.clone() {
+                    let u = match k % 3 {
+                        0 => g.next(),
+                        1 => (g.next() < 0.5) as u8 as f64,
+                        _ => [0.0, g.next(), 1.0][(g.next() * 3.0) as usize % 3],
+                    };
+                    q[i] = hand.q_lower[i] + u * (hand.q_upper[i] - hand.q_lower[i]);
                 }
+                forward_kinematics(&hand, &mut d, &q);
+                let dir = Vec3::new(g.next() - 0.5, g.next() - 0.5, g.next() - 0.5);
+                let t = tip_position(&hand, &d, f) + dir.normalize() * (0.9 * tol);
+                let mut w = ReachWork::default();
+                assert!(
+                    !tr.unreachable(&t, tol, 4000, 0.0, &mut w),
+                    "{}: finger {f}: q {q:?} reaches {t:?}",
+                    hand.name
+                );
+                tried += 1;
             }
         }
         assert!(tried >= 3 * 120, "{tried}");
@@ -531,31 +530,26 @@ mod tests {
         let opts = DlsOptions::default();
         let mut g = Lcg(11);
         let (mut proved, mut inside) = (0, 0);
-        for hand in hands() {
+        for (hand, f, tr) in bounded_fingers() {
             let mut d = HandData::new(&hand);
             let q_mid = hand.q_mid();
             forward_kinematics(&hand, &mut d, &q_mid);
-            for f in 0..hand.fingers.len() {
-                let Some(tr) = TipReach::new(&hand, f, &q_mid) else {
-                    continue;
-                };
-                let seeds = dls_seeds(&hand, f, 40);
-                let base = tip_position(&hand, &d, f);
-                let o0 = d.p_PJ[hand.fingers[f].joints[0]];
-                let size = tr.joints[0].to_tip;
-                for _ in 0..150 {
-                    let dir = Vec3::new(g.next() - 0.5, g.next() - 0.5, g.next() - 0.5);
-                    let t = base + dir * (4.0 * size);
-                    let mut w = ReachWork::default();
-                    if tr.unreachable(&t, opts.tol, 3000, 1e-3, &mut w) {
-                        proved += 1;
-                        if (t - o0).norm() < size {
-                            inside += 1;
-                        }
-                        let mut q = q_mid.clone();
-                        let sols = dls_solutions(&hand, &mut d, f, &t, &mut q, &seeds, 1e-3, &opts);
-                        assert!(sols.is_empty(), "{}: finger {f}: {t:?}", hand.name);
+            let seeds = dls_seeds(&hand, f, 40);
+            let base = tip_position(&hand, &d, f);
+            let o0 = d.p_PJ[hand.fingers[f].joints[0]];
+            let size = tr.joints[0].to_tip;
+            for _ in 0..150 {
+                let dir = Vec3::new(g.next() - 0.5, g.next() - 0.5, g.next() - 0.5);
+                let t = base + dir * (4.0 * size);
+                let mut w = ReachWork::default();
+                if tr.unreachable(&t, opts.tol, 3000, 1e-3, &mut w) {
+                    proved += 1;
+                    if (t - o0).norm() < size {
+                        inside += 1;
                     }
+                    let mut q = q_mid.clone();
+                    let sols = dls_solutions(&hand, &mut d, f, &t, &mut q, &seeds, 1e-3, &opts);
+                    assert!(sols.is_empty(), "{}: finger {f}: {t:?}", hand.name);
                 }
             }
         }
@@ -571,32 +565,27 @@ mod tests {
         // any axis) puts the tip where the model's FK does, to rounding.
         let mut g = Lcg(5);
         let mut compared = 0;
-        for hand in hands() {
+        for (hand, f, tr) in bounded_fingers() {
             let mut d = HandData::new(&hand);
             let q_mid = hand.q_mid();
-            for f in 0..hand.fingers.len() {
-                let Some(tr) = TipReach::new(&hand, f, &q_mid) else {
-                    continue;
-                };
-                let mut general = tr.clone();
-                for j in &mut general.joints {
-                    j.kind = AxisKind::General;
+            let mut general = tr.clone();
+            for j in &mut general.joints {
+                j.kind = AxisKind::General;
+            }
+            let range = hand.fingers[f].q_range.clone();
+            for _ in 0..50 {
+                let mut q = q_mid.clone();
+                let mut b = [0.0; MAX_DIM];
+                for (k, i) in range.clone().enumerate() {
+                    q[i] = hand.q_lower[i] + g.next() * (hand.q_upper[i] - hand.q_lower[i]);
+                    b[k] = q[i];
                 }
-                let range = hand.fingers[f].q_range.clone();
-                for _ in 0..50 {
-                    let mut q = q_mid.clone();
-                    let mut b = [0.0; MAX_DIM];
-                    for (k, i) in range.clone().enumerate() {
-                        q[i] = hand.q_lower[i] + g.next() * (hand.q_upper[i] - hand.q_lower[i]);
-                        b[k] = q[i];
-                    }
-                    forward_kinematics(&hand, &mut d, &q);
-                    let t = tip_position(&hand, &d, f);
-                    for r in [&tr, &general] {
-                        let (_, e, _) = r.bound(&b, &b, &t);
-                        assert!(e < 1e-14, "{}: finger {f}: {e}", hand.name);
-                        compared += 1;
-                    }
+                forward_kinematics(&hand, &mut d, &q);
+                let t = tip_position(&hand, &d, f);
+                for r in [&tr, &general] {
+                    let (_, e, _) = r.bound(&b, &b, &t);
+                    assert!(e < 1e-14, "{}: finger {f}: {e}", hand.name);
+                    compared += 1;
                 }
             }
         }
