@@ -734,17 +734,7 @@ mod tests {
         DlsOutcome::Failed { error: err }
     }
 
-    /// Deterministic pseudo-random numbers in [0, 1) (a 64-bit LCG).
-    struct Lcg(u64);
-    impl Lcg {
-        fn next(&mut self) -> f64 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (self.0 >> 11) as f64 / (1u64 << 53) as f64
-        }
-    }
+    use crate::testutil::Lcg;
 
     fn nalgebra_lu_solve(a: &[[f64; 3]; 3], b: &[f64; 3]) -> Option<[f64; 3]> {
         let m = crate::math::Mat3::from_fn(|r, c| a[r][c]);

@@ -449,16 +449,7 @@ mod tests {
     use crate::ik::{dls_seeds, dls_solutions, DlsOptions};
     use crate::kinematics::{forward_kinematics, tip_position, HandData};
 
-    struct Lcg(u64);
-    impl Lcg {
-        fn next(&mut self) -> f64 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (self.0 >> 11) as f64 / (1u64 << 53) as f64
-        }
-    }
+    use crate::testutil::Lcg;
 
     fn hands() -> Vec<Hand> {
         let mut v = vec![crate::testutil::test_hand(), crate::testutil::r1_hand()];

@@ -90,3 +90,19 @@ pub fn allegro_right(dir: &Path, described: bool) -> crate::Hand {
     )
     .unwrap()
 }
+
+/// Deterministic pseudo-random numbers in [0, 1) for tests (a 64-bit LCG,
+/// Knuth's MMIX constants; the top 53 bits of the state).
+pub struct Lcg(pub u64);
+
+impl Lcg {
+    /// The next number in [0, 1).
+    #[allow(clippy::should_implement_trait)]
+    pub fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
