@@ -104,11 +104,13 @@ impl GraspEvaluator<'_> {
         out
     }
 
-    /// Forward kinematics of candidate `k` at `pose` into `s.data`, then
-    /// the contact Jacobian `j` (unweighted) and the grasp matrix `g`: the
-    /// kinematic part of [`GraspEvaluator::compute_into`], shared with the
-    /// kinematic test so both see the same `J` and `G` bit for bit.
-    fn kinematics_into(
+    /// The contact Jacobian `j` (unweighted, as the kinematic test needs
+    /// it) and the grasp matrix `g` of candidate `k` at `pose`, after its
+    /// forward kinematics into `s.data` (`s` remade first if it does not fit
+    /// the hand): the kinematic part of [`GraspEvaluator::compute_into`],
+    /// shared with the kinematic test so both see the same `J` and `G` bit
+    /// for bit.
+    pub fn kinematic_matrices_into(
         &self,
         k: usize,
         pose: usize,
@@ -117,6 +119,9 @@ impl GraspEvaluator<'_> {
         g: &mut DMat,
     ) {
         let hand = self.hand;
+        if !s.fits(hand) {
+            *s = EvalScratch::new(hand);
+        }
         let cand = &self.candidates[k];
         let pg = &cand.poses[pose];
         forward_kinematics(hand, &mut s.data, &pg.q);
@@ -140,34 +145,16 @@ impl GraspEvaluator<'_> {
         grasp_matrix(&s.p_w, &com_w, self.mode, g);
     }
 
-    /// The contact Jacobian and grasp matrix of candidate `k` at `pose`
-    /// (unweighted, as the kinematic test needs them), into `j` and `g`.
-    pub fn kinematic_matrices_into(
-        &self,
-        k: usize,
-        pose: usize,
-        s: &mut EvalScratch,
-        j: &mut DMat,
-        g: &mut DMat,
-    ) {
-        if !s.fits(self.hand) {
-            *s = EvalScratch::new(self.hand);
-        }
-        self.kinematics_into(k, pose, s, j, g);
-    }
-
     /// [`GraspEvaluator::compute`] into `out`, reusing its buffers and the
     /// scratch `s` (no allocation once their shapes fit): the same
     /// operations on the same inputs, so the same values bit for bit.
     pub fn compute_into(&self, k: usize, pose: usize, s: &mut EvalScratch, out: &mut PoseData) {
         let hand = self.hand;
-        if !s.fits(hand) {
-            *s = EvalScratch::new(hand);
-        }
         let cand = &self.candidates[k];
         let pg = &cand.poses[pose];
         let inst = &mut out.inst;
-        self.kinematics_into(k, pose, s, &mut inst.j, &mut inst.g);
+        // (Also fits `s` to the hand, which the rest relies on.)
+        self.kinematic_matrices_into(k, pose, s, &mut inst.j, &mut inst.g);
         let nq = hand.nq();
         mass_matrix(hand, &s.data, &mut s.dd, &mut inst.m_r);
         gravity_map(hand, &s.data, &mut s.dd, &mut s.y);
