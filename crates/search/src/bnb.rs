@@ -94,8 +94,8 @@
 
 use crate::error::{Error, Result};
 use crate::sub1::{
-    merge_run, pose_order, run_pose, sub1, sub1_finish, sub1_start, sub2_at, Evaluator, PoseRun,
-    Sub1Options, Sub1Outcome, Sub1Result, VertexIdx,
+    pose_order, run_pose, sub1, sub1_start, sub2_at, Evaluator, PoseRun, Sub1Options, Sub1Outcome,
+    Sub1Result, VertexIdx,
 };
 use rayon::prelude::*;
 use std::sync::Mutex;
@@ -507,18 +507,14 @@ fn sub1_par<E: Evaluator + ?Sized>(
     opts: &Sub1Options<'_>,
 ) -> Result<Sub1Outcome> {
     use std::sync::atomic::{AtomicUsize, Ordering};
-    let (mut best, end, hint) = sub1_start(eval, opts)?;
-    let mut solves = 0usize;
-    if let Some(result) = end {
-        return Ok(Sub1Outcome { result, solves });
-    }
-    let aborted = || Error::Dimension("pose evaluation aborted".into());
+    let mut st = match sub1_start(eval, opts)? {
+        Ok(st) => st,
+        Err(done) => return Ok(done),
+    };
+    let hint = st.hint;
     let poses = pose_order(eval.vertices().n_poses(), hint);
-    let run = run_pose(ws, eval, k, poses[0], hint, opts, best, &|| false)?.ok_or_else(aborted)?;
-    solves += run.solves;
-    best = run.best;
-    if let Some(result) = run.end {
-        return Ok(Sub1Outcome { result, solves });
+    if let Some(done) = st.step(ws, eval, k, poses[0], opts)? {
+        return Ok(done);
     }
     let stop = AtomicUsize::new(usize::MAX);
     let runs: Vec<Result<Option<PoseRun>>> = poses[1..]
@@ -541,12 +537,13 @@ fn sub1_par<E: Evaluator + ?Sized>(
         return sub1(ws, eval, k, opts);
     }
     for r in runs {
-        let run = r?.ok_or_else(aborted)?;
-        if let Some(result) = merge_run(run, &mut best, &mut solves) {
-            return Ok(Sub1Outcome { result, solves });
+        // A pose told to stop comes after one that ended: never reached.
+        let run = r?.ok_or_else(|| Error::Dimension("pose evaluation aborted".into()))?;
+        if let Some(done) = st.merge(run) {
+            return Ok(done);
         }
     }
-    sub1_finish(best, solves)
+    st.finish()
 }
 
 /// Records the Subproblem 1 outcome `res` of candidate `k`: its fate, the

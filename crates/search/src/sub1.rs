@@ -352,37 +352,46 @@ pub(crate) struct PoseRun {
     /// came at this pose.
     pub(crate) end: Option<Sub1Result>,
     /// A NaN value was met (the tie rule then depends on the order:
-    /// [`merge_run`] is not exact).
+    /// [`Sub1State::merge`] is not exact).
     pub(crate) nan: bool,
 }
 
-/// What [`sub1_start`] returns: (best so far, end, hint).
-pub(crate) type Start = (
-    Option<(f64, VertexIdx)>,
-    Option<Sub1Result>,
-    Option<VertexIdx>,
-);
+/// [`sub1`] part way: the running best (tie rule of [`fold`]), the solves
+/// so far and the hint to evaluate first (not known, in the task).
+pub(crate) struct Sub1State {
+    best: Option<(f64, VertexIdx)>,
+    solves: usize,
+    /// The hint, if it is to be evaluated.
+    pub(crate) hint: Option<VertexIdx>,
+}
 
-/// The state of [`sub1`] after the known values: the best so far, or the
-/// end, and the hint to evaluate first (not known, in the task).
-pub(crate) fn sub1_start<E: Evaluator + ?Sized>(eval: &E, opts: &Sub1Options<'_>) -> Result<Start> {
+/// [`sub1`] after the known values: its state, or (`Err`) its outcome when
+/// a known value ended it.
+pub(crate) fn sub1_start<E: Evaluator + ?Sized>(
+    eval: &E,
+    opts: &Sub1Options<'_>,
+) -> Result<std::result::Result<Sub1State, Sub1Outcome>> {
     let tv = eval.vertices();
     tv.validate()?;
     let mut best: Option<(f64, VertexIdx)> = None;
     for &(v, val) in opts.known {
         if !tv.contains(v) {
             return Err(Error::Dimension(format!(
-                "known vertex {v:?} is not in the task"
+                "known value at {v:?}, not a vertex of the task"
             )));
         }
         if let Some(result) = fold(val, v, &mut best, opts.bound) {
-            return Ok((best, Some(result), None));
+            return Ok(Err(Sub1Outcome { result, solves: 0 }));
         }
     }
     let hint = opts
         .hint
         .filter(|&h| tv.contains(h) && !opts.known.iter().any(|&(kv, _)| kv == h));
-    Ok((best, None, hint))
+    Ok(Ok(Sub1State {
+        best,
+        solves: 0,
+        hint,
+    }))
 }
 
 /// The poses in [`sub1`]'s order: the hint's first, then the others ascending.
@@ -460,30 +469,57 @@ pub(crate) fn run_pose<E: Evaluator + ?Sized>(
     Ok(Some(run))
 }
 
-/// Folds a pose's run, evaluated from no best, into the running state of
-/// [`sub1`]: adds its solves, merges its best (without NaN, the tie rule of
-/// [`fold`] picks the largest value, then the smallest triple, whatever the
-/// grouping) and returns its end, if any.
-pub(crate) fn merge_run(
-    run: PoseRun,
-    best: &mut Option<(f64, VertexIdx)>,
-    solves: &mut usize,
-) -> Option<Sub1Result> {
-    *solves += run.solves;
-    if let Some((val, v)) = run.best {
-        fold(val, v, best, None);
+impl Sub1State {
+    /// Evaluates `pose` continuing from the running best (the sequential
+    /// order); the outcome if Subproblem 1 ends there.
+    pub(crate) fn step<E: Evaluator + ?Sized>(
+        &mut self,
+        ws: &mut Sub2Solver,
+        eval: &E,
+        candidate: usize,
+        pose: usize,
+        opts: &Sub1Options<'_>,
+    ) -> Result<Option<Sub1Outcome>> {
+        let run = run_pose(
+            ws,
+            eval,
+            candidate,
+            pose,
+            self.hint,
+            opts,
+            self.best,
+            &|| false,
+        )?
+        .ok_or_else(|| Error::Dimension("pose evaluation aborted".into()))?;
+        self.best = None;
+        Ok(self.merge(run))
     }
-    run.end
-}
 
-/// The outcome of a completed [`sub1`] (no end on the way).
-pub(crate) fn sub1_finish(best: Option<(f64, VertexIdx)>, solves: usize) -> Result<Sub1Outcome> {
-    match best {
-        Some((rho, argmax)) => Ok(Sub1Outcome {
-            result: Sub1Result::Feasible { rho, argmax },
-            solves,
-        }),
-        None => Err(Error::Dimension("the task has no vertex triple".into())),
+    /// Folds a pose's run into the state: adds its solves, merges its best
+    /// (a run evaluated from no best: without NaN, the tie rule of [`fold`]
+    /// picks the largest value, then the smallest triple, whatever the
+    /// grouping; a run continued from the running best replaces it) and
+    /// returns the outcome if the evaluation ended at that pose.
+    pub(crate) fn merge(&mut self, run: PoseRun) -> Option<Sub1Outcome> {
+        self.solves += run.solves;
+        if let Some((val, v)) = run.best {
+            fold(val, v, &mut self.best, None);
+        }
+        run.end.map(|result| Sub1Outcome {
+            result,
+            solves: self.solves,
+        })
+    }
+
+    /// The outcome of a completed Subproblem 1 (no end on the way).
+    pub(crate) fn finish(self) -> Result<Sub1Outcome> {
+        match self.best {
+            Some((rho, argmax)) => Ok(Sub1Outcome {
+                result: Sub1Result::Feasible { rho, argmax },
+                solves: self.solves,
+            }),
+            None => Err(Error::Dimension("the task has no vertex triple".into())),
+        }
     }
 }
 
@@ -495,21 +531,16 @@ pub fn sub1<E: Evaluator + ?Sized>(
     candidate: usize,
     opts: &Sub1Options<'_>,
 ) -> Result<Sub1Outcome> {
-    let (mut best, end, hint) = sub1_start(eval, opts)?;
-    let mut solves = 0usize;
-    if let Some(result) = end {
-        return Ok(Sub1Outcome { result, solves });
-    }
-    for pose in pose_order(eval.vertices().n_poses(), hint) {
-        let run = run_pose(ws, eval, candidate, pose, hint, opts, best, &|| false)?
-            .ok_or_else(|| Error::Dimension("pose evaluation aborted".into()))?;
-        solves += run.solves;
-        best = run.best;
-        if let Some(result) = run.end {
-            return Ok(Sub1Outcome { result, solves });
+    let mut st = match sub1_start(eval, opts)? {
+        Ok(st) => st,
+        Err(done) => return Ok(done),
+    };
+    for pose in pose_order(eval.vertices().n_poses(), st.hint) {
+        if let Some(done) = st.step(ws, eval, candidate, pose, opts)? {
+            return Ok(done);
         }
     }
-    sub1_finish(best, solves)
+    st.finish()
 }
 
 #[cfg(test)]
