@@ -357,13 +357,6 @@ pub fn generate_spatial_with(
     generate_spatial_impl(s, record_pruned, work, true, true)
 }
 
-/// [`generate_spatial`] with every whole-hand check run in full (no reuse of
-/// the per-finger and palm checks): the reference the reusing generation
-/// must equal (candidates, counts, pruned records). For tests and benchmarks.
-pub fn generate_spatial_full_checks(s: &SpatialSetup, record_pruned: bool) -> SpatialGenerated {
-    generate_spatial_impl(s, record_pruned, &WorkCounter::default(), false, true)
-}
-
 /// [`generate_spatial`] with every IK seed run at B_r (no reachability
 /// proof skips a target's remaining seeds) and every whole-hand check run
 /// in full: the reference of both shortcuts (candidates, counts, pruned
