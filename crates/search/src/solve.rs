@@ -532,6 +532,163 @@ fn merge_worst(worst: &mut Vec<f64>, w: &[f64]) {
     }
 }
 
+/// [`worst_torques`] of every candidate of `cands` (one table row each),
+/// in parallel: one job per (row, pose), so that short tables keep every
+/// worker busy, merged into each row's maxima exactly ([`merge_worst`]).
+/// Jobs with bit-identical inputs are solved once ([`distinct_jobs`]);
+/// `work` counts the finished rows.
+fn table_worst_torques<E: Evaluator + ?Sized>(
+    eval: &E,
+    cands: &[usize],
+    work: &candidates::progress::WorkCounter,
+) -> crate::Result<Vec<Vec<f64>>> {
+    let np = eval.vertices().n_poses();
+    let jobs: Vec<(usize, usize)> = (0..cands.len())
+        .flat_map(|r| (0..np).map(move |p| (r, p)))
+        .collect();
+    let (rep, members) = distinct_jobs(eval, cands, &jobs)?;
+    let left: Vec<std::sync::atomic::AtomicUsize> = (0..cands.len())
+        .map(|_| std::sync::atomic::AtomicUsize::new(np))
+        .collect();
+    let unique: Vec<usize> = (0..jobs.len()).filter(|&i| rep[i] == i).collect();
+    let worst_unique: Vec<Vec<f64>> = unique
+        .par_iter()
+        .map_init(Sub2Solver::new, |ws, &i| {
+            let (r, pose) = jobs[i];
+            let w = worst_torques_at(eval, cands[r], pose, ws);
+            for &j in &members[i] {
+                if left[jobs[j].0].fetch_sub(1, Ordering::Relaxed) == 1 {
+                    work.add(1);
+                }
+            }
+            w
+        })
+        .collect::<crate::Result<_>>()?;
+    let mut slot = vec![usize::MAX; jobs.len()];
+    for (u, &i) in unique.iter().enumerate() {
+        slot[i] = u;
+    }
+    Ok((0..cands.len())
+        .map(|r| {
+            let mut worst = Vec::new();
+            for i in r * np..(r + 1) * np {
+                merge_worst(&mut worst, &worst_unique[slot[rep[i]]]);
+            }
+            worst
+        })
+        .collect())
+}
+
+/// Every input of one table job (`worst_torques_at` of a candidate at a
+/// pose), bit for bit: the pose data (`M_r`, `J`, `G`, `M_B`, normals,
+/// friction coefficients, cone, finger structure, `g_r` of every force
+/// vertex) and the pose's acceleration and force vertices. Each array is
+/// written as its length (matrices: shape) followed by the `f64::to_bits`
+/// of its entries, so equal keys mean equal inputs.
+#[derive(Debug, Default, PartialEq, Eq, Hash)]
+struct JobKey {
+    bits: Vec<u64>,
+    cone: ConeKind,
+    fingers: Option<sub2::FingerStructure>,
+}
+
+impl JobKey {
+    /// Refills the key with candidate `k`'s job at `pose` (`buf`: the pose
+    /// data buffer).
+    fn fill<E: Evaluator + ?Sized>(
+        &mut self,
+        eval: &E,
+        k: usize,
+        pose: usize,
+        buf: &mut crate::sub1::PoseBuf,
+    ) -> crate::Result<()> {
+        let pd = eval.pose_data_buf(k, pose, buf)?;
+        let tv = eval.vertices();
+        let inst = &pd.inst;
+        let b = &mut self.bits;
+        b.clear();
+        for m in [&inst.m_r, &inst.j, &inst.g, &inst.m_b] {
+            b.extend([m.nrows() as u64, m.ncols() as u64]);
+            b.extend(m.iter().map(|x| x.to_bits()));
+        }
+        for vs in [&inst.normals, &pd.g_r, &tv.acc[pose], &tv.force[pose]] {
+            b.push(vs.len() as u64);
+            for v in vs {
+                b.push(v.len() as u64);
+                b.extend(v.iter().map(|x| x.to_bits()));
+            }
+        }
+        b.push(inst.mu.len() as u64);
+        b.extend(inst.mu.iter().map(|x| x.to_bits()));
+        self.cone = inst.cone;
+        self.fingers.clone_from(&inst.fingers);
+        Ok(())
+    }
+
+    /// A fixed 64-bit hash of the key.
+    fn hash64(&self) -> u64 {
+        use std::hash::{Hash, Hasher};
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        self.hash(&mut h);
+        h.finish()
+    }
+}
+
+/// The table jobs `jobs` ((row, pose), row `r` = candidate `cands[r]`)
+/// grouped by identical inputs ([`JobKey`]): `rep[i]` is the first job
+/// with job `i`'s inputs, and `members[i]` (for `rep[i] == i`) lists every
+/// job with them (itself included). `worst_torques_at` is a deterministic function of its
+/// job's key (pose data must be a pure function of candidate and pose,
+/// [`Evaluator::pose_data`]; a kept clarabel solver returns bit for bit
+/// what a fresh one does, whichever grasps it held before), so a
+/// representative's worst torques are every member's, bit for bit.
+///
+/// Memory stays at one hash per job: keys are hashed in parallel, and only
+/// jobs whose hash repeats have their keys (and the earlier jobs' of the
+/// same hash) rebuilt and compared in full, so a hash collision never merges
+/// two jobs.
+fn distinct_jobs<E: Evaluator + ?Sized>(
+    eval: &E,
+    cands: &[usize],
+    jobs: &[(usize, usize)],
+) -> crate::Result<(Vec<usize>, Vec<Vec<usize>>)> {
+    let hashes: Vec<u64> = jobs
+        .par_iter()
+        .map_init(
+            || (crate::sub1::PoseBuf::default(), JobKey::default()),
+            |(buf, key), &(r, pose)| {
+                key.fill(eval, cands[r], pose, buf)?;
+                Ok(key.hash64())
+            },
+        )
+        .collect::<crate::Result<_>>()?;
+    let mut by_hash: std::collections::HashMap<u64, Vec<usize>> = Default::default();
+    let mut rep: Vec<usize> = (0..jobs.len()).collect();
+    let mut members: Vec<Vec<usize>> = vec![Vec::new(); jobs.len()];
+    let mut buf = crate::sub1::PoseBuf::default();
+    let (mut ka, mut kb) = (JobKey::default(), JobKey::default());
+    for (i, &h) in hashes.iter().enumerate() {
+        let earlier = by_hash.entry(h).or_default();
+        if !earlier.is_empty() {
+            let (r, pose) = jobs[i];
+            ka.fill(eval, cands[r], pose, &mut buf)?;
+            for &e in earlier.iter() {
+                let (re, pe) = jobs[e];
+                kb.fill(eval, cands[re], pe, &mut buf)?;
+                if ka == kb {
+                    rep[i] = e;
+                    break;
+                }
+            }
+        }
+        if rep[i] == i {
+            earlier.push(i);
+        }
+        members[rep[i]].push(i);
+    }
+    Ok((rep, members))
+}
+
 /// The effort-limit test of the search (`search.effort_limits`).
 struct EffortCheck<'a> {
     /// Evaluator with `1 / effort` joint weights, or `None` when the
@@ -949,34 +1106,14 @@ fn search_generated(
         .work
         .start("table: worst torques per row", res.table.len() as u64);
     let t = Instant::now();
-    // One job per (row, pose), so that short tables keep every worker busy;
-    // the per-pose maxima merge into each row's exactly (`merge_worst`).
-    let np = vertices.n_poses();
-    let jobs: Vec<(usize, usize)> = (0..res.table.len())
-        .flat_map(|r| (0..np).map(move |p| (r, p)))
-        .collect();
-    let left: Vec<std::sync::atomic::AtomicUsize> = (0..res.table.len())
-        .map(|_| std::sync::atomic::AtomicUsize::new(np))
-        .collect();
-    let per_pose: Vec<Vec<f64>> = jobs
-        .par_iter()
-        .map_init(Sub2Solver::new, |ws, &(r, pose)| {
-            let w = worst_torques_at(&eval, res.table[r].candidate, pose, ws);
-            if left[r].fetch_sub(1, Ordering::Relaxed) == 1 {
-                progress.work.add(1);
-            }
-            w
-        })
-        .collect::<crate::Result<_>>()?;
+    let cands: Vec<usize> = res.table.iter().map(|e| e.candidate).collect();
+    let mut worst_rows = table_worst_torques(&eval, &cands, &progress.work)?;
     let table = res
         .table
         .iter()
         .enumerate()
         .map(|(r, e)| {
-            let mut worst = Vec::new();
-            for w in &per_pose[r * np..(r + 1) * np] {
-                merge_worst(&mut worst, w);
-            }
+            let mut worst = std::mem::take(&mut worst_rows[r]);
             if let (true, Some(w)) = (ratio, &weights) {
                 // Back to N m from the weighted torques.
                 for (t, wi) in worst.iter_mut().zip(w) {
@@ -1012,4 +1149,71 @@ fn search_generated(
         vertices,
         timings,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sets::planar_candidate_set;
+    use crate::sub1::CandidateSet;
+
+    /// 4 random planar candidates, 3 poses x 2 accelerations x 3 forces
+    /// (the same vertices at every pose), where candidate 2 at pose 1 is a
+    /// copy of candidate 0 at pose 2, and candidate 3 at pose 0 is a copy of
+    /// candidate 1 at pose 0 but for one ulp of one `g_r` entry.
+    fn set_with_copies() -> CandidateSet {
+        let mut set = planar_candidate_set(31, 4, 3, 2, 3);
+        set.candidates[2].poses[1] = set.candidates[0].poses[2].clone();
+        let mut near = set.candidates[1].poses[0].clone();
+        let x = &mut near.g_r[1][0];
+        *x = f64::from_bits(x.to_bits() + 1);
+        set.candidates[3].poses[0] = near;
+        set
+    }
+
+    /// Jobs (row r, pose p) are numbered r * 3 + p: only the exact copy is
+    /// grouped with its original (job 7 = (2, 1) with job 2 = (0, 2)); the
+    /// one-ulp copy and every other job stand alone, and a row repeating a
+    /// candidate shares all of its jobs.
+    #[test]
+    fn only_bit_identical_jobs_are_grouped() {
+        let set = set_with_copies();
+        let jobs: Vec<(usize, usize)> = (0..4).flat_map(|r| (0..3).map(move |p| (r, p))).collect();
+        let (rep, members) = distinct_jobs(&set, &[0, 1, 2, 3], &jobs).unwrap();
+        for (i, &r) in rep.iter().enumerate() {
+            assert_eq!(r, if i == 7 { 2 } else { i }, "job {i}");
+        }
+        assert_eq!(members[2], vec![2, 7]);
+        assert!(members[7].is_empty());
+        assert_eq!(members[9], vec![9]);
+        // Rows 0 and 2 both candidate 1: row 2's jobs are row 0's.
+        let jobs: Vec<(usize, usize)> = (0..3).flat_map(|r| (0..3).map(move |p| (r, p))).collect();
+        let (rep, _) = distinct_jobs(&set, &[1, 0, 1], &jobs).unwrap();
+        assert_eq!(rep, vec![0, 1, 2, 3, 4, 5, 0, 1, 2]);
+    }
+
+    /// The table's worst torques (grouped jobs, two threads) are, bit for
+    /// bit, those of [`worst_torques`] run candidate by candidate with one
+    /// sequential solver (no grouping), and every row is counted done.
+    #[test]
+    fn table_worst_torques_equal_the_sequential_ones_bit_for_bit() {
+        let set = set_with_copies();
+        let cands = [2, 0, 3, 1, 0];
+        let work = candidates::progress::WorkCounter::default();
+        work.start("table", cands.len() as u64);
+        let rows = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap()
+            .install(|| table_worst_torques(&set, &cands, &work))
+            .unwrap();
+        assert_eq!(work.snapshot().done, cands.len() as u64);
+        for (r, &k) in cands.iter().enumerate() {
+            let direct = worst_torques(&set, k).unwrap();
+            assert_eq!(direct.len(), 4);
+            assert!(direct.iter().all(|&t| t > 0.0), "candidate {k}: {direct:?}");
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&rows[r]), bits(&direct), "row {r} (candidate {k})");
+        }
+    }
 }
