@@ -1,9 +1,8 @@
 //! End-to-end: `batch` over a manifest — one table per pair, the index, a
 //! failing pair recorded while the batch goes on, reruns reuse finished pairs.
 
-use common::{root, tmpdir};
+use common::{root, solve_top, tmpdir};
 use graspsynth::batch::{run_batch, BatchArgs, Index};
-use graspsynth::run::{run_solve, RunArgs};
 
 mod common;
 
@@ -54,15 +53,7 @@ mass = 0.1
     assert!(e.contains("no_such_mesh.stl"), "{e}");
     // The pair's table is the template's own run (same hand and object):
     // the same grasps, by an independent solve of the shipped file.
-    let direct = run_solve(&RunArgs {
-        task: r.join("tasks/small_sphere.toml"),
-        top: Some(3),
-        threads: Some(2),
-        out: Some(dir.join("direct")),
-        ..Default::default()
-    })
-    .unwrap()
-    .0;
+    let direct = solve_top(&r.join("tasks/small_sphere.toml"), 3, &dir.join("direct")).0;
     let pair = graspsynth::render::read_table(&out.join("tri__sphere/table.json")).unwrap();
     assert_eq!(pair.task_name, "tri__sphere");
     assert!(!direct.grasps.is_empty());

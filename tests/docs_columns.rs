@@ -6,8 +6,8 @@
 
 mod common;
 
-use common::{root, tmpdir, variant, COARSE};
-use graspsynth::run::{run_check, run_solve, RunArgs};
+use common::{check_two, root, solve_top, tmpdir, variant, COARSE};
+use graspsynth::run::{run_solve, RunArgs};
 use std::collections::BTreeMap;
 
 /// `# <file> (<mode>)` followed by the column template, from docs/table.md.
@@ -86,27 +86,14 @@ fn documented_columns_match_real_headers_planar_and_spatial() {
     ] {
         let t = variant(task, edits, &format!("docs_{mode}"));
         let out = tmpdir(&format!("docs_{mode}"));
-        let (table, dir) = run_solve(&RunArgs {
-            task: t.clone(),
-            top: Some(2),
-            out: Some(out.clone()),
-            threads: Some(2),
-            ..Default::default()
-        })
-        .unwrap();
+        let (table, dir) = solve_top(&t, 2, &out);
         let expect = expand(
             &docs[&format!("table.csv ({mode})")],
             &table.fingers,
             &table.joints,
         );
         assert_eq!(header(&dir.join("table.csv")), expect, "{mode} table.csv");
-        let (_, csv) = run_check(&RunArgs {
-            task: t.clone(),
-            out: Some(out.clone()),
-            threads: Some(2),
-            ..Default::default()
-        })
-        .unwrap();
+        let (_, csv) = check_two(&t, &out);
         assert_eq!(
             header(&csv),
             docs[&format!("pruned.csv ({mode})")],

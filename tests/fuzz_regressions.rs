@@ -25,27 +25,20 @@ fn replay(target: &str, f: fn(&[u8])) {
     assert!(n > 0, "{target}: no kept inputs in {}", dir.display());
 }
 
-#[test]
-fn urdf_inputs() {
-    replay("urdf", entry::urdf);
+/// One test per fuzz target, `<target>_inputs`, replaying its kept inputs.
+macro_rules! replay_tests {
+    ($($target:ident => $test:ident),* $(,)?) => {$(
+        #[test]
+        fn $test() {
+            replay(stringify!($target), entry::$target);
+        }
+    )*};
 }
 
-#[test]
-fn stl_inputs() {
-    replay("stl", entry::stl);
-}
-
-#[test]
-fn obj_inputs() {
-    replay("obj", entry::obj);
-}
-
-#[test]
-fn task_inputs() {
-    replay("task", entry::task);
-}
-
-#[test]
-fn table_inputs() {
-    replay("table", entry::table);
+replay_tests! {
+    urdf => urdf_inputs,
+    stl => stl_inputs,
+    obj => obj_inputs,
+    task => task_inputs,
+    table => table_inputs,
 }

@@ -33,9 +33,14 @@ fn solve_err(task: &str, edits: &[(&str, &str)], name: &str, f: impl Fn(&mut Run
     }
 }
 
-/// [`solve_err`] of a task with one text edit, and the parts its message must name.
+/// [`solve_err`] of a task with text edits, and the parts its message must name.
+fn refused_by(task: &str, edits: &[(&str, &str)], name: &str, parts: &[&str]) {
+    has(&solve_err(task, edits, name, |_| {}), parts);
+}
+
+/// [`refused_by`] with one text edit.
 fn refused(task: &str, edit: (&str, &str), name: &str, parts: &[&str]) {
-    has(&solve_err(task, &[edit], name, |_| {}), parts);
+    refused_by(task, &[edit], name, parts);
 }
 
 fn has(e: &str, parts: &[&str]) {
@@ -85,9 +90,10 @@ fn huge_sets_are_refused_before_allocating_naming_the_key() {
 #[test]
 fn large_runs_need_acceptance_and_plan_prints_the_estimate() {
     let edits = [("directions = 14 ", "directions = 100000 ")];
-    let e = solve_err("spatial_box.toml", &edits, "dirs", |_| {});
-    has(
-        &e,
+    refused_by(
+        "spatial_box.toml",
+        &edits,
+        "dirs",
         &["large run", "base.directions", "accept_large", "--plan"],
     );
     let t = variant("spatial_box.toml", &edits, "dirs_plan");
@@ -122,9 +128,10 @@ fn a_large_refs_set_is_refused_before_it_is_built() {
     let n = (budget * 0.375 / task::size::VERTEX_BYTES) as u64;
     let edit = format!("count = {n}\n");
     let edits = [("count = 4\n", edit.as_str())];
-    let e = solve_err("spatial_box.toml", &edits, "large_refs", |_| {});
-    has(
-        &e,
+    refused_by(
+        "spatial_box.toml",
+        &edits,
+        "large_refs",
         &[
             "refs.gravitational.count",
             "a large set",
@@ -179,7 +186,7 @@ fn task_values_are_named_by_the_key_the_user_wrote() {
         "w",
         &["object.weight", "> 0"],
     );
-    let e = solve_err(
+    refused_by(
         "spatial_box.toml",
         &[
             ("mass = 0.1 ", "weight = 1.0 "),
@@ -190,30 +197,27 @@ fn task_values_are_named_by_the_key_the_user_wrote() {
             ("[refs.gravitational]", "[refs.other]"),
         ],
         "g0",
-        |_| {},
+        &["gravity", "zero", "object.mass"],
     );
-    has(&e, &["gravity", "zero", "object.mass"]);
-    let e = solve_err(
+    refused(
         "paper_case2.toml",
-        &[(
+        (
             "x = [-0.01, -0.005, 0.0, 0.005, 0.01]\ny = [-0.01, -0.005, 0.0, 0.005, 0.01]",
             "x = []\ny = []",
-        )],
+        ),
         "tr",
-        |_| {},
+        &["poses", "translations", "empty"],
     );
-    has(&e, &["poses", "translations", "empty"]);
     // A degenerate outline names the file and the key.
-    let e = solve_err(
+    refused(
         "paper_case1.toml",
-        &[(
+        (
             "outline = [[-0.025, -0.05], [0.025, -0.05], [0.025, 0.05], [-0.025, 0.05]]",
             "outline = [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]",
-        )],
+        ),
         "ol",
-        |_| {},
+        &["object.outline", "zero area", ".toml"],
     );
-    has(&e, &["object.outline", "zero area", ".toml"]);
 }
 
 // ---- Output directory -------------------------------------------------

@@ -1,8 +1,8 @@
 //! End-to-end: the paper's planar cases on R1 (SPEC §5) through the CLI's
 //! library functions, and the task-file error messages.
 
-use common::{root, run_options, tmpdir, variant, COARSE};
-use graspsynth::run::{run_check, run_solve, RunArgs};
+use common::{check_two, root, run_options, tmpdir, variant, COARSE};
+use graspsynth::run::{run_solve, RunArgs};
 use graspsynth::table::TableFile;
 use std::path::Path;
 
@@ -118,13 +118,7 @@ fn paper_case_1_enveloping_grasp_wins() {
 fn check_counts_add_up_and_pruned_csv_lists_every_pruned_candidate() {
     let t = variant("paper_case2.toml", &COARSE, "check");
     let out = tmpdir("check");
-    let (report, csv) = run_check(&RunArgs {
-        task: t.clone(),
-        threads: Some(2),
-        out: Some(out.clone()),
-        ..Default::default()
-    })
-    .unwrap();
+    let (report, csv) = check_two(&t, &out);
     std::fs::remove_file(&t).ok();
     // "N candidates considered ..., K pass every check"
     let words: Vec<&str> = report.split_whitespace().collect();

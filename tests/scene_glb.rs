@@ -4,20 +4,12 @@
 
 mod common;
 
-use common::{root, tmpdir};
-use graspsynth::run::{run_solve, RunArgs};
+use common::{root, solve_top, tmpdir};
 
 #[test]
 fn glb_scene_is_valid_gltf_and_holds_the_grasp() {
     let out = tmpdir("glb");
-    let (table, _) = run_solve(&RunArgs {
-        task: root().join("tasks/spatial_box.toml"),
-        top: Some(1),
-        out: Some(out.clone()),
-        threads: Some(2),
-        ..Default::default()
-    })
-    .unwrap();
+    let (table, _) = solve_top(&root().join("tasks/spatial_box.toml"), 1, &out);
     let bytes = graspsynth::render::render_glb(&table, 1, None).unwrap();
     let (js, bin) = graspsynth::gltf::parse_glb(&bytes).expect("a GLB container");
     let g = &table.grasps[0];

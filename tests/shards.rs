@@ -64,6 +64,14 @@ fn same_text(got: &str, want: &str, what: &str) {
     panic!("{what}: line {} differs: got `{g}`, want `{w}`", i + 1);
 }
 
+/// [`same_text`] of the [`compared`] table at `path` without its `bound`
+/// block (a seeded run's) and `want`.
+fn same_but_bound(path: &Path, want: &str, what: &str) {
+    let mut got: serde_json::Value = serde_json::from_str(&compared(path)).unwrap();
+    got.as_object_mut().unwrap().remove("bound");
+    same_text(&serde_json::to_string_pretty(&got).unwrap(), want, what);
+}
+
 /// Solve every shard of `n`, merge, return the merged table's directory and
 /// the shards' table paths.
 fn shard_and_merge(
@@ -145,51 +153,33 @@ fn merge_rejects_missing_duplicate_and_foreign_shards() {
     assert!(e.contains("missing shard 2 of 3"), "{e}");
     let e = err(&[p[0].clone(), p[1].clone(), p[1].clone()]);
     assert!(e.contains("shard 1/3 given twice"), "{e}");
+    // Shard I/N of `task` solved into `dir/name`: the table and its path.
+    let shard = |task: &Path, top, i, n, name: &str| {
+        let out = dir.join(name);
+        let table = solve(task, top, Some(Shard::new(i, n).unwrap()), None, &out);
+        (table, out.join("table.json"))
+    };
     // Shard 2 of another task.
-    let other = solve(
-        &t2,
-        3,
-        Some(Shard::new(2, 3).unwrap()),
-        None,
-        &dir.join("other"),
-    );
+    let (other, q) = shard(&t2, 3, 2, 3, "other");
     assert_ne!(other.fingerprint, "");
-    let e = err(&[p[0].clone(), p[1].clone(), dir.join("other/table.json")]);
+    let e = err(&[p[0].clone(), p[1].clone(), q]);
     assert!(e.contains("different task or inputs"), "{e}");
     // The same task file edited (a comment) is another fingerprint.
     let text = std::fs::read_to_string(&t1).unwrap();
     std::fs::write(&t1, text.clone() + "\n# edited\n").unwrap();
-    solve(
-        &t1,
-        3,
-        Some(Shard::new(2, 3).unwrap()),
-        None,
-        &dir.join("edited"),
-    );
-    let e = err(&[p[0].clone(), p[1].clone(), dir.join("edited/table.json")]);
+    let (_, q) = shard(&t1, 3, 2, 3, "edited");
+    let e = err(&[p[0].clone(), p[1].clone(), q]);
     assert!(e.contains("different task or inputs"), "{e}");
     std::fs::write(&t1, &text).unwrap();
     // Another shard count, another --top, an unsharded table.
-    solve(
-        &t1,
-        3,
-        Some(Shard::new(0, 2).unwrap()),
-        None,
-        &dir.join("two"),
-    );
-    let e = err(&[p[1].clone(), p[2].clone(), dir.join("two/table.json")]);
+    let (_, q) = shard(&t1, 3, 0, 2, "two");
+    let e = err(&[p[1].clone(), p[2].clone(), q]);
     assert!(
         e.contains("of 3 shards") || e.contains("is shard 0/2"),
         "{e}"
     );
-    solve(
-        &t1,
-        4,
-        Some(Shard::new(2, 3).unwrap()),
-        None,
-        &dir.join("top4"),
-    );
-    let e = err(&[p[0].clone(), p[1].clone(), dir.join("top4/table.json")]);
+    let (_, q) = shard(&t1, 4, 2, 3, "top4");
+    let e = err(&[p[0].clone(), p[1].clone(), q]);
     assert!(e.contains("different --top"), "{e}");
     solve(&t1, 3, None, None, &dir.join("plain"));
     let e = err(&[dir.join("plain/table.json")]);
@@ -243,14 +233,7 @@ fn bound_seed_is_exact_above_the_kth_best_and_detected_below() {
         let s = solve(&t, k, None, Some(seed), &out);
         let b = s.bound.as_ref().unwrap();
         assert!(b.exact && b.seed == seed);
-        let mut got: serde_json::Value =
-            serde_json::from_str(&compared(&out.join("table.json"))).unwrap();
-        got.as_object_mut().unwrap().remove("bound");
-        same_text(
-            &serde_json::to_string_pretty(&got).unwrap(),
-            &want,
-            &format!("seed {seed}"),
-        );
+        same_but_bound(&out.join("table.json"), &want, &format!("seed {seed}"));
         assert!(
             s.search["sub2_total"] <= full.search["sub2_total"],
             "seed {seed}"
@@ -259,14 +242,7 @@ fn bound_seed_is_exact_above_the_kth_best_and_detected_below() {
     // Sharded with a good seed: the merge is exact and the same table.
     let (m, _) = shard_and_merge(&t, k, 3, Some(kth), &dir);
     assert!(m.bound.as_ref().unwrap().exact);
-    let mut got: serde_json::Value =
-        serde_json::from_str(&compared(&dir.join("merged3/table.json"))).unwrap();
-    got.as_object_mut().unwrap().remove("bound");
-    same_text(
-        &serde_json::to_string_pretty(&got).unwrap(),
-        &want,
-        "3 shards, seeded",
-    );
+    same_but_bound(&dir.join("merged3/table.json"), &want, "3 shards, seeded");
     // A seed between the best and the K-th best: fewer than K grasps, and
     // the table says the seed was too low; those it has are the true best.
     let seed = 0.5 * (full.grasps[0].rho + full.grasps[1].rho);

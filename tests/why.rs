@@ -5,7 +5,8 @@ mod common;
 
 use clap::Parser;
 use common::{root, tmpdir, variant};
-use graspsynth::run::{load_spatial_setup, run_check_full, RunArgs};
+use graspsynth::run::{load_spatial_setup, run_check_full, CheckOutput, RunArgs};
+use std::path::Path;
 
 fn have_shared_data() -> bool {
     if std::env::var("GRASPSYNTH_SKIP_SHARED_DATA").is_ok_and(|v| v == "1") {
@@ -21,6 +22,29 @@ fn have_shared_data() -> bool {
     true
 }
 
+/// `check` of `task` into `out`, on two threads.
+fn check_in(task: &Path, out: &Path) -> CheckOutput {
+    run_check_full(&RunArgs {
+        task: task.to_path_buf(),
+        out: Some(out.to_path_buf()),
+        threads: Some(2),
+        ..Default::default()
+    })
+    .unwrap()
+}
+
+/// The setup of a [`variant`] of a shipped task (the variant's file removed).
+fn variant_setup(
+    task: &str,
+    edits: &[(&str, &str)],
+    name: &str,
+) -> candidates::spatial_setup::SpatialSetup {
+    let t = variant(task, edits, name);
+    let s = load_spatial_setup(&t).unwrap();
+    std::fs::remove_file(&t).ok();
+    s
+}
+
 #[test]
 fn barrett_check_says_the_palm_poses_emptied_it_and_fail_empty_exits_3() {
     if !have_shared_data() {
@@ -28,13 +52,7 @@ fn barrett_check_says_the_palm_poses_emptied_it_and_fail_empty_exits_3() {
     }
     let out = tmpdir("why_barrett");
     let task = root().join("tasks/why_empty_barrett_mug.toml");
-    let c = run_check_full(&RunArgs {
-        task: task.clone(),
-        out: Some(out.clone()),
-        threads: Some(2),
-        ..Default::default()
-    })
-    .unwrap();
+    let c = check_in(&task, &out);
     assert_eq!(c.passing, 0);
     let why = c.why.expect("an explanation");
     assert!(why.contains("palm poses"), "{why}");
@@ -73,13 +91,7 @@ fn cracker_box_names_fingers_and_lists_per_finger_rejections() {
         "why_cb",
     );
     let out = tmpdir("why_cb");
-    let c = run_check_full(&RunArgs {
-        task: t.clone(),
-        out: Some(out.clone()),
-        threads: Some(2),
-        ..Default::default()
-    })
-    .unwrap();
+    let c = check_in(&t, &out);
     let s = load_spatial_setup(&t).unwrap();
     std::fs::remove_file(&t).ok();
     // Finger names (not indices) in the generation lines.
@@ -130,30 +142,20 @@ fn likely_mistakes_warn_and_the_weight_is_the_default_magnitude() {
     if !have_shared_data() {
         return;
     }
-    // Millimetres as metres.
-    let t = variant(
-        "allegro_mug.toml",
-        &[("standoff = [0.06, 0.075]", "standoff = [60, 75]")],
-        "why_mm",
-    );
-    let s = load_spatial_setup(&t).unwrap();
-    std::fs::remove_file(&t).ok();
-    let w = s.warnings();
-    assert!(w.iter().any(|x| x.contains("base.standoff[0]")), "{w:?}");
-    assert!(w.iter().any(|x| x.contains("base.standoff[1]")), "{w:?}");
     // The shipped task (0.06 m) does not warn about lengths.
     let s = load_spatial_setup(&root().join("tasks/allegro_mug.toml")).unwrap();
     assert!(!s.warnings().iter().any(|x| x.contains("base.standoff")));
     assert!(!s.warnings().iter().any(|x| x.contains("magnitude")));
-    // A cone magnitude 10x the weight warns, naming the key.
-    let t = variant(
-        "allegro_mug.toml",
-        &[("magnitude = 1.15758", "magnitude = 11.5758")],
-        "why_mag",
+    let warned = |edit, name| variant_setup("allegro_mug.toml", &[edit], name).warnings();
+    // Millimetres as metres.
+    let w = warned(
+        ("standoff = [0.06, 0.075]", "standoff = [60, 75]"),
+        "why_mm",
     );
-    let s = load_spatial_setup(&t).unwrap();
-    std::fs::remove_file(&t).ok();
-    let w = s.warnings();
+    assert!(w.iter().any(|x| x.contains("base.standoff[0]")), "{w:?}");
+    assert!(w.iter().any(|x| x.contains("base.standoff[1]")), "{w:?}");
+    // A cone magnitude 10x the weight warns, naming the key.
+    let w = warned(("magnitude = 1.15758", "magnitude = 11.5758"), "why_mag");
     assert!(
         w.iter()
             .any(|x| x.contains("refs.gravitational.magnitude") && x.contains("1.157580 N")),
@@ -161,13 +163,11 @@ fn likely_mistakes_warn_and_the_weight_is_the_default_magnitude() {
     );
     // Left out: the magnitude is the URDF mass x 9.81, and the fingers'
     // gravity is |g| = 9.81.
-    let t = variant(
+    let s = variant_setup(
         "allegro_mug.toml",
         &[("magnitude = 1.15758", "")],
         "why_default",
     );
-    let s = load_spatial_setup(&t).unwrap();
-    std::fs::remove_file(&t).ok();
     let m = s.task.object_mass;
     assert!((m - 0.118).abs() < 1e-12);
     for r in &s.refs {

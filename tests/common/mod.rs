@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use search::solve::RunOptions;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use task::Method;
 
 /// The workspace root.
@@ -15,6 +15,31 @@ pub fn tmpdir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("graspsynth_e2e_{}_{name}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     d
+}
+
+/// `solve` of `task` into `out` on two threads with a table of `top`
+/// grasps: the table and the directory it was written to.
+pub fn solve_top(task: &Path, top: usize, out: &Path) -> (graspsynth::table::TableFile, PathBuf) {
+    graspsynth::run::run_solve(&graspsynth::run::RunArgs {
+        task: task.to_path_buf(),
+        top: Some(top),
+        out: Some(out.to_path_buf()),
+        threads: Some(2),
+        ..Default::default()
+    })
+    .unwrap()
+}
+
+/// `check` of `task` into `out` on two threads: the report and the path of
+/// pruned.csv.
+pub fn check_two(task: &Path, out: &Path) -> (String, PathBuf) {
+    graspsynth::run::run_check(&graspsynth::run::RunArgs {
+        task: task.to_path_buf(),
+        out: Some(out.to_path_buf()),
+        threads: Some(2),
+        ..Default::default()
+    })
+    .unwrap()
 }
 
 /// The coarser base grid of the reduced paper cases (36 of the 441 bases).
