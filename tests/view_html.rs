@@ -9,9 +9,9 @@
 mod common;
 
 use base64::Engine;
-use common::{root, tmpdir};
+use common::{root, solve_top, tmpdir};
 use graspsynth::render::{FINGER_MATERIALS, MATERIALS};
-use graspsynth::run::{run_solve, RunArgs};
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -22,14 +22,7 @@ fn spatial_box_page() -> &'static (graspsynth::table::TableFile, PathBuf, PathBu
         std::sync::OnceLock::new();
     PAGE.get_or_init(|| {
         let out = tmpdir("view_spatial_box");
-        let (table, _) = run_solve(&RunArgs {
-            task: root().join("tasks/spatial_box.toml"),
-            top: Some(2),
-            out: Some(out.clone()),
-            threads: Some(2),
-            ..Default::default()
-        })
-        .unwrap();
+        let (table, _) = solve_top(&root().join("tasks/spatial_box.toml"), 2, &out);
         let json = out.join("table.json");
         let w = graspsynth::view::write_view(&json, &out.join("view"), None).unwrap();
         assert_eq!(w.grasps, table.grasps.len());
@@ -112,14 +105,7 @@ fn page_embeds_each_grasp_scene_and_numbers() {
 fn planar_page_embeds_the_svg() {
     let out = tmpdir("view_planar");
     let task = common::variant("paper_case1.toml", &common::COARSE, "view_planar");
-    let (table, _) = run_solve(&RunArgs {
-        task: task.clone(),
-        top: Some(2),
-        out: Some(out.clone()),
-        threads: Some(2),
-        ..Default::default()
-    })
-    .unwrap();
+    let (table, _) = solve_top(&task, 2, &out);
     let w = graspsynth::view::write_view(&out.join("table.json"), &out.join("view"), None).unwrap();
     let d = page_data(&std::fs::read_to_string(&w.page).unwrap());
     assert_eq!(d["table"]["mode"], "planar");
@@ -138,7 +124,7 @@ fn skip_node() -> bool {
     std::env::var("GRASPSYNTH_SKIP_NODE").is_ok_and(|v| v == "1")
 }
 
-/// The committed bundle (crates/graspsynth/assets/view.min.js) is what
+/// The committed bundle (crates/graspsynth/vendor/view.min.js) is what
 /// tools/view/build.sh makes from tools/view/src/viewer.js and the pinned
 /// three.js: a change of the viewer source must come with a rebuild.
 #[test]
@@ -159,10 +145,10 @@ fn committed_viewer_bundle_is_the_build_of_its_source() {
     );
     for f in graspsynth::view::VIEWER_FILES {
         let built = std::fs::read(out.join(f)).unwrap();
-        let committed = std::fs::read(root().join("crates/graspsynth/assets").join(f)).unwrap();
+        let committed = std::fs::read(root().join("crates/graspsynth/vendor").join(f)).unwrap();
         assert!(
             built == committed,
-            "crates/graspsynth/assets/{f} is not the build of tools/view: run tools/view/build.sh and commit"
+            "crates/graspsynth/vendor/{f} is not the build of tools/view: run tools/view/build.sh and commit"
         );
     }
     std::fs::remove_dir_all(&out).ok();

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Rebuild the browser side of `graspsynth view`: bundle src/viewer.js with
 # the pinned three.js (package-lock.json) into one minified classic script,
-# crates/graspsynth/assets/view.min.js, which the binary embeds and writes
+# crates/graspsynth/vendor/view.min.js, which the binary embeds and writes
 # next to each page (a classic script, not an ES module: browsers refuse
 # module scripts from file:// pages). Also copies three.js's licence.
 # Run after changing src/viewer.js or the pinned versions, and commit both
@@ -10,7 +10,7 @@
 set -euo pipefail
 cd "$(dirname "$0")"
 [ -x node_modules/.bin/esbuild ] && [ -d node_modules/three ] || npm ci --no-audit --no-fund
-out=${OUT:-../../crates/graspsynth/assets}   # OUT=DIR: build elsewhere (the test)
+out=${OUT:-../../crates/graspsynth/vendor}   # OUT=DIR: build elsewhere (the test)
 mkdir -p "$out"
 three=$(node -p 'JSON.parse(require("fs").readFileSync("node_modules/three/package.json")).version')
 esb=$(node_modules/.bin/esbuild --version)

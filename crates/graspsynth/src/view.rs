@@ -22,10 +22,10 @@ use std::path::{Path, PathBuf};
 pub const VIEW_FORMAT: &str = "graspsynth.view/1";
 
 /// The viewer script (tools/view/src/viewer.js + three.js, minified).
-pub const VIEWER_JS: &str = include_str!("../assets/view.min.js");
+pub const VIEWER_JS: &str = include_str!("../vendor/view.min.js");
 
 /// three.js's licence (MIT), written next to the page.
-pub const THREE_LICENSE: &str = include_str!("../assets/view-three-LICENSE.txt");
+pub const THREE_LICENSE: &str = include_str!("../vendor/view-three-LICENSE.txt");
 
 /// File names of the viewer script and of three.js's licence in the output
 /// directory.

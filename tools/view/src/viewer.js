@@ -5,7 +5,7 @@
 // pose), per planar grasp the SVG of `render --svg`. Draws the selected
 // grasp with three.js (orbit with the mouse), a pose slider switches the
 // glTF scene, and the side panel lists the grasp's numbers.
-// Built into crates/graspsynth/assets/view.min.js by tools/view/build.sh.
+// Built into crates/graspsynth/vendor/view.min.js by tools/view/build.sh.
 import {
   WebGLRenderer, Scene, PerspectiveCamera, HemisphereLight, DirectionalLight,
   Box3, Vector3, Color, SRGBColorSpace, NoToneMapping,
