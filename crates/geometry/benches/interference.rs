@@ -8,11 +8,14 @@
 //! Needs ../shared/data (or GRASPSYNTH_SHARED_DATA); panics clearly without it.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use geometry::*;
 use model::math::Iso3;
 use nalgebra::Vector3;
 use std::hint::black_box;
 use std::path::PathBuf;
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+use common::{ycb, MidHand};
 
 fn data_dir() -> PathBuf {
     let dir = std::env::var_os("GRASPSYNTH_SHARED_DATA")
@@ -31,18 +34,15 @@ fn data_dir() -> PathBuf {
 fn bench(c: &mut Criterion) {
     let dir = data_dir();
     let hand = model::testutil::allegro_right(&dir, false);
-    let mug = load_object_urdf(
-        &dir.join("objects/ycb/mug.urdf"),
-        &UrdfObjectOptions::default(),
-    )
-    .unwrap();
-    let shapes = HandShapes::new(&hand).unwrap();
-    let mut data = model::HandData::new(&hand);
-    let mut scratch = CheckScratch::new(&shapes);
-    let q = hand.q_mid();
-    model::forward_kinematics(&hand, &mut data, &q);
-    let tips = vec![None; hand.fingers.len()];
-    let tol = CheckTolerances::default();
+    let mug = ycb(&dir, "mug");
+    let MidHand {
+        shapes,
+        mut data,
+        mut scratch,
+        q,
+        tips,
+        tol,
+    } = MidHand::new(&hand).unwrap();
     let x_wp = Iso3::identity();
     // Centroid of the fingertips; walk the mug from there outward along the
     // palm-to-tips direction until the check passes.

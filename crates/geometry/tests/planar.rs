@@ -133,12 +133,9 @@ fn depth_matches_dense_sampling() {
     }
 }
 
-#[test]
-fn link_cutting_a_corner_by_1mm_is_a_vertex_contact() {
-    let p = r1();
-    let c = v(0.0, 0.0);
-    // Horizontal link 1 mm above the bottom, cutting the lower-left corner by 1 mm.
-    let cls = classify([-0.07, -0.049, -0.02, -0.049], &p, c, Proximal);
+/// A vertex contact's (vertex, normal, distance m, depth m); any other
+/// class fails the test.
+fn vertex_contact(cls: LinkClass) -> (usize, Vector2<f64>, f64, f64) {
     match cls {
         LinkClass::VertexContact {
             vertex,
@@ -146,32 +143,35 @@ fn link_cutting_a_corner_by_1mm_is_a_vertex_contact() {
             distance,
             depth,
             ..
-        } => {
-            assert_eq!(vertex, 0);
-            assert_relative_eq!(distance, 0.001, epsilon = 1e-15);
-            assert_relative_eq!(depth, 0.001, epsilon = 1e-15);
-            assert_relative_eq!(normal, v(0.0, 1.0), epsilon = 1e-15); // toward the centre
-        }
+        } => (vertex, normal, distance, depth),
         other => panic!("expected a vertex contact, got {other:?}"),
     }
-    // Diagonal cut, depth 1 mm (vertex 1.41 mm from the link).
+}
+
+#[test]
+fn link_cutting_a_corner_by_1mm_is_a_vertex_contact() {
+    let p = r1();
+    let c = v(0.0, 0.0);
+    // Horizontal link 1 mm above the bottom, cutting the lower-left corner by 1 mm.
+    let (vertex, normal, distance, depth) =
+        vertex_contact(classify([-0.07, -0.049, -0.02, -0.049], &p, c, Proximal));
+    assert_eq!(vertex, 0);
+    assert_relative_eq!(distance, 0.001, epsilon = 1e-15);
+    assert_relative_eq!(depth, 0.001, epsilon = 1e-15);
+    assert_relative_eq!(normal, v(0.0, 1.0), epsilon = 1e-15); // toward the centre
+                                                               // Diagonal cut, depth 1 mm (vertex 1.41 mm from the link).
     let k = 0.002;
     let cc = -0.075 + k;
-    let cls = classify([-0.06, cc + 0.06, cc + 0.06, -0.06], &p, c, Proximal);
-    match cls {
-        LinkClass::VertexContact {
-            vertex,
-            normal,
-            depth,
-            ..
-        } => {
-            assert_eq!(vertex, 0);
-            assert_relative_eq!(depth, 0.001, epsilon = 1e-15);
-            let s = std::f64::consts::FRAC_1_SQRT_2;
-            assert_relative_eq!(normal, v(s, s), epsilon = 1e-12);
-        }
-        other => panic!("expected a vertex contact, got {other:?}"),
-    }
+    let (vertex, normal, _, depth) = vertex_contact(classify(
+        [-0.06, cc + 0.06, cc + 0.06, -0.06],
+        &p,
+        c,
+        Proximal,
+    ));
+    assert_eq!(vertex, 0);
+    assert_relative_eq!(depth, 0.001, epsilon = 1e-15);
+    let s = std::f64::consts::FRAC_1_SQRT_2;
+    assert_relative_eq!(normal, v(s, s), epsilon = 1e-12);
     // Passing 1 mm outside the corner (not entering) is also a contact (within delta).
     let cls = classify([-0.07, -0.051, -0.02, -0.051], &p, c, Proximal);
     assert!(
@@ -238,79 +238,39 @@ fn tip_link_touches_only_at_the_tip() {
 
 #[test]
 fn finger_segments_cross_only_properly() {
-    assert!(segments_cross(
-        v(0.0, 0.0),
-        v(1.0, 1.0),
-        v(0.0, 1.0),
-        v(1.0, 0.0)
-    ));
-    // Touching at an endpoint / shared joint: not a crossing.
-    assert!(!segments_cross(
-        v(0.0, 0.0),
-        v(1.0, 1.0),
-        v(1.0, 1.0),
-        v(2.0, 0.0)
-    ));
-    assert!(!segments_cross(
-        v(0.0, 0.0),
-        v(1.0, 1.0),
-        v(0.5, 0.5),
-        v(2.0, 0.0)
-    ));
-    // Collinear overlap: not proper.
-    assert!(!segments_cross(
-        v(0.0, 0.0),
-        v(2.0, 0.0),
-        v(1.0, 0.0),
-        v(3.0, 0.0)
-    ));
-    // Disjoint.
-    assert!(!segments_cross(
-        v(0.0, 0.0),
-        v(1.0, 0.0),
-        v(0.0, 1.0),
-        v(1.0, 1.0)
-    ));
+    // (segment a-b, segment c-d, a proper crossing)
+    let cases = [
+        ([(0.0, 0.0), (1.0, 1.0), (0.0, 1.0), (1.0, 0.0)], true),
+        // Touching at an endpoint / shared joint: not a crossing.
+        ([(0.0, 0.0), (1.0, 1.0), (1.0, 1.0), (2.0, 0.0)], false),
+        ([(0.0, 0.0), (1.0, 1.0), (0.5, 0.5), (2.0, 0.0)], false),
+        // Collinear overlap: not proper.
+        ([(0.0, 0.0), (2.0, 0.0), (1.0, 0.0), (3.0, 0.0)], false),
+        // Disjoint.
+        ([(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)], false),
+    ];
+    for (ends, want) in cases {
+        let [a, b, c, d] = ends.map(|(x, y)| v(x, y));
+        assert_eq!(segments_cross(a, b, c, d), want, "{ends:?}");
+    }
 }
 
 #[test]
 fn palm_rectangle_against_object() {
     let p = r1();
     let half = v(0.015, 0.005);
+    // The palm rectangle (centre, angle rad, half extents) against r1.
+    let hits = |c, angle, half| polygon_intersects_rect(&p, c, angle, half, 1e-9);
     // SPEC §5: palm at y = -0.055 just touches the object (top face at -0.05): allowed.
-    assert!(!polygon_intersects_rect(
-        &p,
-        v(0.0, -0.055),
-        0.0,
-        half,
-        1e-9
-    ));
+    assert!(!hits(v(0.0, -0.055), 0.0, half));
     // 1 mm higher: intersects.
-    assert!(polygon_intersects_rect(&p, v(0.0, -0.054), 0.0, half, 1e-9));
+    assert!(hits(v(0.0, -0.054), 0.0, half));
     // Far below: no.
-    assert!(!polygon_intersects_rect(
-        &p,
-        v(0.0, -0.155),
-        0.0,
-        half,
-        1e-9
-    ));
+    assert!(!hits(v(0.0, -0.155), 0.0, half));
     // Rotated palm touching the corner region.
-    assert!(polygon_intersects_rect(
-        &p,
-        v(-0.03, -0.055),
-        0.5,
-        half,
-        1e-9
-    ));
+    assert!(hits(v(-0.03, -0.055), 0.5, half));
     // Side by side touching along x: allowed.
-    assert!(!polygon_intersects_rect(&p, v(0.04, 0.0), 0.0, half, 1e-9));
+    assert!(!hits(v(0.04, 0.0), 0.0, half));
     // Palm entirely inside the object: intersects.
-    assert!(polygon_intersects_rect(
-        &p,
-        v(0.0, 0.0),
-        0.0,
-        v(0.001, 0.001),
-        1e-9
-    ));
+    assert!(hits(v(0.0, 0.0), 0.0, v(0.001, 0.001)));
 }

@@ -7,6 +7,9 @@ use geometry::*;
 use model::math::Iso3;
 use std::path::PathBuf;
 
+mod common;
+use common::{ycb, MidHand};
+
 fn shared_data() -> Option<PathBuf> {
     if std::env::var("GRASPSYNTH_SKIP_SHARED_DATA").as_deref() == Ok("1") {
         eprintln!("GRASPSYNTH_SKIP_SHARED_DATA=1: skipping shared-data test");
@@ -103,11 +106,7 @@ fn ycb_objects_load_split_weigh_and_sample() {
 #[test]
 fn hands_build_shapes_and_check_against_the_mug() {
     let Some(dir) = shared_data() else { return };
-    let mug = load_object_urdf(
-        &dir.join("objects/ycb/mug.urdf"),
-        &UrdfObjectOptions::default(),
-    )
-    .unwrap();
+    let mug = ycb(&dir, "mug");
     for urdf in [
         "hands/allegro_right/allegro_hand_right.urdf",
         "hands/barrett/bhand_model.urdf",
@@ -115,39 +114,13 @@ fn hands_build_shapes_and_check_against_the_mug() {
     ] {
         let hand = model::load_hand(&dir.join(urdf), &model::LoadOptions::default())
             .unwrap_or_else(|e| panic!("{e}"));
-        let shapes = HandShapes::new(&hand).unwrap_or_else(|e| panic!("{urdf}: {e}"));
-        assert!(!shapes.shapes.is_empty());
-        let mut data = model::HandData::new(&hand);
-        let mut scratch = CheckScratch::new(&shapes);
-        let q = hand.q_mid();
-        model::forward_kinematics(&hand, &mut data, &q);
-        let tips = vec![None; hand.fingers.len()];
-        let tol = CheckTolerances::default();
+        let mut m = MidHand::new(&hand).unwrap_or_else(|e| panic!("{urdf}: {e}"));
+        assert!(!m.shapes.shapes.is_empty());
         // Mug 1 m away: nothing.
         let far = Iso3::translation(1.0, 0.0, 0.0);
-        let r = shapes.check(
-            &hand,
-            &data,
-            &Iso3::identity(),
-            &mug,
-            &far,
-            &tips,
-            &tol,
-            &mut scratch,
-        );
-        assert_eq!(r.map(|c| c.len()), Ok(0), "{urdf}");
+        assert_eq!(m.check(&hand, &mug, &far), Ok(0), "{urdf}");
         // Mug on the palm origin: the palm intersects it (or a finger does).
-        let on = Iso3::identity();
-        let r = shapes.check(
-            &hand,
-            &data,
-            &Iso3::identity(),
-            &mug,
-            &on,
-            &tips,
-            &tol,
-            &mut scratch,
-        );
+        let r = m.check(&hand, &mug, &Iso3::identity());
         assert!(r.is_err(), "{urdf}: mug at the palm origin not detected");
     }
 }
@@ -198,11 +171,7 @@ fn banana_middle_distal_link_entering_beside_the_tip_ball_is_interference() {
     use nalgebra::{Translation3, Unit};
     let Some(dir) = shared_data() else { return };
     let hand = model::testutil::allegro_right(&dir, true);
-    let banana = load_object_urdf(
-        &dir.join("objects/ycb/banana.urdf"),
-        &UrdfObjectOptions::default(),
-    )
-    .unwrap();
+    let banana = ycb(&dir, "banana");
     let shapes = HandShapes::new(&hand).unwrap();
     let tol = CheckTolerances::default(); // contact 1 mm
     let f = hand

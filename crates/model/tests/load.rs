@@ -8,12 +8,25 @@ fn load(p: &Path) -> model::Hand {
     load_hand(p, &LoadOptions::default()).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// The hand `urdf` of the shared data folder (and that folder), checked to
+/// have `fingers` fingers and `nq` coordinates; None without the data.
+fn shared_hand(urdf: &str, fingers: usize, nq: usize) -> Option<(PathBuf, model::Hand)> {
+    let data = shared_data()?;
+    let hand = load(&data.join(urdf));
+    assert_eq!(hand.fingers.len(), fingers, "{urdf}");
+    assert_eq!(hand.nq(), nq, "{urdf}");
+    Some((data, hand))
+}
+
+/// The Robotiq 3-finger gripper's URDF in the shared data folder.
+const ROBOTIQ: &str =
+    "hands/robotiq_3f/robotiq_3f_gripper_visualization/cfg/robotiq-3f-gripper_articulated.urdf";
+
 #[test]
 fn allegro_loads_four_fingers_sixteen_joints() {
-    let Some(data) = shared_data() else { return };
-    let hand = load(&data.join("hands/allegro_right/allegro_hand_right.urdf"));
-    assert_eq!(hand.fingers.len(), 4);
-    assert_eq!(hand.nq(), 16);
+    let Some((_, hand)) = shared_hand("hands/allegro_right/allegro_hand_right.urdf", 4, 16) else {
+        return;
+    };
     let mut tips: Vec<&str> = hand
         .fingers
         .iter()
@@ -48,10 +61,9 @@ fn allegro_loads_four_fingers_sixteen_joints() {
 
 #[test]
 fn barrett_loads_three_fingers_eight_joints() {
-    let Some(data) = shared_data() else { return };
-    let hand = load(&data.join("hands/barrett/bhand_model.urdf"));
-    assert_eq!(hand.fingers.len(), 3);
-    assert_eq!(hand.nq(), 8);
+    let Some((_, hand)) = shared_hand("hands/barrett/bhand_model.urdf", 3, 8) else {
+        return;
+    };
     let mut sizes: Vec<usize> = hand.fingers.iter().map(|f| f.q_range.len()).collect();
     sizes.sort();
     assert_eq!(sizes, [2, 3, 3]);
@@ -59,13 +71,9 @@ fn barrett_loads_three_fingers_eight_joints() {
 
 #[test]
 fn robotiq_loads_with_package_uris_and_missing_visuals() {
-    let Some(data) = shared_data() else { return };
-    let urdf = data.join(
-        "hands/robotiq_3f/robotiq_3f_gripper_visualization/cfg/robotiq-3f-gripper_articulated.urdf",
-    );
-    let hand = load(&urdf);
-    assert_eq!(hand.fingers.len(), 3);
-    assert_eq!(hand.nq(), 11);
+    let Some((data, hand)) = shared_hand(ROBOTIQ, 3, 11) else {
+        return;
+    };
     assert!(hand
         .warnings
         .iter()
@@ -87,9 +95,7 @@ fn robotiq_loads_with_package_uris_and_missing_visuals() {
 #[test]
 fn package_path_option_finds_packages_elsewhere() {
     let Some(data) = shared_data() else { return };
-    let src = data.join(
-        "hands/robotiq_3f/robotiq_3f_gripper_visualization/cfg/robotiq-3f-gripper_articulated.urdf",
-    );
+    let src = data.join(ROBOTIQ);
     let text = std::fs::read_to_string(&src).unwrap();
     let dir = std::env::temp_dir().join(format!("gs_pkgpath_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
