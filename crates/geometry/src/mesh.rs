@@ -594,28 +594,9 @@ impl TriMeshData {
     }
 
     fn components_with(&self, nb: &[[u32; 3]]) -> Vec<Vec<u32>> {
-        let n = self.triangles.len();
-        let mut comp = vec![u32::MAX; n];
-        let mut out: Vec<Vec<u32>> = Vec::new();
-        let mut stack = Vec::new();
-        for seed in 0..n {
-            if comp[seed] != u32::MAX {
-                continue;
-            }
-            let c = out.len() as u32;
-            out.push(Vec::new());
-            comp[seed] = c;
-            stack.push(seed as u32);
-            while let Some(t) = stack.pop() {
-                out[c as usize].push(t);
-                for &u in &nb[t as usize] {
-                    if u != u32::MAX && comp[u as usize] == u32::MAX {
-                        comp[u as usize] = c;
-                        stack.push(u);
-                    }
-                }
-            }
-            out[c as usize].sort_unstable();
+        let mut out = flood(nb, |_, _, _| {});
+        for c in &mut out {
+            c.sort_unstable();
         }
         out
     }
@@ -665,37 +646,17 @@ impl TriMeshData {
         let n = self.triangles.len();
         let before = self.triangles.clone();
         let nb = self.neighbors();
-        let mut patch = vec![u32::MAX; n];
-        let mut patches: Vec<Vec<u32>> = Vec::new();
-        let mut stack = Vec::new();
-        for seed in 0..n {
-            if patch[seed] != u32::MAX {
-                continue;
+        let tris = &mut self.triangles;
+        let patches = flood(&nb, |t, k, u| {
+            // The shared edge, as an unordered pair from the original winding.
+            let ot = before[t as usize];
+            let (x, y) = (ot[k], ot[(k + 1) % 3]);
+            let dir = |tri: [u32; 3]| (0..3).any(|j| tri[j] == x && tri[(j + 1) % 3] == y);
+            // Same direction in both means inconsistent winding.
+            if dir(tris[t as usize]) == dir(tris[u as usize]) {
+                tris[u as usize].swap(1, 2);
             }
-            let pid = patches.len() as u32;
-            patches.push(vec![seed as u32]);
-            patch[seed] = pid;
-            stack.push(seed as u32);
-            while let Some(t) = stack.pop() {
-                for k in 0..3 {
-                    let u = nb[t as usize][k];
-                    if u == u32::MAX || patch[u as usize] != u32::MAX {
-                        continue;
-                    }
-                    // The shared edge, as an unordered pair from the original winding.
-                    let ot = before[t as usize];
-                    let (x, y) = (ot[k], ot[(k + 1) % 3]);
-                    let dir = |tri: [u32; 3]| (0..3).any(|j| tri[j] == x && tri[(j + 1) % 3] == y);
-                    // Same direction in both means inconsistent winding.
-                    if dir(self.triangles[t as usize]) == dir(self.triangles[u as usize]) {
-                        self.triangles[u as usize].swap(1, 2);
-                    }
-                    patch[u as usize] = pid;
-                    patches[pid as usize].push(u);
-                    stack.push(u);
-                }
-            }
-        }
+        });
         // Outward: per patch, against its component centroid.
         let comps = self.components_with(&nb);
         let mut comp_of = vec![0usize; n];
@@ -883,4 +844,36 @@ impl TriMeshData {
 /// Path helper: a `PathBuf` for messages about in-memory data.
 pub(crate) fn mem_path(name: &str) -> PathBuf {
     PathBuf::from(format!("<{name}>"))
+}
+/// Flood fill of triangles across paired edges (`nb`, see
+/// [`TriMeshData::neighbors`]): from each triangle not yet reached, in index
+/// order, a depth-first walk (a stack) over the unreached neighbours;
+/// `cross(t, k, u)` runs as the walk crosses edge `k` of `t` into `u`,
+/// before `u` is walked from. Returns the groups (connected components), as
+/// triangle indices in the order they were reached.
+fn flood(nb: &[[u32; 3]], mut cross: impl FnMut(u32, usize, u32)) -> Vec<Vec<u32>> {
+    let mut group = vec![u32::MAX; nb.len()];
+    let mut groups: Vec<Vec<u32>> = Vec::new();
+    let mut stack = Vec::new();
+    for seed in 0..nb.len() {
+        if group[seed] != u32::MAX {
+            continue;
+        }
+        let g = groups.len() as u32;
+        groups.push(vec![seed as u32]);
+        group[seed] = g;
+        stack.push(seed as u32);
+        while let Some(t) = stack.pop() {
+            for (k, &u) in nb[t as usize].iter().enumerate() {
+                if u == u32::MAX || group[u as usize] != u32::MAX {
+                    continue;
+                }
+                cross(t, k, u);
+                group[u as usize] = g;
+                groups[g as usize].push(u);
+                stack.push(u);
+            }
+        }
+    }
+    groups
 }

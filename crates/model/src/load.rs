@@ -135,22 +135,20 @@ pub fn hand_from_urdf_str(
                 what: "joint name used twice".into(),
             });
         }
-        let p = *by_name
-            .get(j.parent.link.as_str())
-            .ok_or_else(|| ModelError::MissingLink {
-                path: path.to_path_buf(),
-                joint: j.name.clone(),
-                role: "parent",
-                link: j.parent.link.clone(),
-            })?;
-        let c = *by_name
-            .get(j.child.link.as_str())
-            .ok_or_else(|| ModelError::MissingLink {
-                path: path.to_path_buf(),
-                joint: j.name.clone(),
-                role: "child",
-                link: j.child.link.clone(),
-            })?;
+        // The index of the joint's `role` link `link`.
+        let end = |role: &'static str, link: &String| {
+            by_name
+                .get(link.as_str())
+                .copied()
+                .ok_or_else(|| ModelError::MissingLink {
+                    path: path.to_path_buf(),
+                    joint: j.name.clone(),
+                    role,
+                    link: link.clone(),
+                })
+        };
+        let p = end("parent", &j.parent.link)?;
+        let c = end("child", &j.child.link)?;
         if p == c {
             return Err(ModelError::KinematicLoop {
                 path: path.to_path_buf(),
