@@ -12,6 +12,7 @@
 use crate::run::load_setup;
 use anyhow::{ensure, Result};
 use candidates::setup::PlanarSetup;
+use search::bnb::SearchStats;
 use search::solve::{planar_evaluator, run_planar, Progress, RunOptions, RunOutput};
 use search::sub1::PoseData;
 use serde_json::{json, Value};
@@ -22,27 +23,39 @@ use sub2::{program_size, Sub2Backend, Sub2Solver, Sub2Value};
 use task::Method;
 use task::SolverKind;
 
-/// Options of `bench`.
-#[derive(Debug, Clone)]
+/// Options of `bench`, the command line's arguments (its help text: the
+/// doc comments). [`run_bench`] needs `tasks` non-empty; `json` is the
+/// caller's to write.
+#[derive(Debug, Clone, clap::Args)]
 pub struct BenchOptions {
-    /// Task files.
+    /// Task files, planar or spatial (default: tasks/paper_case1.toml tasks/paper_case2.toml).
     pub tasks: Vec<PathBuf>,
-    /// Runs per (method, threads) measurement; the median is reported.
+    /// Runs per measurement (the median is reported).
+    #[arg(long, default_value_t = 3)]
     pub repeat: usize,
-    /// Do not run the full exhaustive evaluation (its count is still given,
-    /// analytically).
+    /// Do not run the full exhaustive evaluation (its solve count is still given, analytically).
+    #[arg(long)]
     pub skip_full: bool,
     /// Also run the full exhaustive evaluation on one thread (slow).
+    #[arg(long)]
     pub full_single_thread: bool,
-    /// Runs of the full exhaustive evaluation (median).
+    /// Runs of the full exhaustive evaluation.
+    #[arg(long, default_value_t = 1)]
     pub full_repeat: usize,
-    /// "All threads" (0 = every core).
+    /// The "all threads" count (0 = every core).
+    #[arg(long, default_value_t = 0)]
     pub threads: usize,
-    /// Size of the table (default: each task's `search.top_k`).
+    /// Size of the grasp table (default: each task's search.top_k).
+    #[arg(long)]
     pub top: Option<usize>,
-    /// Repetitions of the single-solver measurement.
+    /// Repeats of the single-solver measurement.
+    #[arg(long, default_value_t = 5)]
     pub solver_repeat: usize,
-    /// Subproblem 2 solvers to run the search with (each gets its own table).
+    /// Also write the figures as JSON (format graspsynth.bench/1).
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Subproblem 2 solvers to benchmark, comma-separated (reduced, clarabel).
+    #[arg(long, value_delimiter = ',', default_value = "clarabel,reduced")]
     pub solvers: Vec<SolverKind>,
 }
 
@@ -52,14 +65,8 @@ struct Measured {
     method: &'static str,
     threads: usize,
     runs: usize,
-    load: f64,
-    generate: f64,
-    kinematic: f64,
-    search: f64,
-    /// Of the search: parallel probe sweeps (branch and bound only).
-    probe: f64,
-    table: f64,
-    total: f64,
+    /// Median wall time per stage.
+    t: Stages,
     total_min: f64,
     solves: usize,
     candidates: usize,
@@ -68,26 +75,98 @@ struct Measured {
     table_key: Vec<(usize, u64)>,
 }
 
+/// Wall times of the stages of a run (s): loading the task, candidate
+/// generation, the kinematic test, the search (of it, `probe`: the parallel
+/// probe sweeps, branch and bound only), building the table, all of it.
+#[derive(Debug, Clone, Copy)]
+struct Stages {
+    load: f64,
+    generate: f64,
+    kinematic: f64,
+    search: f64,
+    probe: f64,
+    table: f64,
+    total: f64,
+}
+
+impl Stages {
+    /// The stages of one run: `load` and `total` measured around it (s),
+    /// the others from its timings `tm` and search counters `st`.
+    fn of_run(load: f64, tm: &search::solve::Timings, st: &SearchStats, total: f64) -> Self {
+        Self {
+            load,
+            generate: tm.generate.as_secs_f64(),
+            kinematic: tm.kinematic.as_secs_f64(),
+            search: tm.search.as_secs_f64(),
+            probe: st.time_probe.as_secs_f64(),
+            table: tm.table.as_secs_f64(),
+            total,
+        }
+    }
+
+    /// The median of each stage over `runs`.
+    fn median(runs: &[Stages]) -> Self {
+        let m = |f: fn(&Stages) -> f64| median(runs.iter().map(f).collect());
+        Self {
+            load: m(|r| r.load),
+            generate: m(|r| r.generate),
+            kinematic: m(|r| r.kinematic),
+            search: m(|r| r.search),
+            probe: m(|r| r.probe),
+            table: m(|r| r.table),
+            total: m(|r| r.total),
+        }
+    }
+
+    /// The column titles of [`Self::cells`].
+    fn header() -> String {
+        format!(
+            "{:>7} {:>8} {:>9} {:>8} {:>7} {:>7} {:>8}",
+            "load", "generate", "kinematic", "search", "(probe)", "table", "total"
+        )
+    }
+
+    /// The times as report columns (s).
+    fn cells(&self) -> String {
+        format!(
+            "{:>7.3} {:>8.3} {:>9.3} {:>8.3} {:>7.3} {:>7.3} {:>8.3}",
+            self.load,
+            self.generate,
+            self.kinematic,
+            self.search,
+            self.probe,
+            self.table,
+            self.total
+        )
+    }
+
+    /// The times as the JSON `seconds` object.
+    fn to_json(self) -> Value {
+        json!({
+            "load": self.load,
+            "generate": self.generate,
+            "kinematic": self.kinematic,
+            "search": self.search,
+            "search_probe_sweeps": self.probe,
+            "table": self.table,
+            "total": self.total,
+        })
+    }
+}
+
 impl Measured {
     fn rate(&self) -> f64 {
-        self.solves as f64 / self.search.max(1e-12)
+        self.solves as f64 / self.t.search.max(1e-12)
     }
 
     fn to_json(&self) -> Value {
+        let mut seconds = self.t.to_json();
+        seconds["total_min"] = json!(self.total_min);
         json!({
             "method": self.method,
             "threads": self.threads,
             "runs": self.runs,
-            "seconds": {
-                "load": self.load,
-                "generate": self.generate,
-                "kinematic": self.kinematic,
-                "search": self.search,
-                "search_probe_sweeps": self.probe,
-                "table": self.table,
-                "total": self.total,
-                "total_min": self.total_min,
-            },
+            "seconds": seconds,
             "sub2_solves": self.solves,
             "sub2_solves_per_s": self.rate(),
             "candidates_kept_geometric": self.candidates,
@@ -145,7 +224,7 @@ fn measure(
     opts: &RunOptions,
     runs: usize,
 ) -> Result<(Measured, RunOutput, PlanarSetup)> {
-    let mut f: [Vec<f64>; 7] = Default::default();
+    let mut times = Vec::new();
     let mut last = None;
     let mut solves = None;
     for r in 0..runs.max(1) {
@@ -158,18 +237,7 @@ fn measure(
             ensure!(n == st.sub2_total(), "solve count changed between runs");
         }
         solves = Some(st.sub2_total());
-        let tm = &out.timings;
-        for (v, x) in f.iter_mut().zip([
-            load,
-            tm.generate.as_secs_f64(),
-            tm.kinematic.as_secs_f64(),
-            tm.search.as_secs_f64(),
-            tm.table.as_secs_f64(),
-            total,
-            st.time_probe.as_secs_f64(),
-        ]) {
-            v.push(x);
-        }
+        times.push(Stages::of_run(load, &out.timings, &st, total));
         eprintln!(
             "  {} {method:<22} {} thread(s) run {}/{}: {:.3} s, {} solves",
             s.task.name,
@@ -182,19 +250,12 @@ fn measure(
         last = Some((out, s));
     }
     let (out, s) = last.expect("at least one run");
-    let total_min = f[5].iter().copied().fold(f64::INFINITY, f64::min);
-    let [load, generate, kinematic, search, table, total, probe] = f.map(median);
+    let total_min = times.iter().map(|r| r.total).fold(f64::INFINITY, f64::min);
     let m = Measured {
         method,
         threads: opts.threads,
         runs: runs.max(1),
-        load,
-        generate,
-        kinematic,
-        search,
-        probe,
-        table,
-        total,
+        t: Stages::median(&times),
         total_min,
         solves: solves.unwrap_or(0),
         candidates: out.candidates.len(),
@@ -482,16 +543,10 @@ pub fn run_bench(o: &BenchOptions) -> Result<(String, Value)> {
         );
         let _ = writeln!(
             rep,
-            "{:<22} {:>3} {:>7} {:>8} {:>9} {:>8} {:>7} {:>7} {:>8} {:>8} {:>11} {:>10} {:>10}",
+            "{:<22} {:>3} {} {:>8} {:>11} {:>10} {:>10}",
             "method",
             "thr",
-            "load",
-            "generate",
-            "kinematic",
-            "search",
-            "(probe)",
-            "table",
-            "total",
+            Stages::header(),
             "min tot",
             "sub2 solves",
             "solves/s",
@@ -500,16 +555,10 @@ pub fn run_bench(o: &BenchOptions) -> Result<(String, Value)> {
         for r in &rows {
             let _ = writeln!(
                 rep,
-                "{:<22} {:>3} {:>7.3} {:>8.3} {:>9.3} {:>8.3} {:>7.3} {:>7.3} {:>8.3} {:>8.3} {:>11} {:>10.0} {:>9.1}x",
+                "{:<22} {:>3} {} {:>8.3} {:>11} {:>10.0} {:>9.1}x",
                 r.method,
                 r.threads,
-                r.load,
-                r.generate,
-                r.kinematic,
-                r.search,
-                r.probe,
-                r.table,
-                r.total,
+                r.t.cells(),
                 r.total_min,
                 r.solves,
                 r.rate(),
@@ -567,18 +616,18 @@ pub fn run_bench(o: &BenchOptions) -> Result<(String, Value)> {
                     let _ = writeln!(
                         rep,
                         "thread speed-up {m}, 1 -> {all} threads: total {:.2}x (of the fastest runs {:.2}x), search {:.2}x, generate {:.2}x",
-                        a.total / b.total,
+                        a.t.total / b.t.total,
                         a.total_min / b.total_min,
-                        a.search / b.search,
-                        a.generate / b.generate
+                        a.t.search / b.t.search,
+                        a.t.generate / b.t.generate
                     );
                     speedups.push(json!({
                         "method": m,
                         "threads": all,
-                        "total": a.total / b.total,
+                        "total": a.t.total / b.t.total,
                         "total_min": a.total_min / b.total_min,
-                        "search": a.search / b.search,
-                        "generate": a.generate / b.generate,
+                        "search": a.t.search / b.t.search,
+                        "generate": a.t.generate / b.t.generate,
                     }));
                 }
             }
@@ -755,7 +804,7 @@ fn spatial_bench(
     threads: usize,
 ) -> Result<(String, Value)> {
     let mut rep = String::new();
-    let mut f: [Vec<f64>; 7] = Default::default();
+    let mut times = Vec::new();
     let mut rss: Vec<u64> = Vec::new();
     let mut last = None;
     let mut rss_reset = true;
@@ -788,18 +837,7 @@ fn spatial_bench(
             .load(std::sync::atomic::Ordering::Relaxed);
         rss.push(peak_rss().unwrap_or(0));
         let st = out.run.search.clone().unwrap_or_default();
-        let tm = &out.run.timings;
-        for (v, x) in f.iter_mut().zip([
-            load,
-            tm.generate.as_secs_f64(),
-            tm.kinematic.as_secs_f64(),
-            tm.search.as_secs_f64(),
-            st.time_probe.as_secs_f64(),
-            tm.table.as_secs_f64(),
-            total,
-        ]) {
-            v.push(x);
-        }
+        times.push(Stages::of_run(load, &out.run.timings, &st, total));
         eprintln!(
             "  {} branch_and_bound {threads} thread(s) run {}/{}: {:.3} s, {} solves",
             s.task.name,
@@ -811,7 +849,7 @@ fn spatial_bench(
         last = Some((s, out, opts.top_k));
     }
     let (s, out, top_k) = last.expect("at least one run");
-    let [load, generate, kinematic, search, probe, table, total] = f.map(median);
+    let t = Stages::median(&times);
     let st = out.run.search.clone().unwrap_or_default();
     let w = out.work;
     let solves = st.sub2_total();
@@ -830,14 +868,8 @@ fn spatial_bench(
     );
     let _ = writeln!(
         rep,
-        "{:>7} {:>8} {:>9} {:>8} {:>7} {:>7} {:>8} {:>10} {:>12} {:>11} {:>11} {:>10} {:>9}",
-        "load",
-        "generate",
-        "kinematic",
-        "search",
-        "(probe)",
-        "table",
-        "total",
+        "{} {:>10} {:>12} {:>11} {:>11} {:>10} {:>9}",
+        Stages::header(),
         "IK runs",
         "interference",
         "pair query",
@@ -847,19 +879,13 @@ fn spatial_bench(
     );
     let _ = writeln!(
         rep,
-        "{:>7.3} {:>8.3} {:>9.3} {:>8.3} {:>7.3} {:>7.3} {:>8.3} {:>10} {:>12} {:>11} {:>11} {:>10.0} {:>8.0}M",
-        load,
-        generate,
-        kinematic,
-        search,
-        probe,
-        table,
-        total,
+        "{} {:>10} {:>12} {:>11} {:>11} {:>10.0} {:>8.0}M",
+        t.cells(),
         w.ik_solves,
         w.interference_checks,
         w.pair_queries,
         solves,
-        solves as f64 / search.max(1e-12),
+        solves as f64 / t.search.max(1e-12),
         peak as f64 / (1024.0 * 1024.0)
     );
     let _ = writeln!(
@@ -892,10 +918,7 @@ fn spatial_bench(
         "object_poses": s.poses.len(),
         "candidates_kept_geometric": out.run.candidates.len(),
         "candidates_searched": out.run.searched.len(),
-        "seconds": {
-            "load": load, "generate": generate, "kinematic": kinematic, "search": search,
-            "search_probe_sweeps": probe, "table": table, "total": total,
-        },
+        "seconds": t.to_json(),
         "ik_runs": w.ik_solves,
         "interference_checks": w.interference_checks,
         "finger_pair_queries": w.pair_queries,
@@ -903,7 +926,7 @@ fn spatial_bench(
         "ik_targets_proved_unreachable": w.ik_culled,
         "reach_proof_boxes": w.reach_boxes,
         "sub2_solves": solves,
-        "sub2_solves_per_s": solves as f64 / search.max(1e-12),
+        "sub2_solves_per_s": solves as f64 / t.search.max(1e-12),
         "probe_sweeps": st.probe_sweeps,
         "sub2_first": st.sub2_first,
         "sub2_probe": st.sub2_probe,
