@@ -152,6 +152,20 @@ fn q(s: &str) -> String {
     format!("{s:?}")
 }
 
+/// A comment line naming `joints` (comma-separated, between `before` and
+/// `after`), when there are any.
+fn joint_note<'a>(
+    o: &mut String,
+    joints: impl Iterator<Item = &'a model::Joint>,
+    before: &str,
+    after: &str,
+) {
+    let names: Vec<&str> = joints.map(|j| j.name.as_str()).collect();
+    if !names.is_empty() {
+        let _ = writeln!(o, "{before}{}{after}", names.join(", "));
+    }
+}
+
 /// The description text for the hand in `urdf` (see the module docs).
 pub fn describe(urdf: &Path, package_path: &[std::path::PathBuf]) -> Result<String> {
     let opts = model::LoadOptions {
@@ -248,33 +262,21 @@ pub fn describe(urdf: &Path, package_path: &[std::path::PathBuf]) -> Result<Stri
             let _ = writeln!(o, "{m}");
         }
     }
-    let fixed: Vec<&str> = hand
-        .joints
-        .iter()
-        .filter(|j| j.kind == JointKind::Fixed)
-        .map(|j| j.name.as_str())
-        .collect();
-    if !fixed.is_empty() {
-        let _ = writeln!(
-            o,
-            "#\n# Fixed joints (links joined by them are one rigid body, making at most one\n# contact): {}",
-            fixed.join(", ")
-        );
-    }
-    let no_effort: Vec<&str> = hand
-        .q_joint
-        .iter()
-        .map(|&j| &hand.joints[j])
-        .filter(|j| j.effort.is_nan() || j.effort <= 0.0)
-        .map(|j| j.name.as_str())
-        .collect();
-    if !no_effort.is_empty() {
-        let _ = writeln!(
-            o,
-            "#\n# No URDF effort limit (effort 0 or missing): {}; search.effort_limits\n# cannot bound these joints and search.objective = \"effort_ratio\" is refused.",
-            no_effort.join(", ")
-        );
-    }
+    joint_note(
+        &mut o,
+        hand.joints.iter().filter(|j| j.kind == JointKind::Fixed),
+        "#\n# Fixed joints (links joined by them are one rigid body, making at most one\n# contact): ",
+        "",
+    );
+    joint_note(
+        &mut o,
+        hand.q_joint
+            .iter()
+            .map(|&j| &hand.joints[j])
+            .filter(|j| j.effort.is_nan() || j.effort <= 0.0),
+        "#\n# No URDF effort limit (effort 0 or missing): ",
+        "; search.effort_limits\n# cannot bound these joints and search.objective = \"effort_ratio\" is refused.",
+    );
     let _ = writeln!(o, "\npalm = {}", q(palm));
     for (f, fi) in hand.fingers.iter().enumerate() {
         let joints: Vec<String> = fi

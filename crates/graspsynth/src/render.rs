@@ -119,6 +119,72 @@ pub fn validate_grasp(
     Ok(())
 }
 
+/// Margin of a planar SVG drawing around what it shows (m).
+const SVG_MARGIN: f64 = 0.015;
+
+/// The frame of a planar SVG drawing: the bounding box of the drawn points
+/// (m, in W) grown by [`SVG_MARGIN`], scaled to 600 px on its longer side,
+/// y up, `top` px below the picture's top edge (room for the title lines).
+pub(crate) struct SvgFrame {
+    /// Lower corner of the bounding box (m).
+    lo: [f64; 2],
+    /// Upper corner of the bounding box (m).
+    hi: [f64; 2],
+    /// Offset of the drawing below the picture's top edge (px).
+    top: f64,
+    /// Width of the framed box, margins included (m).
+    pub w: f64,
+    /// Height of the framed box, margins included (m).
+    pub h: f64,
+    /// Scale (px per m).
+    pub px: f64,
+}
+
+impl SvgFrame {
+    /// The frame of `points` (m), drawn `top` px below the top edge.
+    pub(crate) fn around<'a>(points: impl IntoIterator<Item = &'a [f64; 2]>, top: f64) -> Self {
+        let mut lo = [f64::INFINITY; 2];
+        let mut hi = [f64::NEG_INFINITY; 2];
+        for p in points {
+            for k in 0..2 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        let m = SVG_MARGIN;
+        let (w, h) = (hi[0] - lo[0] + 2.0 * m, hi[1] - lo[1] + 2.0 * m);
+        let px = 600.0 / w.max(h);
+        Self {
+            lo,
+            hi,
+            top,
+            w,
+            h,
+            px,
+        }
+    }
+
+    /// Picture coordinates (px) of the point `p` (m, in W).
+    pub(crate) fn tx(&self, p: [f64; 2]) -> (f64, f64) {
+        let m = SVG_MARGIN;
+        (
+            (p[0] - self.lo[0] + m) * self.px,
+            (self.hi[1] + m - p[1]) * self.px + self.top,
+        )
+    }
+
+    /// The `points` attribute of an SVG polygon or polyline through `v`.
+    pub(crate) fn points(&self, v: &[[f64; 2]]) -> String {
+        v.iter()
+            .map(|&p| {
+                let (x, y) = self.tx(p);
+                format!("{x:.2},{y:.2}")
+            })
+            .collect::<Vec<_>>()
+            .join(" ")
+    }
+}
+
 /// Render grasp `rank` of `table` as SVG text.
 pub fn render_svg(table: &TableFile, rank: usize) -> Result<String> {
     let g = grasp_of_rank(table, rank)?;
@@ -189,39 +255,17 @@ pub fn render_svg(table: &TableFile, rank: usize) -> Result<String> {
             }
         }
     }
-    // Bounds.
-    let mut lo = [f64::INFINITY; 2];
-    let mut hi = [f64::NEG_INFINITY; 2];
-    for p in objects
-        .iter()
-        .flatten()
-        .chain(palms.iter().flatten())
-        .chain(fingers_at.iter().flatten().flatten())
-    {
-        for k in 0..2 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
-    let margin = 0.015;
-    let (w, h) = (hi[0] - lo[0] + 2.0 * margin, hi[1] - lo[1] + 2.0 * margin);
-    let px = 600.0 / w.max(h);
-    let (wp, hp) = (w * px, h * px + 75.0);
-    let tx = |p: [f64; 2]| {
-        (
-            (p[0] - lo[0] + margin) * px,
-            (hi[1] + margin - p[1]) * px + 65.0,
-        )
-    };
-    let pts = |v: &[[f64; 2]]| {
-        v.iter()
-            .map(|&p| {
-                let (x, y) = tx(p);
-                format!("{x:.2},{y:.2}")
-            })
-            .collect::<Vec<_>>()
-            .join(" ")
-    };
+    let frame = SvgFrame::around(
+        objects
+            .iter()
+            .flatten()
+            .chain(palms.iter().flatten())
+            .chain(fingers_at.iter().flatten().flatten()),
+        65.0,
+    );
+    let (wp, hp) = (frame.w * frame.px, frame.h * frame.px + 75.0);
+    let tx = |p: [f64; 2]| frame.tx(p);
+    let pts = |v: &[[f64; 2]]| frame.points(v);
     let mut o = String::new();
     let _ = writeln!(
         o,

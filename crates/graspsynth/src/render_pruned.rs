@@ -1,6 +1,7 @@
 //! Drawing one candidate of a planar task as the generator checks it —
 //! typically a pruned one, with the offending link or link pair highlighted.
 
+use crate::render::SvgFrame;
 use anyhow::{Context, Result};
 use candidates::planar_gen::{explain, iso_of};
 use candidates::setup::PlanarSetup;
@@ -106,33 +107,16 @@ pub fn render_candidate_svg(
                 .coords)
         })
         .collect();
-    let mut lo = [f64::INFINITY; 2];
-    let mut hi = [f64::NEG_INFINITY; 2];
-    for q in obj
-        .iter()
-        .chain(&obj_r)
-        .chain(&palm)
-        .chain(links.iter().flat_map(|l| [&l.1, &l.2]))
-    {
-        for k in 0..2 {
-            lo[k] = lo[k].min(q[k]);
-            hi[k] = hi[k].max(q[k]);
-        }
-    }
-    let m = 0.015;
-    let (w, h) = (hi[0] - lo[0] + 2.0 * m, hi[1] - lo[1] + 2.0 * m);
-    let px = 600.0 / w.max(h);
-    let tx = |q: [f64; 2]| ((q[0] - lo[0] + m) * px, (hi[1] + m - q[1]) * px + 60.0);
-    let pts = |v: &[[f64; 2]]| {
-        v.iter()
-            .map(|&q| {
-                let (x, y) = tx(q);
-                format!("{x:.2},{y:.2}")
-            })
-            .collect::<Vec<_>>()
-            .join(" ")
-    };
-    let (wp, hp) = ((w * px).max(480.0), h * px + 70.0);
+    let frame = SvgFrame::around(
+        obj.iter()
+            .chain(&obj_r)
+            .chain(&palm)
+            .chain(links.iter().flat_map(|l| [&l.1, &l.2])),
+        60.0,
+    );
+    let tx = |q: [f64; 2]| frame.tx(q);
+    let pts = |v: &[[f64; 2]]| frame.points(v);
+    let (wp, hp) = ((frame.w * frame.px).max(480.0), frame.h * frame.px + 70.0);
     let mut o = String::new();
     let _ = writeln!(
         o,
