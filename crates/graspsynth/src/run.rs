@@ -8,7 +8,7 @@ use candidates::candidate::PruneReason;
 use candidates::setup::{planar_setup, PlanarSetup};
 use candidates::spatial_setup::{spatial_setup, SpatialSetup};
 use search::solve::{
-    run_planar, run_spatial, DistinctMode, Progress, RunOptions, RunOutput, Shard,
+    run_planar, run_spatial, DistinctMode, Progress, RunOptions, RunOutput, Shard, SpatialRunOutput,
 };
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
@@ -350,39 +350,144 @@ pub fn run_solve(a: &RunArgs) -> Result<(TableFile, PathBuf)> {
 /// and returns the table and that directory. One path for the CLI and the
 /// Python bindings.
 pub fn run_solve_task(t: &Task, a: &RunArgs) -> Result<(TableFile, PathBuf)> {
-    if t.file.mode == TaskMode::Spatial {
-        return run_solve_spatial(t, a);
+    match t.file.mode {
+        TaskMode::Planar => solve_mode(t, a, setup_of),
+        TaskMode::Spatial => solve_mode(t, a, spatial_setup_of),
     }
+}
+
+/// What `solve` and `check` do differently per task mode: the setup (this
+/// type), the search and its output, the table and pruned.csv.
+trait ModeSetup {
+    /// The search's output.
+    type Out: Send + 'static;
+    /// The task.
+    fn task(&self) -> &Task;
+    /// The hand.
+    fn hand(&self) -> &model::Hand;
+    /// Everything the setup warns about.
+    fn warnings(&self) -> Vec<String>;
+    /// Largest contact drift (m) under which two candidates are the same
+    /// grasp (`search.distinct = "contacts"`).
+    fn drift(&self) -> f64;
+    /// Generate, prune and search.
+    fn search(&self, opts: &RunOptions, progress: &Progress) -> Result<Self::Out>;
+    /// The run's output of the candidates and the search.
+    fn run(out: &Self::Out) -> &RunOutput;
+    /// The table of a run (`method`, table size `top_k`, `total` seconds).
+    fn table(&self, out: &Self::Out, method: &str, top_k: usize, total: f64) -> TableFile;
+    /// The evaluator of the run's candidates (`--detail`).
+    fn evaluator<'e>(&'e self, out: &'e Self::Out) -> search::eval::GraspEvaluator<'e>;
+    /// pruned.csv of a run that recorded its prunes.
+    fn pruned_csv(&self, out: &Self::Out) -> String;
+}
+
+/// The methods of [`ModeSetup`] that every mode's setup implements alike:
+/// its `task` and `hand` fields and its own `warnings`.
+macro_rules! setup_fields {
+    () => {
+        fn task(&self) -> &Task {
+            &self.task
+        }
+        fn hand(&self) -> &model::Hand {
+            &self.hand
+        }
+        fn warnings(&self) -> Vec<String> {
+            Self::warnings(self)
+        }
+    };
+}
+
+impl ModeSetup for PlanarSetup {
+    type Out = RunOutput;
+    setup_fields!();
+    fn drift(&self) -> f64 {
+        0.005
+    }
+    fn search(&self, opts: &RunOptions, progress: &Progress) -> Result<RunOutput> {
+        Ok(run_planar(self, opts, progress)?)
+    }
+    fn run(out: &RunOutput) -> &RunOutput {
+        out
+    }
+    fn table(&self, out: &RunOutput, method: &str, top_k: usize, total: f64) -> TableFile {
+        planar_table(self, out, method, top_k, total)
+    }
+    fn evaluator<'e>(&'e self, out: &'e RunOutput) -> search::eval::GraspEvaluator<'e> {
+        search::solve::planar_evaluator(self, &out.candidates)
+    }
+    fn pruned_csv(&self, out: &RunOutput) -> String {
+        planar_pruned_csv(self, out)
+    }
+}
+
+impl ModeSetup for SpatialSetup {
+    type Out = SpatialRunOutput;
+    setup_fields!();
+    fn drift(&self) -> f64 {
+        self.gen.link_contact_drift
+    }
+    fn search(&self, opts: &RunOptions, progress: &Progress) -> Result<SpatialRunOutput> {
+        Ok(run_spatial(self, opts, progress)?)
+    }
+    fn run(out: &SpatialRunOutput) -> &RunOutput {
+        &out.run
+    }
+    fn table(&self, out: &SpatialRunOutput, method: &str, top_k: usize, total: f64) -> TableFile {
+        spatial_table(self, out, method, top_k, total)
+    }
+    fn evaluator<'e>(&'e self, out: &'e SpatialRunOutput) -> search::eval::GraspEvaluator<'e> {
+        search::solve::spatial_evaluator(self, &out.run.candidates)
+    }
+    fn pruned_csv(&self, out: &SpatialRunOutput) -> String {
+        spatial_pruned_csv(self, out, PRUNED_FINGER_ROWS_CAP).0
+    }
+}
+
+/// `solve` of a task whose setup `setup` makes.
+fn solve_mode<S: ModeSetup>(
+    t: &Task,
+    a: &RunArgs,
+    setup: fn(&Task) -> Result<S>,
+) -> Result<(TableFile, PathBuf)> {
     let t0 = Instant::now();
     let dir = preflight(a, t, a.top)?;
-    let s = setup_of(t)?;
+    let s = setup(t)?;
     print_warnings(&s.warnings());
-    let (opts, check) = solve_options(a, &s.task.file.search, 0.005)?;
+    let (opts, check) = solve_options(a, &s.task().file.search, s.drift())?;
     let progress = checkpointing(&dir);
-    let out: RunOutput = with_progress(a.progress, &progress, || run_planar(&s, &opts, &progress))?;
+    let out = with_progress(a.progress, &progress, || s.search(&opts, &progress))?;
     report_check(&check);
-    let table = planar_table(
-        &s,
-        &out,
-        method_name(opts.method),
-        opts.top_k,
-        t0.elapsed().as_secs_f64(),
-    );
+    let total = t0.elapsed().as_secs_f64();
+    let table = s.table(&out, method_name(opts.method), opts.top_k, total);
     let finish = Finish {
         a,
         dir,
-        task: &s.task,
-        hand: &s.hand,
+        task: s.task(),
+        hand: s.hand(),
         opts: &opts,
-        out: &out,
+        out: S::run(&out),
     };
-    let r = finish.write(
-        table,
-        || search::solve::planar_evaluator(&s, &out.candidates),
-        || planar_pruned_csv(&s, &out),
-    );
+    let r = finish.write(table, || s.evaluator(&out), || s.pruned_csv(&out));
     drop_aside(out);
     r
+}
+
+/// The part of `check` common to both modes: the output directory, the
+/// setup (made by `setup`) and the run of the generator and the geometric
+/// checks.
+fn check_mode<S: ModeSetup>(
+    t: &Task,
+    a: &RunArgs,
+    setup: fn(&Task) -> Result<S>,
+) -> Result<(PathBuf, S, S::Out)> {
+    let dir = preflight(a, t, None)?;
+    let s = setup(t)?;
+    print_warnings(&s.warnings());
+    let opts = check_options(a, &s.task().file.search);
+    let progress = Progress::default();
+    let out = with_progress(a.progress, &progress, || s.search(&opts, &progress))?;
+    Ok((dir, s, out))
 }
 
 /// Frees a run's output (every candidate's poses and contacts: tens of
@@ -562,40 +667,6 @@ fn report_check(check: &Option<std::sync::Arc<sub2::SolverCheck>>) {
     }
 }
 
-/// `solve` of a spatial task.
-fn run_solve_spatial(t: &Task, a: &RunArgs) -> Result<(TableFile, PathBuf)> {
-    let t0 = Instant::now();
-    let dir = preflight(a, t, a.top)?;
-    let s = spatial_setup_of(t)?;
-    print_warnings(&s.warnings());
-    let (opts, check) = solve_options(a, &s.task.file.search, s.gen.link_contact_drift)?;
-    let progress = checkpointing(&dir);
-    let out = with_progress(a.progress, &progress, || run_spatial(&s, &opts, &progress))?;
-    report_check(&check);
-    let table = spatial_table(
-        &s,
-        &out,
-        method_name(opts.method),
-        opts.top_k,
-        t0.elapsed().as_secs_f64(),
-    );
-    let finish = Finish {
-        a,
-        dir,
-        task: &s.task,
-        hand: &s.hand,
-        opts: &opts,
-        out: &out.run,
-    };
-    let r = finish.write(
-        table,
-        || search::solve::spatial_evaluator(&s, &out.run.candidates),
-        || spatial_pruned_csv(&s, &out, PRUNED_FINGER_ROWS_CAP).0,
-    );
-    drop_aside(out);
-    r
-}
-
 /// The "why" explanation of a table shorter than K (None when full).
 pub fn why_table(t: &TableFile) -> Option<String> {
     crate::why::explain(&crate::why::WhyInput {
@@ -756,12 +827,7 @@ pub fn run_check_task(t: &Task, a: &RunArgs) -> Result<CheckOutput> {
     if t.file.mode == TaskMode::Spatial {
         return run_check_spatial(t, a);
     }
-    let dir = preflight(a, t, None)?;
-    let s = setup_of(t)?;
-    print_warnings(&s.warnings());
-    let opts = check_options(a, &s.task.file.search);
-    let progress = Progress::default();
-    let out = with_progress(a.progress, &progress, || run_planar(&s, &opts, &progress))?;
+    let (dir, s, out) = check_mode(t, a, setup_of)?;
     use std::fmt::Write;
     let mut r = String::new();
     let _ = writeln!(
@@ -868,12 +934,7 @@ pub const PRUNED_FINGER_ROWS_CAP: usize = 20_000;
 /// test, and pruned.csv (combinations pruned by finger/finger, the final
 /// check or the kinematic test).
 fn run_check_spatial(t: &Task, a: &RunArgs) -> Result<CheckOutput> {
-    let dir = preflight(a, t, None)?;
-    let s = spatial_setup_of(t)?;
-    print_warnings(&s.warnings());
-    let opts = check_options(a, &s.task.file.search);
-    let progress = Progress::default();
-    let out = with_progress(a.progress, &progress, || run_spatial(&s, &opts, &progress))?;
+    let (dir, s, out) = check_mode(t, a, spatial_setup_of)?;
     use std::fmt::Write;
     let mut r = String::new();
     let g = serde_json::to_value(&out.report)?;
