@@ -133,9 +133,12 @@ struct FingerOption {
     fail: Option<OptFail>,
     /// Finger coordinates per pose (until the failing pose, exclusive).
     q: Vec<[f64; 2]>,
-    /// Vertex contacts (link, vertex, normal in W) of every pose until the
-    /// failing pose (exclusive): pose i's are `vertex[vstart[i]..vstart[i + 1]]`.
-    vertex: Vec<(usize, usize, V2)>,
+    /// Vertex contacts (link, vertex, normal in W, the link's pose `X_WL`)
+    /// of every pose until the failing pose (exclusive): pose i's are
+    /// `vertex[vstart[i]..vstart[i + 1]]`.
+    vertex: Vec<(usize, usize, V2, Iso3)>,
+    /// The tip link's pose `X_WL` at every pose whose link checks ran.
+    tip_pose: Vec<Iso3>,
     vstart: Vec<usize>,
     /// Link segments in W with their link, of every pose up to and
     /// including the failing pose when the failure is not IK: pose i's are
@@ -152,6 +155,7 @@ impl FingerOption {
         self.fail = None;
         self.q.clear();
         self.vertex.clear();
+        self.tip_pose.clear();
         self.vstart.clear();
         self.vstart.push(0);
         self.segs.clear();
@@ -165,7 +169,7 @@ impl FingerOption {
     }
 
     /// Vertex contacts at pose `i`, if computed.
-    fn vertex_at(&self, i: usize) -> Option<&[(usize, usize, V2)]> {
+    fn vertex_at(&self, i: usize) -> Option<&[(usize, usize, V2, Iso3)]> {
         (i + 1 < self.vstart.len()).then(|| &self.vertex[self.vstart[i]..self.vstart[i + 1]])
     }
 }
@@ -384,8 +388,14 @@ fn finger_option(
         o.q.push(sol);
         let v0 = o.vertex.len();
         let mut fail: Option<(usize, f64)> = None;
+        let x_tip = x_wp * data.X_PL[finger.tip_link];
+        o.tip_pose.push(x_tip);
         for &l in &finger.links {
-            let x = x_wp * data.X_PL[l];
+            let x = if l == finger.tip_link {
+                x_tip
+            } else {
+                x_wp * data.X_PL[l]
+            };
             for (a, b) in &geo.segs[l] {
                 let aw = v2(&x.transform_point(&(*a).into()).coords);
                 let bw = v2(&x.transform_point(&(*b).into()).coords);
@@ -398,8 +408,8 @@ fn finger_option(
                 match classify_link(aw, bw, &pg.verts[i], pg.centre[i], role, &p.rules) {
                     LinkClass::Free => {}
                     LinkClass::VertexContact { vertex, normal, .. } => {
-                        if !o.vertex[v0..].iter().any(|(ll, _, _)| *ll == l) {
-                            o.vertex.push((l, vertex, normal));
+                        if !o.vertex[v0..].iter().any(|(ll, ..)| *ll == l) {
+                            o.vertex.push((l, vertex, normal, x));
                         }
                     }
                     LinkClass::Interference { depth } => {
@@ -621,8 +631,9 @@ fn generate_base(
                 }
                 None => {
                     out.stats.kept += 1;
-                    out.candidates
-                        .push(build_candidate(hand, p, bi, &x_wp, &pg.x_wo, &combo, data));
+                    out.candidates.push(build_candidate(
+                        hand, geo, p, bi, &x_wp, &pg.x_wo, &combo, data,
+                    ));
                 }
             }
         }
@@ -745,8 +756,15 @@ fn data_link_pose_static(hand: &Hand, link: usize) -> Iso3 {
     x
 }
 
+/// The kept candidate of `combo`. Link poses come from the options
+/// (`tip_pose`, `vertex`: the poses the checks read), which are a full FK's
+/// bit for bit when every finger's links are on its tip path (see
+/// [`HandGeo::on_tip_path`]); otherwise a full FK of the combined `q` gives
+/// them, per pose.
+#[allow(clippy::too_many_arguments)]
 fn build_candidate(
     hand: &Hand,
+    geo: &HandGeo,
     p: &PlanarProblem,
     bi: usize,
     x_wp: &Iso3,
@@ -754,6 +772,7 @@ fn build_candidate(
     combo: &[&FingerOption],
     data: &mut HandData,
 ) -> Candidate {
+    let full_fk = !geo.on_tip_path.iter().all(|&t| t);
     let mut poses = Vec::with_capacity(x_wo.len());
     for (i, xo) in x_wo.iter().enumerate() {
         let mut q = hand.q_mid();
@@ -762,7 +781,16 @@ fn build_candidate(
             q[q0] = o.q[i][0];
             q[q0 + 1] = o.q[i][1];
         }
-        forward_kinematics(hand, data, &q);
+        if full_fk {
+            forward_kinematics(hand, data, &q);
+        }
+        let link_pose = |l: usize, from_checks: &Iso3| {
+            if full_fk {
+                x_wp * data.X_PL[l]
+            } else {
+                *from_checks
+            }
+        };
         // Exactly the contacts pushed below: one tip per finger and its
         // link-vertex contacts (no regrowth of the vector).
         let n_contacts = combo
@@ -776,7 +804,7 @@ fn build_candidate(
             let p_o = Vec3::new(cand.p_O.x, cand.p_O.y, 0.0);
             let pw = xo.transform_point(&p_o.into()).coords;
             let nw = xo.rotation * Vec3::new(cand.n_O.x, cand.n_O.y, 0.0);
-            let x_wl = x_wp * data.X_PL[finger.tip_link];
+            let x_wl = link_pose(finger.tip_link, &o.tip_pose[i]);
             contacts.push(GraspContact {
                 finger: f,
                 link: finger.tip_link,
@@ -786,11 +814,12 @@ fn build_candidate(
                 n_W: nw,
                 p_O: p_o,
             });
-            for &(l, v, n) in o.vertex_at(i).expect("every pose passed") {
+            for (l, v, n, x_check) in o.vertex_at(i).expect("every pose passed") {
+                let (l, v) = (*l, *v);
                 let vo = p.outline.vertices[v];
                 let p_o = Vec3::new(vo.x, vo.y, 0.0);
                 let pw = xo.transform_point(&p_o.into()).coords;
-                let x_wl = x_wp * data.X_PL[l];
+                let x_wl = link_pose(l, x_check);
                 contacts.push(GraspContact {
                     finger: f,
                     link: l,
