@@ -10,6 +10,7 @@
 //! vertices), which is labelled as a count.
 
 use crate::run::load_setup;
+use crate::BenchArgs;
 use anyhow::{ensure, Result};
 use candidates::setup::PlanarSetup;
 use search::bnb::SearchStats;
@@ -17,47 +18,9 @@ use search::solve::{planar_evaluator, run_planar, Progress, RunOptions, RunOutpu
 use search::sub1::PoseData;
 use serde_json::{json, Value};
 use std::fmt::Write;
-use std::path::PathBuf;
 use std::time::Instant;
 use sub2::{program_size, Sub2Backend, Sub2Solver, Sub2Value};
 use task::Method;
-use task::SolverKind;
-
-/// Options of `bench`, the command line's arguments (its help text: the
-/// doc comments). [`run_bench`] needs `tasks` non-empty; `json` is the
-/// caller's to write.
-#[derive(Debug, Clone, clap::Args)]
-pub struct BenchOptions {
-    /// Task files, planar or spatial (default: tasks/paper_case1.toml tasks/paper_case2.toml).
-    pub tasks: Vec<PathBuf>,
-    /// Runs per measurement (the median is reported).
-    #[arg(long, default_value_t = 3)]
-    pub repeat: usize,
-    /// Do not run the full exhaustive evaluation (its solve count is still given, analytically).
-    #[arg(long)]
-    pub skip_full: bool,
-    /// Also run the full exhaustive evaluation on one thread (slow).
-    #[arg(long)]
-    pub full_single_thread: bool,
-    /// Runs of the full exhaustive evaluation.
-    #[arg(long, default_value_t = 1)]
-    pub full_repeat: usize,
-    /// The "all threads" count (0 = every core).
-    #[arg(long, default_value_t = 0)]
-    pub threads: usize,
-    /// Size of the grasp table (default: each task's search.top_k).
-    #[arg(long)]
-    pub top: Option<usize>,
-    /// Repeats of the single-solver measurement.
-    #[arg(long, default_value_t = 5)]
-    pub solver_repeat: usize,
-    /// Also write the figures as JSON (format graspsynth.bench/1).
-    #[arg(long)]
-    pub json: Option<PathBuf>,
-    /// Subproblem 2 solvers to benchmark, comma-separated (reduced, clarabel).
-    #[arg(long, value_delimiter = ',', default_value = "clarabel,reduced")]
-    pub solvers: Vec<SolverKind>,
-}
 
 /// One measured configuration (medians over the repeats).
 #[derive(Debug, Clone)]
@@ -422,7 +385,7 @@ fn solver_rates(
 }
 
 /// Run the benchmark; returns the printed report and the figures as JSON.
-pub fn run_bench(o: &BenchOptions) -> Result<(String, Value)> {
+pub fn run_bench(o: &BenchArgs) -> Result<(String, Value)> {
     ensure!(!o.tasks.is_empty(), "no task given");
     let mut planar_tasks = Vec::new();
     let mut spatial_tasks = Vec::new();
@@ -432,7 +395,7 @@ pub fn run_bench(o: &BenchOptions) -> Result<(String, Value)> {
             task::TaskMode::Planar => planar_tasks.push(p.clone()),
         }
     }
-    let o = &BenchOptions {
+    let o = &BenchArgs {
         tasks: planar_tasks,
         ..o.clone()
     };
@@ -798,11 +761,7 @@ pub fn reset_peak_rss() -> bool {
 /// table size unless `--top`), `o.repeat` runs: median wall time per stage,
 /// IK runs, interference checks and finger-pair queries of the generation,
 /// Subproblem 2 solves and solves per second of the search, peak RSS.
-fn spatial_bench(
-    path: &std::path::Path,
-    o: &BenchOptions,
-    threads: usize,
-) -> Result<(String, Value)> {
+fn spatial_bench(path: &std::path::Path, o: &BenchArgs, threads: usize) -> Result<(String, Value)> {
     let mut rep = String::new();
     let mut times = Vec::new();
     let mut rss: Vec<u64> = Vec::new();

@@ -74,7 +74,42 @@ pub enum Command {
     /// Merge the tables of `solve --shard I/N` (all N shards of one task) into the global table.
     Merge(MergeArgs),
     /// Benchmark tasks: planar ones with branch and bound vs exhaustive, 1 thread vs all; spatial ones per stage (IK runs, interference queries, solves, peak RSS) (BENCHMARKS.md).
-    Bench(bench::BenchOptions),
+    Bench(BenchArgs),
+}
+
+/// Arguments of `bench` (and the options of [`bench::run_bench`], which
+/// needs `tasks` non-empty; `json` is the caller's to write).
+#[derive(Debug, Clone, clap::Args)]
+pub struct BenchArgs {
+    /// Task files, planar or spatial (default: tasks/paper_case1.toml tasks/paper_case2.toml).
+    pub tasks: Vec<PathBuf>,
+    /// Runs per measurement (the median is reported).
+    #[arg(long, default_value_t = 3)]
+    pub repeat: usize,
+    /// Do not run the full exhaustive evaluation (its solve count is still given, analytically).
+    #[arg(long)]
+    pub skip_full: bool,
+    /// Also run the full exhaustive evaluation on one thread (slow).
+    #[arg(long)]
+    pub full_single_thread: bool,
+    /// Runs of the full exhaustive evaluation.
+    #[arg(long, default_value_t = 1)]
+    pub full_repeat: usize,
+    /// The "all threads" count (0 = every core).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Size of the grasp table (default: each task's search.top_k).
+    #[arg(long)]
+    pub top: Option<usize>,
+    /// Repeats of the single-solver measurement.
+    #[arg(long, default_value_t = 5)]
+    pub solver_repeat: usize,
+    /// Also write the figures as JSON (format graspsynth.bench/1).
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Subproblem 2 solvers to benchmark, comma-separated (reduced, clarabel).
+    #[arg(long, value_delimiter = ',', default_value = "clarabel,reduced")]
+    pub solvers: Vec<task::SolverKind>,
 }
 
 /// Arguments of `solve`.
