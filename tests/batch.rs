@@ -2,7 +2,8 @@
 //! failing pair recorded while the batch goes on, reruns reuse finished pairs.
 
 use common::{root, solve_top, tmpdir};
-use graspsynth::batch::{run_batch, BatchArgs, Index};
+use graspsynth::batch::{run_batch, Index};
+use graspsynth::BatchArgs;
 
 mod common;
 
@@ -39,8 +40,8 @@ mass = 0.1
         manifest: manifest.clone(),
         out: Some(dir.join("out")),
         threads: Some(2),
-        progress: false,
         force: false,
+        quiet: true,
     };
     let (ix, out) = run_batch(&args).unwrap_or_else(|e| panic!("{e:#}"));
     assert!(ix.complete);

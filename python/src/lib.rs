@@ -363,12 +363,12 @@ fn batch(
     force: bool,
 ) -> PyResult<String> {
     detached(py, || {
-        let (ix, _) = graspsynth::batch::run_batch(&graspsynth::batch::BatchArgs {
+        let (ix, _) = graspsynth::batch::run_batch(&graspsynth::BatchArgs {
             manifest: PathBuf::from(manifest),
             out: out.map(PathBuf::from),
             threads,
-            progress,
             force,
+            quiet: !progress,
         })?;
         Ok(serde_json::to_string_pretty(&ix)? + "\n")
     })

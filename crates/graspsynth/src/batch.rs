@@ -100,21 +100,6 @@ pub struct Index {
     pub pairs: Vec<IndexRow>,
 }
 
-/// Options of `batch`.
-#[derive(Debug, Clone, Default)]
-pub struct BatchArgs {
-    /// The manifest.
-    pub manifest: PathBuf,
-    /// Override of the manifest's `out`.
-    pub out: Option<PathBuf>,
-    /// Worker threads per pair (0 = all).
-    pub threads: Option<usize>,
-    /// Show a progress bar over the batch.
-    pub progress: bool,
-    /// Solve every pair again even when its table is there.
-    pub force: bool,
-}
-
 fn valid_name(n: &str) -> bool {
     !n.is_empty()
         && n.chars()
@@ -501,12 +486,12 @@ pub fn index_of(plan: &BatchPlan, pairs: Vec<IndexRow>, complete: bool) -> Index
 
 /// Run `batch`: every pair, the index written after each. Returns the index
 /// and the batch directory.
-pub fn run_batch(a: &BatchArgs) -> Result<(Index, PathBuf)> {
+pub fn run_batch(a: &crate::BatchArgs) -> Result<(Index, PathBuf)> {
     let plan = plan(&a.manifest, a.out.as_deref())?;
     let dir = plan.dir.clone();
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let n = plan.pairs.len();
-    let bar = if a.progress {
+    let bar = if !a.quiet {
         indicatif::ProgressBar::new(n as u64)
     } else {
         indicatif::ProgressBar::hidden()

@@ -70,7 +70,7 @@ pub enum Command {
     /// Print a starting hand description (TOML) estimated from a URDF.
     Describe(DescribeArgs),
     /// Solve a task template for every (hand, object) pair of a manifest; index.json / index.csv.
-    Batch(BatchCliArgs),
+    Batch(BatchArgs),
     /// Merge the tables of `solve --shard I/N` (all N shards of one task) into the global table.
     Merge(MergeArgs),
     /// Benchmark tasks: planar ones with branch and bound vs exhaustive, 1 thread vs all; spatial ones per stage (IK runs, interference queries, solves, peak RSS) (BENCHMARKS.md).
@@ -171,9 +171,9 @@ pub struct SolveArgs {
     pub pruned: bool,
 }
 
-/// Arguments of `batch`.
-#[derive(Debug, clap::Args)]
-pub struct BatchCliArgs {
+/// Arguments of `batch` (and the options of [`batch::run_batch`]).
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct BatchArgs {
     /// The manifest (TOML, docs/batch.md).
     pub manifest: PathBuf,
     /// Output directory (default: the manifest's `out`, else out/<batch name>).
@@ -447,13 +447,7 @@ pub fn run(cli: Cli) -> Result<()> {
             warn_bound(&t);
         }
         Command::Batch(a) => {
-            let (ix, dir) = batch::run_batch(&batch::BatchArgs {
-                manifest: a.manifest,
-                out: a.out,
-                threads: a.threads,
-                progress: !a.quiet,
-                force: a.force,
-            })?;
+            let (ix, dir) = batch::run_batch(&a)?;
             out!("{}", batch::summary(&ix));
             outln!("wrote {}/index.json and index.csv", dir.display());
         }
