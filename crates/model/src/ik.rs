@@ -196,16 +196,21 @@ pub struct DlsOptions {
     pub tol: f64,
     /// Largest change of one coordinate per iteration (rad or m).
     pub max_step: f64,
+    /// Skip the iterations left once the coordinates repeat bit for bit
+    /// (see [`dls_tip_ik`]; the outcome is the same either way).
+    pub skip_cycles: bool,
 }
 
 impl Default for DlsOptions {
-    /// 200 iterations, damping 5e-3 m, tolerance 1e-7 m, step 0.3 rad.
+    /// 200 iterations, damping 5e-3 m, tolerance 1e-7 m, step 0.3 rad,
+    /// cycle skip on.
     fn default() -> Self {
         Self {
             max_iter: 200,
             damping: 5e-3,
             tol: 1e-7,
             max_step: 0.3,
+            skip_cycles: true,
         }
     }
 }
@@ -225,6 +230,9 @@ pub enum DlsOutcome {
     Failed {
         /// Final tip position error (m).
         error: f64,
+        /// Iterations the cycle skip left out (0 unless the coordinates
+        /// came back bit for bit; [`DlsOptions::skip_cycles`]).
+        skipped: usize,
     },
 }
 
@@ -259,7 +267,9 @@ pub fn dls_tip_ik(
     // Brent's cycle detection over the finger's coordinates (bits).
     let mut tortoise = [0u64; MAX_COORDS];
     store_bits(&mut tortoise, &q[range.clone()]);
-    let (mut power, mut lam, mut detect) = (1usize, 0usize, range.len() <= MAX_COORDS);
+    let (mut power, mut lam) = (1usize, 0usize);
+    let mut detect = opts.skip_cycles && range.len() <= MAX_COORDS;
+    let mut skipped = 0usize;
     let mut jac = [[0.0f64; 3]; MAX_COORDS];
     let mut err;
     let mut it = 0usize;
@@ -313,7 +323,10 @@ pub fn dls_tip_ik(
                 }
             }
             let Some(y) = lu3_solve(&a, &[e.x, e.y, e.z]) else {
-                return DlsOutcome::Failed { error: err };
+                return DlsOutcome::Failed {
+                    error: err,
+                    skipped,
+                };
             };
             let mut newly = false;
             for (k, c) in range.clone().enumerate().take(n) {
@@ -357,7 +370,9 @@ pub fn dls_tip_ik(
             if same_bits(&tortoise, &q[range.clone()]) {
                 // q_it == q_(it - lam): periodic from here on, and every
                 // state of the period failed. Skip whole periods.
-                it = opts.max_iter - (opts.max_iter - it) % lam;
+                let next = opts.max_iter - (opts.max_iter - it) % lam;
+                skipped = next - it;
+                it = next;
                 detect = false;
             } else if lam == power {
                 store_bits(&mut tortoise, &q[range.clone()]);
@@ -366,7 +381,10 @@ pub fn dls_tip_ik(
             }
         }
     }
-    DlsOutcome::Failed { error: err }
+    DlsOutcome::Failed {
+        error: err,
+        skipped,
+    }
 }
 
 /// Most finger coordinates [`dls_tip_ik`] handles (frozen-set bit mask).
@@ -634,106 +652,6 @@ mod tests {
         }
     }
 
-    /// The damped-least-squares IK as it was before the hand-written LU,
-    /// Jacobian columns and cycle skip (nalgebra's LU, the 3 x M Jacobian,
-    /// every iteration run), verbatim but for `repeated` (set when a state
-    /// comes back bit for bit): the reference [`dls_tip_ik`] must equal.
-    #[allow(clippy::too_many_arguments)]
-    fn reference_dls(
-        hand: &Hand,
-        data: &mut HandData,
-        finger: usize,
-        target: &Vec3,
-        q: &mut [f64],
-        opts: &DlsOptions,
-        jac: &mut crate::math::DMat,
-        repeated: &mut bool,
-    ) -> DlsOutcome {
-        let mut seen = std::collections::HashSet::new();
-        let f = &hand.fingers[finger];
-        let range = f.q_range.clone();
-        let lam2 = opts.damping * opts.damping;
-        for (i, v) in q.iter_mut().enumerate().take(range.end).skip(range.start) {
-            *v = v.clamp(hand.q_lower[i], hand.q_upper[i]);
-        }
-        let mut err = f64::INFINITY;
-        for it in 0..=opts.max_iter {
-            let key: Vec<u64> = q[range.clone()].iter().map(|v| v.to_bits()).collect();
-            if !seen.insert(key) {
-                *repeated = true;
-            }
-            // Only the finger's path: the tip position and Jacobian are exactly
-            // those of a full FK (see `forward_kinematics_finger`).
-            crate::kinematics::forward_kinematics_finger(hand, data, q, finger);
-            let e = target - tip_position(hand, data, finger);
-            err = e.norm();
-            if err < opts.tol {
-                return DlsOutcome::Converged {
-                    iters: it,
-                    error: err,
-                };
-            }
-            if it == opts.max_iter {
-                break;
-            }
-            crate::kinematics::point_jacobian(hand, data, f.tip_link, &f.p_LT, jac);
-            // A = J J^T + lambda^2 I over the finger's free columns; a
-            // coordinate at a limit whose step pushes outward is frozen and the
-            // step solved again without it (one active-set pass per frozen set).
-            let mut frozen: u64 = 0;
-            let mut dqs = [0.0f64; 64];
-            let n = range.len().min(64);
-            for _pass in 0..=n {
-                let mut a = crate::math::Mat3::identity() * lam2;
-                for (k, c) in range.clone().enumerate().take(n) {
-                    if frozen & (1 << k) != 0 {
-                        continue;
-                    }
-                    let col = Vec3::new(jac[(0, c)], jac[(1, c)], jac[(2, c)]);
-                    a += col * col.transpose();
-                }
-                let Some(y) = a.lu().solve(&e) else {
-                    return DlsOutcome::Failed { error: err };
-                };
-                let mut newly = false;
-                for (k, c) in range.clone().enumerate().take(n) {
-                    if frozen & (1 << k) != 0 {
-                        dqs[k] = 0.0;
-                        continue;
-                    }
-                    let dq = jac[(0, c)] * y.x + jac[(1, c)] * y.y + jac[(2, c)] * y.z;
-                    dqs[k] = dq;
-                    let at_lo = q[c] <= hand.q_lower[c] && dq < 0.0;
-                    let at_hi = q[c] >= hand.q_upper[c] && dq > 0.0;
-                    if at_lo || at_hi {
-                        frozen |= 1 << k;
-                        newly = true;
-                    }
-                }
-                if !newly {
-                    break;
-                }
-            }
-            let mut scale: f64 = 1.0;
-            for &dq in dqs.iter().take(n) {
-                if dq.abs() * scale > opts.max_step {
-                    scale = opts.max_step / dq.abs();
-                }
-            }
-            let mut moved = 0.0f64;
-            for (k, c) in range.clone().enumerate().take(n) {
-                let nv = (q[c] + scale * dqs[k]).clamp(hand.q_lower[c], hand.q_upper[c]);
-                moved = moved.max((nv - q[c]).abs());
-                q[c] = nv;
-            }
-            if moved < 1e-12 {
-                // Stuck against the limits (or at a singularity).
-                break;
-            }
-        }
-        DlsOutcome::Failed { error: err }
-    }
-
     use crate::testutil::Lcg;
 
     fn nalgebra_lu_solve(a: &[[f64; 3]; 3], b: &[f64; 3]) -> Option<[f64; 3]> {
@@ -843,19 +761,27 @@ mod tests {
     }
 
     #[test]
-    fn dls_ik_equals_the_reference_bit_for_bit() {
+    fn dls_ik_cycle_skip_changes_nothing() {
         // Outcome (iterations, error bits), final q and the FK left in
-        // `data`, from every seed, on targets around the fingers' reach
-        // (inside, at the border, outside), on three hands (mimic,
-        // prismatic and continuous joints in the test hand).
+        // `data` of the IK with the cycle skip equal, bit for bit, those of
+        // running every iteration (the same code with the skip off), from
+        // every seed, on targets around the fingers' reach (inside, at the
+        // border, outside), on three hands (mimic, prismatic and continuous
+        // joints in the test hand). The hand-written LU and Jacobian
+        // columns have their own bit-for-bit tests against nalgebra's LU
+        // (`lu3_equals_nalgebra_lu_bit_for_bit`) and `point_jacobian`
+        // (`kinematics::jacobian_columns_equal_point_jacobian_bits`).
         let mut hands = vec![crate::testutil::test_hand(), r1_hand()];
         hands.extend(allegro());
         let opts = DlsOptions::default();
+        let every = DlsOptions {
+            skip_cycles: false,
+            ..opts
+        };
         let mut g = Lcg(99);
         let (mut converged, mut failed, mut cycling) = (0, 0, 0);
         for hand in &hands {
             let mut da = HandData::new(hand);
-            let mut jac = crate::math::DMat::zeros(3, hand.nq());
             let q_mid = hand.q_mid();
             forward_kinematics(hand, &mut da, &q_mid);
             let mut db = da.clone();
@@ -873,9 +799,7 @@ mod tests {
                         let mut qa = q_mid.clone();
                         qa[range.clone()].copy_from_slice(s);
                         let mut qb = qa.clone();
-                        let mut rep = false;
-                        let ra =
-                            reference_dls(hand, &mut da, f, &t, &mut qa, &opts, &mut jac, &mut rep);
+                        let ra = dls_tip_ik(hand, &mut da, f, &t, &mut qa, &every);
                         let rb = dls_tip_ik(hand, &mut db, f, &t, &mut qb, &opts);
                         match (ra, rb) {
                             (
@@ -892,12 +816,15 @@ mod tests {
                                 converged += 1;
                             }
                             (
-                                DlsOutcome::Failed { error: e1 },
-                                DlsOutcome::Failed { error: e2 },
+                                DlsOutcome::Failed {
+                                    error: e1,
+                                    skipped: 0,
+                                },
+                                DlsOutcome::Failed { error: e2, skipped },
                             ) => {
                                 assert_eq!(e1.to_bits(), e2.to_bits());
                                 failed += 1;
-                                cycling += rep as usize;
+                                cycling += (skipped > 0) as usize;
                             }
                             other => panic!("{}: finger {f}: {other:?}", hand.name),
                         }
@@ -915,7 +842,7 @@ mod tests {
             converged > 200 && failed > 200,
             "{converged} converged, {failed} failed"
         );
-        assert!(cycling > 10, "{cycling} failed solves revisit a state");
+        assert!(cycling > 10, "{cycling} failed solves skip a cycle");
     }
 
     #[test]
