@@ -9,11 +9,15 @@
 //!    test, then damped-least-squares IK of the tip-ball centre
 //!    (`p + r n`, n outward) from `generation.ik_seeds` seeds with joint
 //!    limits; distinct solutions (`generation.ik_distinct`) are separate
-//!    options. When the first seed fails, a branch and bound over the
-//!    finger's joint-limit box ([`model::reach::TipReach`], a bounded
+//!    options. Before any IK, a target inside a cell of the finger's
+//!    table of cells proved out of reach ([`model::reach::ReachCells`],
+//!    built once per run from every palm pose's targets) is `no_ik` at
+//!    once; otherwise, when the first seed fails, a branch and bound over
+//!    the finger's joint-limit box ([`model::reach::TipReach`], a bounded
 //!    effort) may prove that no configuration within the limits reaches
 //!    the target; then the other seeds, which could not converge, are
-//!    skipped (same `no_ik` outcome; counted in [`GenWork::ik_culled`]). An option must have its distal direction within
+//!    skipped (same `no_ik` outcome either way: no seed could converge;
+//!    counted in [`GenWork::ik_culled`]). An option must have its distal direction within
 //!    `generation.approach_angle` of the inward normal, and pass the
 //!    finger's own interference check (the finger's shapes only: finger /
 //!    object beyond the tip and link contacts) which also finds its link
@@ -45,7 +49,7 @@ use geometry::{HandShapes, LinkContact, PruneReason as GeoPrune, TipContact};
 use model::ik::{dls_seeds, dls_solutions_or_unreachable, dls_tip_ik, DlsOptions, DlsOutcome};
 use model::kinematics::{forward_kinematics_finger, point_jacobian};
 use model::math::{DMat, Iso3, Vec3};
-use model::reach::{ReachWork, TipReach};
+use model::reach::{CellBudget, CellProver, ReachCells, ReachWork, TipReach};
 use model::{forward_kinematics, tip_position, Hand, HandData};
 use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
 use rayon::prelude::*;
@@ -184,13 +188,22 @@ pub struct GenWork {
     /// Whole-hand checks (counted in `interference_checks`) that reused the
     /// per-finger and palm checks ([`HandShapes::check_reusing`]).
     pub reused_checks: u64,
-    /// (Palm pose, finger, point) targets whose remaining IK seeds were
-    /// skipped: after the first seed failed, [`TipReach::unreachable`]
-    /// proved that no configuration within the limits reaches them (they
-    /// count as `no_ik`, as running the seeds would have found).
+    /// (Palm pose, finger, point) targets whose (remaining) IK seeds were
+    /// skipped: they lie in a cell of the finger's [`ReachCells`], or,
+    /// after the first seed failed, [`TipReach::unreachable`] proved that
+    /// no configuration within the limits reaches them (they count as
+    /// `no_ik`, as running the seeds would have found).
     pub ik_culled: u64,
-    /// Boxes the reachability proofs evaluated (one path FK each).
+    /// Boxes the reachability proofs evaluated (one path FK each), the
+    /// cell table's included.
     pub reach_boxes: u64,
+    /// Of `ik_culled`: targets in a cell of the finger's table of cells
+    /// proved out of reach ([`ReachCells`]), answered before any IK run.
+    pub ik_culled_by_cells: u64,
+    /// Cells of the tables a proof was tried for.
+    pub reach_cells: u64,
+    /// Cells of the tables proved out of reach.
+    pub reach_cells_proved: u64,
 }
 
 impl GenWork {
@@ -201,6 +214,9 @@ impl GenWork {
         self.reused_checks += o.reused_checks;
         self.ik_culled += o.ik_culled;
         self.reach_boxes += o.reach_boxes;
+        self.ik_culled_by_cells += o.ik_culled_by_cells;
+        self.reach_cells += o.reach_cells;
+        self.reach_cells_proved += o.reach_cells_proved;
     }
 }
 
@@ -244,6 +260,23 @@ struct FingerOpt {
     /// Poses in P of the links of the finger's own check (`Prep::finger_links`) per pose,
     /// as that check saw them (see [`build_candidate`]).
     x_pl: Vec<Vec<Iso3>>,
+}
+
+impl FingerOpt {
+    /// An option with no pose yet (room for `np` poses).
+    fn new(point: usize, branch: u8, swept: bool, np: usize) -> Self {
+        Self {
+            point,
+            branch,
+            swept,
+            tip: Vec::with_capacity(np),
+            p_O: Vec::with_capacity(np),
+            q: Vec::with_capacity(np),
+            links: Vec::with_capacity(np),
+            shapes: Vec::with_capacity(np),
+            x_pl: Vec::with_capacity(np),
+        }
+    }
 }
 
 /// Per-base, per-thread scratch.
@@ -331,6 +364,10 @@ struct Prep {
     /// the IK at B_r), when the caller asks for the cull and the finger has
     /// one (see [`TipReach::new`]).
     tip_reach: Vec<Option<TipReach>>,
+    /// Per finger with a bound and IK targets: its table of cells proved
+    /// out of reach, built from every (palm pose, point) target inside its
+    /// reach sphere (see [`reach_cells`]).
+    cells: Vec<Option<ReachCells>>,
 }
 
 /// Most boxes one reachability proof may evaluate before the IK's other
@@ -339,6 +376,13 @@ const CULL_BOXES: u64 = 1000;
 /// A proof gives up as soon as a box centre puts the tip this close to the
 /// target (m): the target is then probably reachable (speed only).
 const CULL_GIVE_UP: f64 = 3e-3;
+/// How hard the cell tables try (speed only: a cell not proved leaves its
+/// targets to the IK and the per-target proof).
+const CELL_BUDGET: CellBudget = CellBudget {
+    levels: 5,
+    max_boxes: 3000,
+    give_up: 0.0,
+};
 
 /// Generate the spatial candidates of `s` (see the module docs).
 pub fn generate_spatial(s: &SpatialSetup, record_pruned: bool) -> SpatialGenerated {
@@ -433,7 +477,10 @@ fn generate_spatial_impl(
                 }
             })
             .collect(),
+        cells: Vec::new(),
     };
+    let (cells, cell_work) = reach_cells(s, &prep);
+    let prep = Prep { cells, ..prep };
     work.start(
         "generation: palm poses x fingers",
         (s.bases.len() * (nf + 1)) as u64,
@@ -480,7 +527,7 @@ fn generate_spatial_impl(
         ..Default::default()
     };
     let mut pruned = Vec::new();
-    let mut work_done = GenWork::default();
+    let mut work_done = cell_work;
     let mut survivors: Vec<(usize, usize)> = Vec::new(); // (base, index in base's list)
     for (bi, b) in per_base.iter().enumerate() {
         work_done.merge(&b.work);
@@ -588,6 +635,55 @@ fn tip_target(s: &SpatialSetup, x_wo: &Iso3, point: usize) -> TipContact {
     }
 }
 
+/// The IK target of a tip contact: the tip ball's centre in the palm frame
+/// (`x_pw`: W to P; `radius`: the finger's tip radius, m).
+fn palm_target(x_pw: &Iso3, tip: &TipContact, radius: f64) -> Vec3 {
+    let c = geometry::tip_center(&tip.p_W, &tip.n_W, radius);
+    x_pw.transform_point(&c.into()).coords
+}
+
+/// Per finger with a reachability bound and IK targets, its table of
+/// cells proved out of reach ([`ReachCells`]): the cube about the reach
+/// sphere, filled from the B_r targets of every palm pose and point inside
+/// that sphere (the targets [`generate_base`] gives the IK), each level's
+/// proofs in parallel. Deterministic (the table does not depend on the
+/// thread count); the cells' work is returned as a [`GenWork`].
+fn reach_cells(s: &SpatialSetup, prep: &Prep) -> (Vec<Option<ReachCells>>, GenWork) {
+    let hand = &s.hand;
+    let mut work = GenWork::default();
+    let x_pws: Vec<Iso3> = s.bases.iter().map(|x| x.inverse()).collect();
+    let cells = (0..hand.fingers.len())
+        .map(|f| {
+            let tr = prep.tip_reach[f].as_ref()?;
+            if prep.sweep[f].is_some() || s.points.is_empty() {
+                return None;
+            }
+            let (_, r_max) = prep.reach[f];
+            let centre = prep.reach_centre[f];
+            let radius = hand.fingers[f].tip_radius;
+            let targets: Vec<Vec3> = x_pws
+                .par_iter()
+                .flat_map_iter(|x_pw| {
+                    (0..s.points.len())
+                        .map(|p| palm_target(x_pw, &tip_target(s, &s.poses[0], p), radius))
+                        .filter(|t| (t - centre).norm() <= r_max)
+                        .collect::<Vec<_>>()
+                })
+                .collect();
+            let run = |keys: &[u64], prove: &CellProver| -> Vec<(bool, u64)> {
+                keys.par_iter().map(|&k| prove(k)).collect()
+            };
+            let (c, w) =
+                ReachCells::build(tr, &centre, r_max, prep.ik.tol, &targets, &CELL_BUDGET, run);
+            work.reach_boxes += w.boxes;
+            work.reach_cells += w.cells;
+            work.reach_cells_proved += w.proved;
+            Some(c)
+        })
+        .collect();
+    (cells, work)
+}
+
 #[allow(clippy::too_many_arguments)]
 fn generate_base(
     s: &SpatialSetup,
@@ -681,14 +777,20 @@ fn generate_base(
         };
         for point in 0..ik_points {
             st.targets += 1;
-            let tip0 = tip_target(s, &s.poses[0], point);
-            let centre_w = geometry::tip_center(&tip0.p_W, &tip0.n_W, fi.tip_radius);
-            let target = x_pw.transform_point(&centre_w.into()).coords;
+            let target = palm_target(&x_pw, &tip_target(s, &s.poses[0], point), fi.tip_radius);
             // Reach sphere about the first moving joint (fixed in P).
             sc.q.copy_from_slice(&q_mid);
             if (target - centre).norm() > r_max {
                 st.out_of_reach += 1;
                 reject(&mut out, Some(f), Some(point), None, "out_of_reach", 0);
+                continue;
+            }
+            // In a cell proved out of reach: no seed could converge.
+            if prep.cells[f].as_ref().is_some_and(|c| c.contains(&target)) {
+                out.work.ik_culled += 1;
+                out.work.ik_culled_by_cells += 1;
+                st.no_ik += 1;
+                reject(&mut out, Some(f), Some(point), None, "no_ik", 0);
                 continue;
             }
             let mut rw = ReachWork::default();
@@ -719,26 +821,15 @@ fn generate_base(
             st.solutions += sols.len() as u64;
             'sol: for (branch, sol) in sols.into_iter().enumerate() {
                 let b8 = branch.min(255) as u8;
-                let mut o = FingerOpt {
-                    point,
-                    branch: b8,
-                    swept: false,
-                    tip: Vec::with_capacity(np),
-                    p_O: Vec::with_capacity(np),
-                    q: Vec::with_capacity(np),
-                    links: Vec::with_capacity(np),
-                    shapes: Vec::with_capacity(np),
-                    x_pl: Vec::with_capacity(np),
-                };
-                let mut prev = sol;
+                let mut o = FingerOpt::new(point, b8, false, np);
                 for (pi, x_wo) in s.poses.iter().enumerate() {
                     let tip = tip_target(s, x_wo, point);
                     sc.q.copy_from_slice(&q_mid);
-                    sc.q[range.clone()].copy_from_slice(&prev);
+                    // From the previous pose's solution (the same branch).
+                    sc.q[range.clone()].copy_from_slice(o.q.last().unwrap_or(&sol));
                     if pi > 0 {
                         out.work.ik_solves += 1;
-                        let c = geometry::tip_center(&tip.p_W, &tip.n_W, fi.tip_radius);
-                        let t = x_pw.transform_point(&c.into()).coords;
+                        let t = palm_target(&x_pw, &tip, fi.tip_radius);
                         match dls_tip_ik(hand, &mut sc.data, f, &t, &mut sc.q, &prep.ik) {
                             DlsOutcome::Converged { .. } => {}
                             DlsOutcome::Failed { .. } => {
@@ -755,38 +846,14 @@ fn generate_base(
                             }
                         }
                     }
-                    forward_kinematics(hand, &mut sc.data, &sc.q);
-                    let (links, sh) = match option_checks(
-                        s,
-                        prep,
-                        f,
-                        pi,
-                        x_wp,
-                        x_wo,
-                        &tip,
-                        o.links.first(),
-                        sc,
-                        st,
-                        &mut out.work,
-                    ) {
-                        Ok(v) => v,
-                        Err(stage) => {
-                            reject(&mut out, Some(f), Some(point), Some(b8), stage, pi);
-                            continue 'sol;
-                        }
-                    };
-                    prev = sc.q[range.clone()].to_vec();
-                    o.q.push(prev.clone());
-                    o.links.push(links);
-                    o.shapes.push(sh);
-                    o.x_pl.push(
-                        prep.finger_links[f]
-                            .iter()
-                            .map(|&l| sc.data.X_PL[l])
-                            .collect(),
-                    );
-                    o.tip.push(tip);
-                    o.p_O.push(s.points[point].p_O);
+                    let p_o = s.points[point].p_O;
+                    let at = PoseRef { pi, x_wp, x_wo };
+                    if let Err(stage) =
+                        add_pose(s, prep, f, &at, tip, p_o, &mut o, sc, st, &mut out.work)
+                    {
+                        reject(&mut out, Some(f), Some(point), Some(b8), stage, pi);
+                        continue 'sol;
+                    }
                 }
                 opts.push(o);
             }
@@ -902,7 +969,48 @@ fn generate_base(
 /// Finger shapes in P at one pose: (shape index, X_PS, AABB in P).
 type FingerShapesP = Vec<(usize, Iso3, Aabb)>;
 
-/// The checks of a finger option at object pose `pi` (`x_wo`), its
+/// Object pose `pi` (`x_wo`) of S_B with the palm at `x_wp`.
+struct PoseRef<'a> {
+    pi: usize,
+    x_wp: &'a Iso3,
+    x_wo: &'a Iso3,
+}
+
+/// Pose `at.pi` of finger option `o`, at the configuration `sc.q`, with
+/// tip contact `tip` (object point `p_o` in O): the full FK, then the
+/// option's checks ([`option_checks`]); when they pass, the pose's
+/// coordinates, link contacts, shapes and link poses are appended to `o`.
+/// Counts a rejection in `st` and names its stage.
+#[allow(clippy::too_many_arguments)]
+fn add_pose(
+    s: &SpatialSetup,
+    prep: &Prep,
+    f: usize,
+    at: &PoseRef,
+    tip: TipContact,
+    p_o: Vec3,
+    o: &mut FingerOpt,
+    sc: &mut Scratch,
+    st: &mut FingerStage,
+    work: &mut GenWork,
+) -> Result<(), &'static str> {
+    forward_kinematics(&s.hand, &mut sc.data, &sc.q);
+    let (links, sh) = option_checks(s, prep, f, at, &tip, o.links.first(), sc, st, work)?;
+    o.q.push(sc.q[s.hand.fingers[f].q_range.clone()].to_vec());
+    o.links.push(links);
+    o.shapes.push(sh);
+    o.x_pl.push(
+        prep.finger_links[f]
+            .iter()
+            .map(|&l| sc.data.X_PL[l])
+            .collect(),
+    );
+    o.tip.push(tip);
+    o.p_O.push(p_o);
+    Ok(())
+}
+
+/// The checks of a finger option at object pose `at.pi`, its
 /// configuration in `sc.data` (full FK done), tip contact `tip`: at B_r the
 /// approach angle (distal direction against the inward normal), then the
 /// finger's interference check (its shapes only), then at later poses the
@@ -913,9 +1021,7 @@ fn option_checks(
     s: &SpatialSetup,
     prep: &Prep,
     f: usize,
-    pi: usize,
-    x_wp: &Iso3,
-    x_wo: &Iso3,
+    at: &PoseRef,
     tip: &TipContact,
     first: Option<&Vec<LinkContact>>,
     sc: &mut Scratch,
@@ -923,6 +1029,7 @@ fn option_checks(
     work: &mut GenWork,
 ) -> Result<(Vec<LinkContact>, FingerShapesP), &'static str> {
     let hand = &s.hand;
+    let (pi, x_wp, x_wo) = (at.pi, at.x_wp, at.x_wo);
     if pi == 0 {
         let dist = tip_position(hand, &sc.data, f) - sc.data.p_PJ[prep.last_joint[f]];
         let dw = x_wp.rotation * dist;
@@ -1461,7 +1568,6 @@ fn sweep_options(
 ) -> Vec<FingerOpt> {
     let hand = &s.hand;
     let np = s.poses.len();
-    let range = hand.fingers[f].q_range.clone();
     let tol = s.gen.ik_tolerance;
     let x_ops: Vec<Iso3> = s.poses.iter().map(|x_wo| x_wo.inv_mul(x_wp)).collect();
     let q_mid = hand.q_mid();
@@ -1502,17 +1608,7 @@ fn sweep_options(
             st.sweep_touching += 1;
             let this = sample;
             sample += 1;
-            let mut o = FingerOpt {
-                point: this,
-                branch: 0,
-                swept: true,
-                tip: Vec::with_capacity(np),
-                p_O: Vec::with_capacity(np),
-                q: Vec::with_capacity(np),
-                links: Vec::with_capacity(np),
-                shapes: Vec::with_capacity(np),
-                x_pl: Vec::with_capacity(np),
-            };
+            let mut o = FingerOpt::new(this, 0, true, np);
             sc.q.copy_from_slice(&q0);
             let mut d = d0;
             for (pi, x_wo) in s.poses.iter().enumerate() {
@@ -1535,37 +1631,11 @@ fn sweep_options(
                     p_W: x_wo.transform_point(&d.p_O.into()).coords,
                     n_W: x_wo.rotation * d.n_O,
                 };
-                forward_kinematics(hand, &mut sc.data, &sc.q);
-                let (links, sh) = match option_checks(
-                    s,
-                    prep,
-                    f,
-                    pi,
-                    x_wp,
-                    x_wo,
-                    &tip,
-                    o.links.first(),
-                    sc,
-                    st,
-                    work,
-                ) {
-                    Ok(v) => v,
-                    Err(stage) => {
-                        rejected.push((stage, this, pi));
-                        continue 'root;
-                    }
-                };
-                o.q.push(sc.q[range.clone()].to_vec());
-                o.links.push(links);
-                o.shapes.push(sh);
-                o.x_pl.push(
-                    prep.finger_links[f]
-                        .iter()
-                        .map(|&l| sc.data.X_PL[l])
-                        .collect(),
-                );
-                o.tip.push(tip);
-                o.p_O.push(d.p_O);
+                let at = PoseRef { pi, x_wp, x_wo };
+                if let Err(stage) = add_pose(s, prep, f, &at, tip, d.p_O, &mut o, sc, st, work) {
+                    rejected.push((stage, this, pi));
+                    continue 'root;
+                }
             }
             opts.push(o);
         }

@@ -44,6 +44,12 @@
 //!
 //! Joints driven by coordinates of other fingers (or locked) are held at
 //! the configuration given to [`TipReach::new`].
+//!
+//! [`ReachCells`] applies the same proofs to cubic cells of the palm frame
+//! (tolerance grown by the cell's circumradius), coarsest first, so that
+//! one proof answers every target in a cell: a table built once per
+//! finger from the targets it will be asked about, then a hash look-up
+//! per target.
 
 use crate::hand::{Hand, JointCoord, JointKind};
 use crate::math::{Mat3, Vec3};
@@ -418,6 +424,173 @@ impl TipReach {
     }
 }
 
+/// Cubic cells of the palm frame proved out of a finger's reach: an
+/// octree over a cube, filled from the targets it is to answer for
+/// ([`ReachCells::build`]), so most out-of-reach targets are answered by a
+/// hash look-up before any IK.
+///
+/// A cell of level `l` has side `s_l = 2 half / 2^l` and centre `c`; with
+/// `r_l` (m) a little above its circumradius `sqrt(3) s_l / 2`, the cell is
+/// proved when [`TipReach::unreachable`] proves that no configuration puts
+/// the tip within `tol + r_l` of `c`. Then every target `t` with
+/// `|t - c| <= r_l` is at more than `tol` from every reachable tip point
+/// (triangle inequality), the same certainty as a proof of `t` itself, and
+/// [`ReachCells::contains`] checks `|t - c| <= r_l` for the target it is
+/// asked about (rounding of the cell index cannot make it unsound).
+#[derive(Debug, Clone)]
+pub struct ReachCells {
+    /// Corner of the cube with the smallest coordinates (palm frame, m).
+    corner: Vec3,
+    /// Side of the cube (m).
+    side: f64,
+    /// Finest level (the cube is level 0).
+    levels: u32,
+    /// Tolerance the proofs hold for (m).
+    tol: f64,
+    /// Keys ([`ReachCells::key`]) of the proved cells.
+    proved: std::collections::HashSet<u64>,
+}
+
+/// What [`ReachCells::build`] did (for statistics).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct CellWork {
+    /// Cells a proof was tried for.
+    pub cells: u64,
+    /// Cells proved out of reach.
+    pub proved: u64,
+    /// Boxes the proofs evaluated.
+    pub boxes: u64,
+}
+
+/// How hard [`ReachCells::build`] tries per cell.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CellBudget {
+    /// Finest level (at most 20): its cells have side `2 half / 2^levels`.
+    pub levels: u32,
+    /// Most boxes one cell's proof may evaluate.
+    pub max_boxes: u64,
+    /// A cell's proof also gives up when a box centre puts the tip within
+    /// `tol + r_l + give_up` of the cell's centre (m; within `tol + r_l`
+    /// the proof is impossible anyway).
+    pub give_up: f64,
+}
+
+/// A function mapping each cell key to its proof's outcome and boxes; the
+/// caller of [`ReachCells::build`] decides how to run it (e.g. in parallel).
+pub type CellProver<'a> = dyn Fn(u64) -> (bool, u64) + Sync + 'a;
+
+impl ReachCells {
+    /// The cells of the cube `centre +- half` (palm frame, m) that hold at
+    /// least one of `targets` and are proved out of `reach`'s reach to
+    /// within `tol` (m), coarsest first: the cells of level `l` holding a
+    /// target not in a proved cell of a coarser level are tried, down to
+    /// `budget.levels`. `run` maps the prover over one level's cells (in
+    /// their sorted order) and returns the outcomes in that order, e.g.
+    /// `|keys, p| keys.iter().map(|&k| p(k)).collect()`, or a parallel map;
+    /// the table does not depend on how it runs.
+    pub fn build(
+        reach: &TipReach,
+        centre: &Vec3,
+        half: f64,
+        tol: f64,
+        targets: &[Vec3],
+        budget: &CellBudget,
+        run: impl Fn(&[u64], &CellProver) -> Vec<(bool, u64)>,
+    ) -> (Self, CellWork) {
+        let mut cells = Self {
+            corner: centre - Vec3::repeat(half),
+            side: 2.0 * half,
+            levels: budget.levels.min(20),
+            tol,
+            proved: Default::default(),
+        };
+        let mut work = CellWork::default();
+        let mut alive: Vec<usize> = (0..targets.len())
+            .filter(|&i| cells.key(0, &targets[i]).is_some())
+            .collect();
+        for level in 0..=cells.levels {
+            let mut keys: Vec<u64> = alive
+                .iter()
+                .filter_map(|&i| cells.key(level, &targets[i]))
+                .collect();
+            keys.sort_unstable();
+            keys.dedup();
+            let prove = |key: u64| {
+                let (c, r) = cells.cell(key);
+                let mut w = ReachWork::default();
+                let give_up = tol + r + budget.give_up;
+                let ok = reach.unreachable(&c, tol + r, budget.max_boxes, give_up, &mut w);
+                (ok, w.boxes)
+            };
+            let out = run(&keys, &prove);
+            assert_eq!(out.len(), keys.len(), "one outcome per cell");
+            for (&key, &(ok, boxes)) in keys.iter().zip(&out) {
+                work.cells += 1;
+                work.boxes += boxes;
+                if ok {
+                    work.proved += 1;
+                    cells.proved.insert(key);
+                }
+            }
+            alive.retain(|&i| {
+                cells
+                    .key(level, &targets[i])
+                    .is_some_and(|k| !cells.proved.contains(&k))
+            });
+        }
+        (cells, work)
+    }
+
+    /// Whether `target` (palm frame, m) lies in a proved cell: then no
+    /// configuration within the limits puts the tip within the table's
+    /// `tol` of it (a proof, as [`TipReach::unreachable`]'s).
+    pub fn contains(&self, target: &Vec3) -> bool {
+        !self.proved.is_empty()
+            && (0..=self.levels).any(|l| {
+                self.key(l, target).is_some_and(|k| {
+                    self.proved.contains(&k) && {
+                        let (c, r) = self.cell(k);
+                        (target - c).norm() <= r
+                    }
+                })
+            })
+    }
+
+    /// The tolerance the table was proved for (m).
+    pub fn tol(&self) -> f64 {
+        self.tol
+    }
+
+    /// Key of the level-`level` cell holding `t`: the level in the top 4
+    /// bits, then 20 bits per index (x, y, z); `None` outside the cube.
+    fn key(&self, level: u32, t: &Vec3) -> Option<u64> {
+        let n = 1u64 << level;
+        let s = self.side / n as f64;
+        let mut key = u64::from(level) << 60;
+        for a in 0..3 {
+            let u = ((t[a] - self.corner[a]) / s).floor();
+            if !(u >= 0.0 && u < n as f64) {
+                return None;
+            }
+            key |= (u as u64) << (40 - 20 * a);
+        }
+        Some(key)
+    }
+
+    /// Centre (palm frame, m) and proof radius `r_l` (m) of cell `key`.
+    fn cell(&self, key: u64) -> (Vec3, f64) {
+        let level = (key >> 60) as u32;
+        let s = self.side / (1u64 << level) as f64;
+        let idx = |a: usize| ((key >> (40 - 20 * a)) & 0xF_FFFF) as f64;
+        let c = Vec3::new(
+            self.corner.x + (idx(0) + 0.5) * s,
+            self.corner.y + (idx(1) + 0.5) * s,
+            self.corner.z + (idx(2) + 0.5) * s,
+        );
+        (c, 0.5 * s * 3f64.sqrt() * (1.0 + REL) + ABS)
+    }
+}
+
 /// A box of the search, ordered for a min-heap on its lower bound.
 struct Boxed {
     lb: f64,
@@ -483,26 +656,11 @@ mod tests {
         let mut g = Lcg(7);
         let mut tried = 0;
         for (hand, f, tr) in bounded_fingers() {
-            let mut d = HandData::new(&hand);
-            let q_mid = hand.q_mid();
-            let range = hand.fingers[f].q_range.clone();
-            for k in 0..120 {
-                let mut q = q_mid.clone();
-                for i in range.clone() {
-                    let u = match k % 3 {
-                        0 => g.next(),
-                        1 => (g.next() < 0.5) as u8 as f64,
-                        _ => [0.0, g.next(), 1.0][(g.next() * 3.0) as usize % 3],
-                    };
-                    q[i] = hand.q_lower[i] + u * (hand.q_upper[i] - hand.q_lower[i]);
-                }
-                forward_kinematics(&hand, &mut d, &q);
-                let dir = Vec3::new(g.next() - 0.5, g.next() - 0.5, g.next() - 0.5);
-                let t = tip_position(&hand, &d, f) + dir.normalize() * (0.9 * tol);
+            for t in reachable_targets(&hand, f, 120, tol, &mut g) {
                 let mut w = ReachWork::default();
                 assert!(
                     !tr.unreachable(&t, tol, 4000, 0.0, &mut w),
-                    "{}: finger {f}: q {q:?} reaches {t:?}",
+                    "{}: finger {f}: reaches {t:?}",
                     hand.name
                 );
                 tried += 1;
@@ -581,6 +739,92 @@ mod tests {
             }
         }
         assert!(compared >= 2 * 50 * 3, "{compared}");
+    }
+
+    /// Finger `f`'s tips at `n` configurations of its box (inside, on
+    /// faces and at corners), each moved by less than `tol`: targets
+    /// reachable to within `tol`.
+    fn reachable_targets(hand: &Hand, f: usize, n: usize, tol: f64, g: &mut Lcg) -> Vec<Vec3> {
+        let mut d = HandData::new(hand);
+        let range = hand.fingers[f].q_range.clone();
+        (0..n)
+            .map(|k| {
+                let mut q = hand.q_mid();
+                for i in range.clone() {
+                    let u = match k % 3 {
+                        0 => g.next(),
+                        1 => (g.next() < 0.5) as u8 as f64,
+                        _ => [0.0, g.next(), 1.0][(g.next() * 3.0) as usize % 3],
+                    };
+                    q[i] = hand.q_lower[i] + u * (hand.q_upper[i] - hand.q_lower[i]);
+                }
+                forward_kinematics(hand, &mut d, &q);
+                let dir = Vec3::new(g.next() - 0.5, g.next() - 0.5, g.next() - 0.5);
+                tip_position(hand, &d, f) + dir.normalize() * (0.9 * tol)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn cells_never_hold_a_reachable_target_and_prove_far_ones() {
+        // A table filled from reachable targets (tips of configurations in
+        // the box, moved by less than the tolerance) and from random
+        // targets about the finger: no reachable target may lie in a
+        // proved cell (each one's cell held a reachable target when it was
+        // tried); the proved random targets fail from 40 IK seeds (a
+        // consequence of the proof, not the proof); targets outside the
+        // cube are not answered; the table does not depend on the order in
+        // which a level's cells are proved.
+        let tol = 1e-7;
+        let opts = DlsOptions::default();
+        let mut g = Lcg(23);
+        let budget = CellBudget {
+            levels: 4,
+            max_boxes: 2000,
+            give_up: 0.0,
+        };
+        let (mut proved, mut fingers) = (0, 0);
+        for (hand, f, tr) in bounded_fingers() {
+            let mut d = HandData::new(&hand);
+            let q_mid = hand.q_mid();
+            forward_kinematics(&hand, &mut d, &q_mid);
+            let o0 = d.p_PJ[hand.fingers[f].joints[0]];
+            let size = tr.joints[0].to_tip;
+            let reachable = reachable_targets(&hand, f, 300, tol, &mut g);
+            let random: Vec<Vec3> = (0..300)
+                .map(|_| {
+                    o0 + Vec3::new(g.next() - 0.5, g.next() - 0.5, g.next() - 0.5) * 2.0 * size
+                })
+                .collect();
+            let all: Vec<Vec3> = reachable.iter().chain(&random).copied().collect();
+            let seq = |keys: &[u64], p: &CellProver| keys.iter().map(|&k| p(k)).collect();
+            let rev = |keys: &[u64], p: &CellProver| {
+                let mut v: Vec<(bool, u64)> = keys.iter().rev().map(|&k| p(k)).collect();
+                v.reverse();
+                v
+            };
+            let (cells, work) = ReachCells::build(&tr, &o0, size, tol, &all, &budget, seq);
+            let (cells2, work2) = ReachCells::build(&tr, &o0, size, tol, &all, &budget, rev);
+            assert_eq!(work, work2);
+            assert_eq!(cells.proved, cells2.proved);
+            assert!(work.proved <= work.cells && work.cells > 0);
+            for t in &reachable {
+                assert!(!cells.contains(t), "{}: finger {f}: {t:?}", hand.name);
+            }
+            let seeds = dls_seeds(&hand, f, 40);
+            for t in random.iter().filter(|t| cells.contains(t)) {
+                proved += 1;
+                let mut q = q_mid.clone();
+                let sols = dls_solutions(&hand, &mut d, f, t, &mut q, &seeds, 1e-3, &opts);
+                assert!(sols.is_empty(), "{}: finger {f}: {t:?}", hand.name);
+            }
+            assert!(!cells.contains(&(o0 + Vec3::repeat(1.01 * size))));
+            fingers += 1;
+        }
+        assert!(
+            fingers >= 3 && proved > 100,
+            "{fingers} fingers, {proved} proved"
+        );
     }
 
     #[test]
