@@ -413,102 +413,10 @@ pub fn planar_table(
     top_k: usize,
     total: f64,
 ) -> TableFile {
-    let hand = &s.hand;
-    let (counts, pruned, search, timings) = run_maps(out, total);
-    let grasps = out
-        .table
-        .iter()
-        .map(|row| {
-            let c = &out.candidates[row.candidate];
-            let cpf = c.contacts_per_finger(hand.fingers.len());
-            let (_, _, yaw) = c.X_WP.rotation.euler_angles();
-            GraspOut {
-                rank: row.rank,
-                rho: row.rho,
-                base_index: c.base_index,
-                base: vec![c.X_WP.translation.x, c.X_WP.translation.y, yaw],
-                tips: c.tips.clone(),
-                branches: c.branches.clone(),
-                enveloping: cpf.iter().any(|&n| n > 1),
-                contacts_per_finger: cpf,
-                binding: BindingOut {
-                    pose: row.binding.pose,
-                    acc: row.binding.acc,
-                    force: row.binding.force,
-                    r_dd: out.vertices.acc[row.binding.pose][row.binding.acc]
-                        .iter()
-                        .copied()
-                        .collect(),
-                    w_d: out.vertices.force[row.binding.pose][row.binding.force]
-                        .iter()
-                        .copied()
-                        .collect(),
-                },
-                worst_torque: row.worst_torque.clone(),
-                same_grasp: row.same_grasp,
-                approach: None,
-                sub2_values: None,
-                poses: c
-                    .poses
-                    .iter()
-                    .enumerate()
-                    .map(|(i, p)| {
-                        let (_, _, th) = p.X_WO.rotation.euler_angles();
-                        PoseOut {
-                            pose: i,
-                            object: vec![p.X_WO.translation.x, p.X_WO.translation.y, th],
-                            q: p.q.clone(),
-                            contacts: p
-                                .contacts
-                                .iter()
-                                .map(|k| {
-                                    let (kind, index) = match k.kind {
-                                        ContactKind::Tip { point } => ("tip", Some(point)),
-                                        ContactKind::Vertex { vertex } => ("vertex", Some(vertex)),
-                                        ContactKind::Surface => ("surface", None),
-                                        ContactKind::SweptTip { sample } => {
-                                            ("swept_tip", Some(sample))
-                                        }
-                                    };
-                                    ContactOut {
-                                        finger: hand.fingers[k.finger].name.clone(),
-                                        link: hand.links[k.link].name.clone(),
-                                        kind: kind.into(),
-                                        index,
-                                        p_w: a3(&k.p_W),
-                                        n_w: a3(&k.n_W),
-                                        p_o: a3(&k.p_O),
-                                        p_l: a3(&k.p_L),
-                                    }
-                                })
-                                .collect(),
-                        }
-                    })
-                    .collect(),
-            }
-        })
-        .collect();
     let o = &s.task.file.object;
     TableFile {
-        format: TABLE_FORMAT.into(),
-        tool: ToolOut::this(),
-        task: s.task.path.display().to_string(),
-        task_path: String::new(),
-        fingerprint: String::new(),
-        inputs: Vec::new(),
         warnings: s.warnings(),
-        task_name: s.task.name.clone(),
         mode: "planar".into(),
-        method: method.into(),
-        top_k,
-        joints: hand.q_names.clone(),
-        fingers: hand.fingers.iter().map(|f| f.name.clone()).collect(),
-        counts,
-        pruned,
-        search,
-        timings_s: timings,
-        grasps,
-        generation: None,
         object: ObjectOut {
             name: s.task.name.clone(),
             mass: s.mass.mass,
@@ -528,8 +436,129 @@ pub fn planar_table(
             inertia_convention: "izz about the centre of mass, axis z of W (kg m^2)".into(),
             pieces: 1,
         },
-        mu: s.mu,
-        vertices: vertices_out(&out.vertices, &s.refs),
+        ..run_table(
+            RunSide {
+                task: &s.task,
+                hand: &s.hand,
+                run: out,
+                method,
+                top_k,
+                total,
+            },
+            pose3,
+            |_| None,
+            s.mu,
+            &s.refs,
+        )
+    }
+}
+
+/// A planar pose as 3 values `[x, y, theta]` (m, rad; theta about z).
+fn pose3(x: &model::math::Iso3) -> Vec<f64> {
+    let (_, _, yaw) = x.rotation.euler_angles();
+    vec![x.translation.x, x.translation.y, yaw]
+}
+
+/// What a table takes from its run, in either mode: the task and hand, the
+/// run's output, the method's name, the table size and the run's wall time
+/// (s).
+struct RunSide<'a> {
+    /// The task.
+    task: &'a task::Task,
+    /// The hand.
+    hand: &'a model::Hand,
+    /// The run's candidates, table and counters.
+    run: &'a RunOutput,
+    /// The method's name.
+    method: &'a str,
+    /// K.
+    top_k: usize,
+    /// Wall time of the run (s).
+    total: f64,
+}
+
+/// The table of a run with what both modes fill alike: the counts, the
+/// grasps (base and object poses written by `pose`, `approach` of a base
+/// index), `mu` and the vertex lists of `refs`; the caller gives `mode`,
+/// `warnings`, `object` and `generation` (here empty).
+fn run_table(
+    r: RunSide<'_>,
+    pose: fn(&model::math::Iso3) -> Vec<f64>,
+    approach: impl Fn(usize) -> Option<candidates::spatial_setup::BaseInfo>,
+    mu: f64,
+    refs: &[task::RefsVertex],
+) -> TableFile {
+    let (hand, run) = (r.hand, r.run);
+    let (counts, pruned, search, timings) = run_maps(run, r.total);
+    let grasps = run
+        .table
+        .iter()
+        .map(|row| {
+            let c = &run.candidates[row.candidate];
+            let cpf = c.contacts_per_finger(hand.fingers.len());
+            GraspOut {
+                rank: row.rank,
+                rho: row.rho,
+                base_index: c.base_index,
+                base: pose(&c.X_WP),
+                tips: c.tips.clone(),
+                branches: c.branches.clone(),
+                enveloping: cpf.iter().any(|&n| n > 1),
+                contacts_per_finger: cpf,
+                binding: BindingOut {
+                    pose: row.binding.pose,
+                    acc: row.binding.acc,
+                    force: row.binding.force,
+                    r_dd: run.vertices.acc[row.binding.pose][row.binding.acc]
+                        .iter()
+                        .copied()
+                        .collect(),
+                    w_d: run.vertices.force[row.binding.pose][row.binding.force]
+                        .iter()
+                        .copied()
+                        .collect(),
+                },
+                worst_torque: row.worst_torque.clone(),
+                same_grasp: row.same_grasp,
+                approach: approach(c.base_index),
+                sub2_values: None,
+                poses: c
+                    .poses
+                    .iter()
+                    .enumerate()
+                    .map(|(i, p)| PoseOut {
+                        pose: i,
+                        object: pose(&p.X_WO),
+                        q: p.q.clone(),
+                        contacts: p.contacts.iter().map(|k| contact_out(hand, k)).collect(),
+                    })
+                    .collect(),
+            }
+        })
+        .collect();
+    TableFile {
+        format: TABLE_FORMAT.into(),
+        tool: ToolOut::this(),
+        task: r.task.path.display().to_string(),
+        task_path: String::new(),
+        fingerprint: String::new(),
+        inputs: Vec::new(),
+        warnings: Vec::new(),
+        task_name: r.task.name.clone(),
+        mode: String::new(),
+        method: r.method.into(),
+        top_k: r.top_k,
+        joints: hand.q_names.clone(),
+        fingers: hand.fingers.iter().map(|f| f.name.clone()).collect(),
+        counts,
+        pruned,
+        search,
+        timings_s: timings,
+        grasps,
+        generation: None,
+        object: ObjectOut::default(),
+        mu,
+        vertices: vertices_out(&run.vertices, refs),
         conventions: ConventionsOut::this(),
         bound: None,
         shard: None,
@@ -629,77 +658,11 @@ pub fn spatial_table(
     top_k: usize,
     total: f64,
 ) -> TableFile {
-    let hand = &s.hand;
-    let run = &out.run;
-    let (counts, pruned, search, timings) = run_maps(run, total);
-    let grasps = run
-        .table
-        .iter()
-        .map(|row| {
-            let c = &run.candidates[row.candidate];
-            let cpf = c.contacts_per_finger(hand.fingers.len());
-            GraspOut {
-                rank: row.rank,
-                rho: row.rho,
-                base_index: c.base_index,
-                base: pose6(&c.X_WP),
-                tips: c.tips.clone(),
-                branches: c.branches.clone(),
-                enveloping: cpf.iter().any(|&n| n > 1),
-                contacts_per_finger: cpf,
-                binding: BindingOut {
-                    pose: row.binding.pose,
-                    acc: row.binding.acc,
-                    force: row.binding.force,
-                    r_dd: run.vertices.acc[row.binding.pose][row.binding.acc]
-                        .iter()
-                        .copied()
-                        .collect(),
-                    w_d: run.vertices.force[row.binding.pose][row.binding.force]
-                        .iter()
-                        .copied()
-                        .collect(),
-                },
-                worst_torque: row.worst_torque.clone(),
-                same_grasp: row.same_grasp,
-                approach: s.base_info.get(c.base_index).copied(),
-                sub2_values: None,
-                poses: c
-                    .poses
-                    .iter()
-                    .enumerate()
-                    .map(|(i, p)| PoseOut {
-                        pose: i,
-                        object: pose6(&p.X_WO),
-                        q: p.q.clone(),
-                        contacts: p.contacts.iter().map(|k| contact_out(hand, k)).collect(),
-                    })
-                    .collect(),
-            }
-        })
-        .collect();
     let o = &s.task.file.object;
     let i = &s.inertia.inertia_o;
-    let warnings = s.warnings();
     TableFile {
-        format: TABLE_FORMAT.into(),
-        tool: ToolOut::this(),
-        task: s.task.path.display().to_string(),
-        task_path: String::new(),
-        fingerprint: String::new(),
-        inputs: Vec::new(),
-        warnings,
-        task_name: s.task.name.clone(),
+        warnings: s.warnings(),
         mode: "spatial".into(),
-        method: method.into(),
-        top_k,
-        joints: hand.q_names.clone(),
-        fingers: hand.fingers.iter().map(|f| f.name.clone()).collect(),
-        counts,
-        pruned,
-        search,
-        timings_s: timings,
-        grasps,
         generation: serde_json::to_value(&out.report).ok(),
         object: ObjectOut {
             name: s.object.name.clone(),
@@ -720,12 +683,20 @@ pub fn spatial_table(
             inertia_convention: "3x3 inertia about the centre of mass, expressed in the object frame O (kg m^2), rows of the matrix".into(),
             pieces: s.object.pieces.len(),
         },
-        mu: s.mu,
-        vertices: vertices_out(&run.vertices, &s.refs),
-        conventions: ConventionsOut::this(),
-        bound: None,
-        shard: None,
-        merged: None,
+        ..run_table(
+            RunSide {
+                task: &s.task,
+                hand: &s.hand,
+                run: &out.run,
+                method,
+                top_k,
+                total,
+            },
+            pose6,
+            |b| s.base_info.get(b).copied(),
+            s.mu,
+            &s.refs,
+        )
     }
 }
 
