@@ -685,6 +685,27 @@ fn check_len(key: &str, v: &[f64], n: usize) -> Result<(), TaskError> {
     Ok(())
 }
 
+/// `v`, the value of key `key`, is finite and > 0.
+fn check_positive(key: &str, v: f64) -> Result<(), TaskError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(TaskError::key(key, format!("must be > 0 (got {v})")))
+    }
+}
+
+/// The list of key `key` has a row (else the error `empty`), and each row
+/// `key[i]` has `n` finite numbers.
+fn check_rows(key: &str, rows: &[Vec<f64>], n: usize, empty: &str) -> Result<(), TaskError> {
+    if rows.is_empty() {
+        return Err(TaskError::key(key, empty.into()));
+    }
+    for (i, r) in rows.iter().enumerate() {
+        check_len(&format!("{key}[{i}]"), r, n)?;
+    }
+    Ok(())
+}
+
 impl Task {
     /// Read and validate a task file.
     pub fn from_file(path: &Path) -> Result<Task, TaskError> {
@@ -816,23 +837,13 @@ impl Task {
             check_len("object.com", c, if d == 3 { 2 } else { 3 }).map_err(wrap)?;
         }
         if let Some(i) = o.inertia_zz {
-            if !(i.is_finite() && i > 0.0) {
-                return Err(wrap(TaskError::key(
-                    "object.inertia_zz",
-                    format!("must be > 0 (got {i})"),
-                )));
-            }
+            check_positive("object.inertia_zz", i).map_err(wrap)?;
         }
         if let Some(r) = &o.reference {
             check_len("object.reference", r, d).map_err(wrap)?;
         }
         if let Some(s) = o.scale {
-            if !(s.is_finite() && s > 0.0) {
-                return Err(wrap(TaskError::key(
-                    "object.scale",
-                    format!("must be > 0 (got {s})"),
-                )));
-            }
+            check_positive("object.scale", s).map_err(wrap)?;
         }
         // Contacts.
         let c = &file.contacts;
@@ -861,12 +872,7 @@ impl Task {
             return Err(bad("contacts.start_offset", "must be >= 0"));
         }
         if let Some(s) = c.spacing {
-            if !(s.is_finite() && s > 0.0) {
-                return Err(wrap(TaskError::key(
-                    "contacts.spacing",
-                    format!("must be > 0 (got {s})"),
-                )));
-            }
+            check_positive("contacts.spacing", s).map_err(wrap)?;
         }
         let lc = &file.link_contacts;
         match lc.rule.as_str() {
@@ -905,12 +911,7 @@ impl Task {
                 }
             }
             BaseSpec::List { poses } => {
-                if poses.is_empty() {
-                    return Err(bad("base.poses", "empty"));
-                }
-                for (i, p) in poses.iter().enumerate() {
-                    check_len(&format!("base.poses[{i}]"), p, d).map_err(wrap)?;
-                }
+                check_rows("base.poses", poses, d, "empty").map_err(wrap)?
             }
             BaseSpec::Approach {
                 directions,
@@ -950,12 +951,7 @@ impl Task {
                 }
             }
             PoseSetSpec::List { poses } => {
-                if poses.is_empty() {
-                    return Err(bad("poses.poses", "empty"));
-                }
-                for (i, p) in poses.iter().enumerate() {
-                    check_len(&format!("poses.poses[{i}]"), p, d).map_err(wrap)?;
-                }
+                check_rows("poses.poses", poses, d, "empty").map_err(wrap)?
             }
             PoseSetSpec::Perturbations {
                 translation,
@@ -977,17 +973,13 @@ impl Task {
         validate_generation(&file.generation).map_err(wrap)?;
         // RAS.
         match &file.ras {
-            RasSpec::Vertices { vertices } => {
-                if vertices.is_empty() {
-                    return Err(bad(
-                        "ras.vertices",
-                        "empty (use [[0,0,0]] for a static task)",
-                    ));
-                }
-                for (i, v) in vertices.iter().enumerate() {
-                    check_len(&format!("ras.vertices[{i}]"), v, d).map_err(wrap)?;
-                }
-            }
+            RasSpec::Vertices { vertices } => check_rows(
+                "ras.vertices",
+                vertices,
+                d,
+                "empty (use [[0,0,0]] for a static task)",
+            )
+            .map_err(wrap)?,
             RasSpec::AngularAboutPoint { point, alpha, axis } => {
                 check_len("ras.point", point, pdim).map_err(wrap)?;
                 if !(alpha.is_finite() && *alpha >= 0.0) {
@@ -1140,12 +1132,7 @@ fn validate_approach(
         ));
     }
     for (i, s) in standoff.iter().enumerate() {
-        if !(s.is_finite() && *s > 0.0) {
-            return Err(TaskError::key(
-                &format!("base.standoff[{i}]"),
-                format!("must be > 0 (got {s})"),
-            ));
-        }
+        check_positive(&format!("base.standoff[{i}]"), *s)?;
     }
     if let Some(r) = rolls {
         if r.is_empty() || r.iter().any(|v| !v.is_finite()) {
@@ -1182,9 +1169,7 @@ fn validate_generation(g: &GenerationSpec) -> Result<(), TaskError> {
         ("generation.ik_tolerance", g.ik_tolerance),
         ("generation.link_contact_drift", g.link_contact_drift),
     ] {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(TaskError::key(k, format!("must be > 0 (got {v})")));
-        }
+        check_positive(k, v)?;
     }
     if !(1..=64).contains(&g.sweep_steps) {
         return Err(TaskError::key(
@@ -1350,12 +1335,7 @@ fn wrench_vertices(
     };
     match s {
         WrenchSetSpec::Vertices { vertices } => {
-            if vertices.is_empty() {
-                return Err(TaskError::key(&format!("{key}.vertices"), "empty".into()));
-            }
-            for (i, v) in vertices.iter().enumerate() {
-                check_len(&format!("{key}.vertices[{i}]"), v, d)?;
-            }
+            check_rows(&format!("{key}.vertices"), vertices, d, "empty")?;
             Ok(vertices.clone())
         }
         WrenchSetSpec::Arc {
