@@ -131,7 +131,8 @@ struct FingerOption {
     branch: u8,
     /// First failure (its detail is built only for a record, [`OptFail::failure`]).
     fail: Option<OptFail>,
-    /// Finger coordinates per pose (until the failing pose, exclusive).
+    /// Finger coordinates of every pose whose IK succeeded (up to and
+    /// including the failing pose when the failure is not IK).
     q: Vec<[f64; 2]>,
     /// Vertex contacts (link, vertex, normal in W, the link's pose `X_WL`)
     /// of every pose until the failing pose (exclusive): pose i's are

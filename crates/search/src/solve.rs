@@ -322,6 +322,50 @@ struct KinWork {
     gt: DMat,
     b: DVec,
     jx: DVec,
+    /// `U^T b` and the least-squares solution `x` ([`svd_solve_into`]).
+    ut_b: DVec,
+    x: DVec,
+}
+
+/// `x = V S^+ U^T b` of a thin SVD with `U` and `V^T`, singular values not
+/// above `eps` dropped: the operations of nalgebra's `SVD::solve` for one
+/// right-hand side (`U.ad_mul(b)`, `unscale` by each kept singular value,
+/// `V^T.ad_mul(..)`; `ad_mul` is `ad_mul_to` into a new matrix), so `x` is
+/// its result bit for bit, written into `ut_b` and `x` instead of two new
+/// vectors.
+fn svd_solve_into(
+    svd: &nalgebra::linalg::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>,
+    b: &DVec,
+    eps: f64,
+    ut_b: &mut DVec,
+    x: &mut DVec,
+) -> crate::Result<()> {
+    if eps < 0.0 {
+        return Err(crate::Error::Dimension(
+            "SVD solve: the epsilon must be non-negative".into(),
+        ));
+    }
+    let (Some(u), Some(v_t)) = (&svd.u, &svd.v_t) else {
+        return Err(crate::Error::Dimension(
+            "SVD solve: U and V^t have not been computed".into(),
+        ));
+    };
+    if ut_b.len() != u.ncols() {
+        *ut_b = DVec::zeros(u.ncols());
+    }
+    if x.len() != v_t.ncols() {
+        *x = DVec::zeros(v_t.ncols());
+    }
+    u.ad_mul_to(b, ut_b);
+    for (c, &val) in ut_b.iter_mut().zip(svd.singular_values.iter()) {
+        *c = if val > eps {
+            nalgebra::ComplexField::unscale(*c, val)
+        } else {
+            0.0
+        };
+    }
+    v_t.ad_mul_to(ut_b, x);
+    Ok(())
 }
 
 /// The kinematic test at one pose: the first acceleration vertex `a` of
@@ -349,10 +393,8 @@ fn kinematic_failure_at(
     }
     for (ai, a) in acc.iter().enumerate() {
         kw.gt.mul_to(a, &mut kw.b);
-        let x = svd
-            .solve(&kw.b, tol)
-            .map_err(|e| crate::Error::Dimension(e.to_string()))?;
-        j.mul_to(&x, &mut kw.jx);
+        svd_solve_into(&svd, &kw.b, tol, &mut kw.ut_b, &mut kw.x)?;
+        j.mul_to(&kw.x, &mut kw.jx);
         kw.jx -= &kw.b;
         let r = kw.jx.norm();
         if r > 1e-8 * kw.b.norm().max(1e-12) && r > 1e-12 {
@@ -1169,6 +1211,37 @@ mod tests {
         *x = f64::from_bits(x.to_bits() + 1);
         set.candidates[3].poses[0] = near;
         set
+    }
+
+    /// [`svd_solve_into`] returns nalgebra's `SVD::solve` bit for bit, with
+    /// reused buffers of the wrong size at first: a full-rank 4 x 4, a 6 x 4
+    /// of rank 3 (one singular value dropped by `eps`) and a 4 x 6.
+    #[test]
+    fn svd_solve_into_is_nalgebras_solve_bit_for_bit() {
+        let mut rng = 0x9e3779b97f4a7c15u64;
+        let mut next = || {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            (rng >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let (mut ut_b, mut x) = (DVec::zeros(1), DVec::zeros(9));
+        for (r, c, rank) in [(4, 4, 4), (6, 4, 3), (4, 6, 4)] {
+            let a = DMat::from_fn(r, rank, |_, _| next());
+            let m = &a * DMat::from_fn(rank, c, |_, _| next());
+            let b = DVec::from_fn(r, |_, _| next());
+            let svd = m.clone().svd(true, true);
+            let eps = 1e-10 * svd.singular_values.max();
+            let dropped = svd.singular_values.iter().filter(|&&s| s <= eps).count();
+            assert_eq!(dropped, c.min(r) - rank.min(c.min(r)), "{r} x {c}");
+            let want = svd.solve(&b, eps).unwrap();
+            svd_solve_into(&svd, &b, eps, &mut ut_b, &mut x).unwrap();
+            assert_eq!(x.len(), c);
+            let bits = |v: &DVec| v.iter().map(|t| t.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&x), bits(&want), "{r} x {c}");
+        }
+        let svd = DMat::identity(2, 2).svd(true, true);
+        assert!(svd_solve_into(&svd, &DVec::zeros(2), -1.0, &mut ut_b, &mut x).is_err());
     }
 
     /// Jobs (row r, pose p) are numbered r * 3 + p: only the exact copy is
