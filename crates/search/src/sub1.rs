@@ -561,6 +561,22 @@ mod tests {
         out
     }
 
+    /// [`sub1`] of candidate `k` with a bound, a hint and known values,
+    /// unwrapped.
+    fn run(
+        ws: &mut Sub2Solver,
+        set: &CandidateSet,
+        k: usize,
+        (bound, hint, known): (Option<f64>, Option<VertexIdx>, &[(VertexIdx, f64)]),
+    ) -> Sub1Outcome {
+        sub1(ws, set, k, &Sub1Options { bound, hint, known }).unwrap()
+    }
+
+    /// A vertex triple.
+    fn vx(pose: usize, acc: usize, force: usize) -> VertexIdx {
+        VertexIdx { pose, acc, force }
+    }
+
     #[test]
     fn sub1_is_the_max_over_fresh_sub2_solves() {
         let set = planar_candidate_set(11, 12, 2, 2, 4);
@@ -620,68 +636,18 @@ mod tests {
                     checked += 1;
                     assert_eq!(full.solves, tv.n_triples());
                     // A bound that is not exceeded changes nothing.
-                    let same = sub1(
-                        &mut ws,
-                        &set,
-                        k,
-                        &Sub1Options {
-                            bound: Some(rho),
-                            ..Default::default()
-                        },
-                    )
-                    .unwrap();
+                    let same = run(&mut ws, &set, k, (Some(rho), None, &[]));
                     assert_eq!(same.result, full.result);
                     // Hints and known values change the order, not the result.
-                    let hint = VertexIdx {
-                        pose: 2,
-                        acc: 1,
-                        force: 3,
-                    };
-                    let kv = sub2_at(
-                        &mut ws,
-                        &set,
-                        k,
-                        VertexIdx {
-                            pose: 1,
-                            acc: 0,
-                            force: 2,
-                        },
-                    )
-                    .unwrap();
-                    let known = [(
-                        VertexIdx {
-                            pose: 1,
-                            acc: 0,
-                            force: 2,
-                        },
-                        kv.rho().unwrap(),
-                    )];
-                    let h = sub1(
-                        &mut ws,
-                        &set,
-                        k,
-                        &Sub1Options {
-                            bound: None,
-                            hint: Some(hint),
-                            known: &known,
-                        },
-                    )
-                    .unwrap();
+                    let hint = vx(2, 1, 3);
+                    let kv = sub2_at(&mut ws, &set, k, vx(1, 0, 2)).unwrap();
+                    let known = [(vx(1, 0, 2), kv.rho().unwrap())];
+                    let h = run(&mut ws, &set, k, (None, Some(hint), &known));
                     assert_eq!(h.result, full.result);
                     assert_eq!(h.solves, tv.n_triples() - 1);
                     // Just below rho: early exit at a value in (bound, rho].
                     let bound = rho - 1e-6;
-                    let ex = sub1(
-                        &mut ws,
-                        &set,
-                        k,
-                        &Sub1Options {
-                            bound: Some(bound),
-                            hint: Some(hint),
-                            known: &[],
-                        },
-                    )
-                    .unwrap();
+                    let ex = run(&mut ws, &set, k, (Some(bound), Some(hint), &[]));
                     let Sub1Result::Exceeded { at, value } = ex.result else {
                         panic!("no early exit: {ex:?}")
                     };
@@ -689,17 +655,7 @@ mod tests {
                     assert_eq!(sub2_at(&mut ws, &set, k, at).unwrap().rho(), Some(value));
                     assert!(ex.solves <= full.solves);
                     // Starting at the binding vertex exits after one solve.
-                    let ex1 = sub1(
-                        &mut ws,
-                        &set,
-                        k,
-                        &Sub1Options {
-                            bound: Some(bound),
-                            hint: Some(argmax),
-                            known: &[],
-                        },
-                    )
-                    .unwrap();
+                    let ex1 = run(&mut ws, &set, k, (Some(bound), Some(argmax), &[]));
                     assert_eq!(ex1.solves, 1);
                     assert_eq!(
                         ex1.result,
@@ -715,16 +671,7 @@ mod tests {
                         sub2::Sub2Value::Infeasible
                     );
                     // With a bound, the candidate is still eliminated.
-                    let b = sub1(
-                        &mut ws,
-                        &set,
-                        k,
-                        &Sub1Options {
-                            bound: Some(0.0),
-                            ..Default::default()
-                        },
-                    )
-                    .unwrap();
+                    let b = run(&mut ws, &set, k, (Some(0.0), None, &[]));
                     assert!(!matches!(b.result, Sub1Result::Feasible { .. }));
                 }
                 Sub1Result::Exceeded { .. } => panic!("no bound given"),
@@ -748,21 +695,8 @@ mod tests {
         let mut seen = 0;
         for k in 0..set.n_candidates() {
             let a = sub1(&mut ws, &set, k, &Sub1Options::default()).unwrap();
-            let hint = VertexIdx {
-                pose: 1,
-                acc: 1,
-                force: 2,
-            };
-            let b = sub1(
-                &mut ws,
-                &set,
-                k,
-                &Sub1Options {
-                    hint: Some(hint),
-                    ..Default::default()
-                },
-            )
-            .unwrap();
+            let hint = vx(1, 1, 2);
+            let b = run(&mut ws, &set, k, (None, Some(hint), &[]));
             if let Sub1Result::Feasible { argmax, .. } = a.result {
                 seen += 1;
                 assert_eq!(argmax.pose, 0);
