@@ -16,8 +16,9 @@
 //! - [`triangular`]: forward and back substitution, with or without
 //!   transposition, shared by the three factorisations.
 //!
-//! No file here names anything outside this directory except nalgebra, so
-//! the benches can include them as they are.
+//! No file here names anything outside this directory except nalgebra
+//! (their `#[cfg(test)]` modules aside, which use the crate's test
+//! support), so the benches can include them as they are.
 
 // Index loops mirror the row/column bookkeeping of the kernels.
 #![allow(clippy::needless_range_loop)]
