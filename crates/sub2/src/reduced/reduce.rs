@@ -7,7 +7,7 @@
 //! Everything here runs once per grasp; the per-vertex work reads the
 //! row-major maps built here.
 
-use super::dense::jacobi_svd::jacobi_svd;
+use super::dense::jacobi_svd::{jacobi_svd_in, SvdWork};
 use super::ipm::Ipm;
 use super::simplex::initial_basis_in;
 use super::{Fallback, Reduced, RANK_FULL, RANK_ZERO, SOC_SUPPORTED, Z_RANK};
@@ -122,6 +122,7 @@ pub struct ReducedScratch {
     s_mat: DMat,
     q: Vec<f64>,
     w: Vec<f64>,
+    svd: SvdWork,
 }
 
 impl Default for ReducedScratch {
@@ -154,15 +155,23 @@ impl Default for ReducedScratch {
             s_mat: z(),
             q: Vec::new(),
             w: Vec::new(),
+            svd: SvdWork::default(),
         }
     }
 }
 
 /// Rank-revealing SVD with the `RANK_ZERO` / `RANK_FULL` classification,
-/// into `f`; `false` if ill-conditioned.
-fn factor(a: &DMat, f: &mut Factor, regular: &mut Vec<usize>, zero: &mut Vec<usize>) -> bool {
+/// into `f` (`svd`: the SVD's storage); `false` if ill-conditioned.
+fn factor(
+    a: &DMat,
+    f: &mut Factor,
+    regular: &mut Vec<usize>,
+    zero: &mut Vec<usize>,
+    svd: &mut SvdWork,
+) -> bool {
     let (r, c) = a.shape();
-    let (sv, w, v) = jacobi_svd(a);
+    jacobi_svd_in(a, svd);
+    let (sv, w, v) = (&svd.sv, &svd.w, &svd.v);
     let smax = sv.iter().fold(0.0f64, |m, &x| m.max(x));
     regular.clear();
     zero.clear();
@@ -301,10 +310,10 @@ impl Reduced {
                 }
             }
         }
-        if !factor(&inst.j, &mut s.fj, &mut s.regular, &mut s.zero) {
+        if !factor(&inst.j, &mut s.fj, &mut s.regular, &mut s.zero, &mut s.svd) {
             return Err(Fallback::IllConditionedJ);
         }
-        if !factor(&inst.g, &mut s.fg, &mut s.regular, &mut s.zero) {
+        if !factor(&inst.g, &mut s.fg, &mut s.regular, &mut s.zero, &mut s.svd) {
             return Err(Fallback::IllConditionedG);
         }
         let (fj, fg) = (&s.fj, &s.fg);
@@ -392,7 +401,8 @@ impl Reduced {
         }
         zeros_in(&mut s.basis_z, k0, 0);
         if k0 > 0 {
-            let (sv, _, vz) = jacobi_svd(kmat);
+            jacobi_svd_in(kmat, &mut s.svd);
+            let (sv, vz) = (&s.svd.sv, &s.svd.v);
             let smax = sv.iter().fold(0.0f64, |m, &x| m.max(x));
             s.keep.clear();
             s.keep
@@ -433,10 +443,12 @@ impl Reduced {
         self.soc = soc;
         if soc {
             self.basis0.clear();
-            // A new interior-point method per grasp: it caches a function of
-            // the grasp's matrix (the certificates' range basis), so it is
-            // not reused across grasps.
-            self.ipm = Some(Ipm::new(2 * m, l, n));
+            // The interior-point method caches a function of the grasp's
+            // matrix (the certificates' range basis): reset for this grasp.
+            match &mut self.ipm {
+                Some(ipm) => ipm.reset_grasp(2 * m, l, n),
+                None => self.ipm = Some(Ipm::new(2 * m, l, n)),
+            }
         } else if !initial_basis_in(a, rows, n, m, &mut self.basis0, &mut s.q, &mut s.w) {
             return Err(Fallback::NoBasis);
         }
@@ -471,6 +483,17 @@ mod tests {
     use crate::instance::ConeKind;
     use crate::synth::{random_planar_grasp, random_spatial_instance, SplitMix64};
 
+    /// [`factor`] of `a` in fresh storage: whether it accepted, and `f`.
+    fn factor_of(a: &DMat, f: &mut Factor) -> bool {
+        factor(
+            a,
+            f,
+            &mut Vec::new(),
+            &mut Vec::new(),
+            &mut SvdWork::default(),
+        )
+    }
+
     #[test]
     fn jacobi_factor_is_accurate() {
         let mut rng = SplitMix64::new(5);
@@ -481,7 +504,7 @@ mod tests {
                 random_spatial_instance(&mut rng, ConeKind::Exact).0.g
             };
             let mut f = Factor::default();
-            assert!(factor(&a, &mut f, &mut Vec::new(), &mut Vec::new()));
+            assert!(factor_of(&a, &mut f));
             let r = a.nrows();
             assert!((&a * &f.pinv - DMat::identity(r, r)).amax() < 1e-13);
             assert!((&a * &f.null).amax() < 1e-14);
@@ -492,10 +515,10 @@ mod tests {
         // Exactly singular: a stretched finger's Jacobian.
         let j = DMat::from_row_slice(2, 2, &[-0.1, -0.05, 0.0, 0.0]);
         let mut f = Factor::default();
-        assert!(factor(&j, &mut f, &mut Vec::new(), &mut Vec::new()));
+        assert!(factor_of(&j, &mut f));
         assert_eq!((f.range.ncols(), f.null.ncols()), (1, 1));
         // Ill-conditioned: refused.
         let j = DMat::from_row_slice(2, 2, &[-0.1, -0.05, 0.0, 1e-9]);
-        assert!(!factor(&j, &mut f, &mut Vec::new(), &mut Vec::new()));
+        assert!(!factor_of(&j, &mut f));
     }
 }

@@ -584,6 +584,54 @@ fn rebuild_in_place_is_bit_identical_to_fresh_reduction() {
     assert!(solved >= 1500 && declined >= 1, "{solved} {declined}");
 }
 
+/// Issue 12: the interior-point method kept across grasps of one shape
+/// (`Ipm::reset_grasp`) answers bit for bit like a new one per grasp, on
+/// grasps whose infeasible vertices are certified through the range basis
+/// of the friction rows (`cq_rank`, a function of the grasp that the reset
+/// must forget: a basis kept from the previous grasp certifies wrongly or
+/// not at all). Checked on the reduction (`Reduced::rebuild` in one storage
+/// against `Reduced::new`) and on the solver (`Sub2Solver` kept against a
+/// new one per grasp).
+#[test]
+fn ipm_kept_across_grasps_is_bit_identical_to_new_ipm() {
+    let mut rng = SplitMix64::new(4242);
+    let mut red = Reduced::empty();
+    let mut scratch = ReducedScratch::default();
+    let mut kept = Sub2Solver::with_backend(Sub2Backend::Reduced);
+    let (mut certified, mut grasps_certified, mut optimal) = (0, 0, 0);
+    for i in 0..300 {
+        let (inst, verts) = redundant_soc_case(&mut rng, 4);
+        let mut fresh = Reduced::new(&inst).unwrap();
+        red.rebuild(&inst, &mut scratch).unwrap();
+        let mut new = Sub2Solver::with_backend(Sub2Backend::Reduced);
+        kept.set_grasp(&inst).unwrap();
+        new.set_grasp(&inst).unwrap();
+        let before = certified;
+        for v in &verts {
+            let want = solve_bits(&mut fresh, v);
+            assert_eq!(want, solve_bits(&mut red, v), "grasp {i}");
+            let (r, w, g) = v;
+            let (a, b) = (kept.solve(r, w, g).unwrap(), new.solve(r, w, g).unwrap());
+            assert_eq!(format!("{a:?}"), format!("{b:?}"), "grasp {i}");
+            // [iterations, 1]: infeasible; [iterations, 100 + reason]:
+            // fallback; longer: optimal with its solution.
+            match want[1..] {
+                [1] => certified += 1,
+                [_] => {}
+                _ => optimal += 1,
+            }
+        }
+        grasps_certified += usize::from(certified > before);
+    }
+    // Many consecutive grasps certify (the basis is rebuilt for each).
+    eprintln!("{grasps_certified} grasps with certified vertices ({certified}), {optimal} optimal");
+    assert!(
+        grasps_certified >= 30 && optimal >= 300,
+        "{grasps_certified} {optimal}"
+    );
+    assert_eq!(kept.counters().reduced_grasps, 300);
+}
+
 /// Issue 12 at the solver: one `Sub2Solver` loading a sequence of grasps
 /// (reduced backend, storage reused) answers bit for bit like a new solver
 /// per grasp.
@@ -702,8 +750,9 @@ fn same_shape_sets() -> Vec<(&'static str, Vec<Sub2Instance>)> {
     sets
 }
 
-/// Issue 12: loading a planar grasp of a shape seen before allocates only
-/// in the three Jacobi SVDs (`W`, `V` and the singular values each); every
+/// Issue 12: loading a planar grasp of a shape seen before allocates
+/// nothing (the three Jacobi SVDs write into kept storage since session 5;
+/// before, they allocated `W`, `V` and the singular values each); every
 /// shape allocates far less than a reduction in fresh storage
 /// (`Reduced::new`) with the instance's derived `clone_from`, which is what
 /// `set_grasp` did before issue 12.
@@ -728,20 +777,15 @@ fn set_grasp_of_a_seen_shape_allocates_little() {
         let new = (alloc_count::count() - a0) as f64 / 15.0;
         eprintln!("{name}: allocations per set_grasp: before {old:.1}, after {new:.1}");
         assert_eq!(ws.counters().reduced_grasps, 16);
-        // Planar: nothing but the three Jacobi SVDs (of J, G and the
-        // column-normalised [T; S]).
-        let a0 = alloc_count::count();
-        std::hint::black_box(super::dense::jacobi_svd::jacobi_svd(&insts[1].j));
-        let per_svd = (alloc_count::count() - a0) as f64;
-        eprintln!("{name}: allocations per Jacobi SVD: {per_svd}");
+        // Planar: nothing at all.
         if name.starts_with("planar") {
-            assert!(new <= 3.0 * per_svd, "{name}: {new} vs {per_svd} per SVD");
+            assert_eq!(new, 0.0, "{name}");
         }
-        // Spatial: also matrixmultiply's packing buffers (nalgebra's product
-        // of matrices with every dimension above 5) and, for exact cones,
-        // the interior-point method's buffers.
-        let factor = if name == "soc" { 2.0 } else { 4.0 };
-        assert!(new * factor < old, "{name}: {new} vs {old}");
+        // Spatial: matrixmultiply's packing buffers only (nalgebra's
+        // product of matrices with every dimension above 5; the exact
+        // cones' interior-point method is kept across grasps since
+        // session 5).
+        assert!(new * 4.0 < old, "{name}: {new} vs {old}");
     }
 }
 

@@ -26,10 +26,45 @@ use nalgebra::DMatrix;
 /// orthogonal `V` (`c x c`). Accurate to a few ulps relative to the largest
 /// singular value (nalgebra's bidiagonal SVD was measured at ~1e-11 on grasp
 /// matrices with two nearly equal singular values, too coarse here), and
-/// deterministic (fixed cyclic sweep order).
+/// deterministic (fixed cyclic sweep order). Allocates its result; the
+/// reduction uses [`jacobi_svd_in`]; this form serves the tests and
+/// `benches/kernels.rs`.
+#[cfg_attr(not(test), allow(dead_code))]
 pub(crate) fn jacobi_svd(a: &DMatrix<f64>) -> (Vec<f64>, DMatrix<f64>, DMatrix<f64>) {
-    let (sv, w, v, _) = jacobi_svd_counted(a);
-    (sv, w, v)
+    let mut out = SvdWork::default();
+    jacobi_svd_in(a, &mut out);
+    (out.sv, out.w, out.v)
+}
+
+/// The result of [`jacobi_svd_in`] (singular values `sv`, `W`, `V` as in
+/// [`jacobi_svd`]) and its work storage, kept by the caller across calls so
+/// that a matrix of a shape seen before allocates nothing.
+#[derive(Clone, Debug)]
+pub(crate) struct SvdWork {
+    /// Singular values (column norms of `W`, unsorted).
+    pub(crate) sv: Vec<f64>,
+    /// `W = A V` (`r x c`).
+    pub(crate) w: DMatrix<f64>,
+    /// Orthogonal `V` (`c x c`).
+    pub(crate) v: DMatrix<f64>,
+    /// Row supports of the columns of `W` (see [`jacobi_svd_impl`]).
+    support: Vec<u64>,
+}
+
+impl Default for SvdWork {
+    fn default() -> Self {
+        SvdWork {
+            sv: Vec::new(),
+            w: DMatrix::zeros(0, 0),
+            v: DMatrix::zeros(0, 0),
+            support: Vec::new(),
+        }
+    }
+}
+
+/// [`jacobi_svd`] into `out` (no allocation for a shape seen before).
+pub(crate) fn jacobi_svd_in(a: &DMatrix<f64>, out: &mut SvdWork) {
+    jacobi_svd_impl(a, true, out);
 }
 
 /// A column whose norm is at most this times `||A||_F` is negligible (see
@@ -37,53 +72,82 @@ pub(crate) fn jacobi_svd(a: &DMatrix<f64>) -> (Vec<f64>, DMatrix<f64>, DMatrix<f
 const NEGLIGIBLE: f64 = 1e-15;
 
 /// [`jacobi_svd`], also returning the number of sweeps that rotated.
+#[cfg(test)]
 fn jacobi_svd_counted(a: &DMatrix<f64>) -> (Vec<f64>, DMatrix<f64>, DMatrix<f64>, usize) {
-    jacobi_svd_impl(a, true)
+    let mut out = SvdWork::default();
+    let sweeps = jacobi_svd_impl(a, true, &mut out);
+    (out.sv, out.w, out.v, sweeps)
 }
 
-/// [`jacobi_svd_counted`]; `skip_disjoint = false` computes every pair's
-/// sums (the loop before issue 12, session 4; the tests' reference).
-fn jacobi_svd_impl(
-    a: &DMatrix<f64>,
-    skip_disjoint: bool,
-) -> (Vec<f64>, DMatrix<f64>, DMatrix<f64>, usize) {
+/// Gives `m` the shape `r x c` in its own storage (reallocating only when
+/// it grows); the entries are unspecified.
+fn reshape(m: &mut DMatrix<f64>, r: usize, c: usize) {
+    if m.shape() != (r, c) {
+        let old = std::mem::replace(m, DMatrix::zeros(0, 0));
+        let mut v: Vec<f64> = old.data.into();
+        v.resize(r * c, 0.0);
+        *m = DMatrix::from_vec(r, c, v);
+    }
+}
+
+/// The SVD into `out`, returning the number of sweeps that rotated;
+/// `skip_disjoint = false` computes every pair's sums over every row (the
+/// loop before issue 12, session 4; the tests' reference).
+///
+/// With `skip_disjoint` (and every entry finite, at most 64 rows), each
+/// column's row support is kept as a bit mask: a pair with disjoint
+/// supports is skipped (every product is `+-0`, so `gamma = 0`, and the
+/// pair was skipped anyway), and a pair's three sums run over the rows from
+/// the lowest to the highest of its supports' union only. The rows left out
+/// hold exact zeros in both columns: their products are `+-0`, and adding
+/// `+-0` changes none of the sums (each starts at `+0`; `alpha`, `beta` add
+/// squares and never hold `-0`, and a sum of nonzero terms that cancels is
+/// `+0` in round-to-nearest, so `gamma` never holds `-0` either), so the
+/// sums are bit for bit those over every row. The rotations still run over
+/// every row.
+fn jacobi_svd_impl(a: &DMatrix<f64>, skip_disjoint: bool, out: &mut SvdWork) -> usize {
     let (r, c) = a.shape();
-    let mut w = a.clone();
-    let mut v = DMatrix::identity(c, c);
+    let SvdWork { sv, w, v, support } = out;
+    reshape(w, r, c);
+    w.copy_from(a);
+    reshape(v, c, c);
+    v.fill_with_identity();
     let tiny = NEGLIGIBLE * NEGLIGIBLE * a.norm_squared();
     let mut sweeps = 0;
     // Orthogonality test at the rounding level of an r-term dot product
     // (LAPACK's dgesvj uses sqrt(m) eps): a tighter test can fail forever on
     // rows >= 9 (a 9 x 12 Jacobian ran all 60 sweeps at 1e-16).
     let orth = f64::EPSILON * (r as f64).sqrt();
-    // Rows where each column may be nonzero (bit i: row i), when every
-    // entry is finite and there are at most 64 rows: a pair whose supports
-    // are disjoint has every product x y = +-0, so gamma = 0 and the pair
-    // is skipped below without the sums (a block-diagonal J: the pairs of
-    // different fingers). A rotation gives both columns the union.
-    let mut support: Vec<u64> = Vec::new();
+    // Rows where each column may be nonzero (bit i: row i). A rotation
+    // gives both columns the union.
+    support.clear();
     if skip_disjoint && r <= 64 && w.iter().all(|x| x.is_finite()) {
-        support = (0..c)
-            .map(|j| {
-                w.column(j)
-                    .iter()
-                    .enumerate()
-                    .fold(0u64, |m, (i, &x)| if x != 0.0 { m | (1 << i) } else { m })
-            })
-            .collect();
+        support.extend((0..c).map(|j| {
+            w.column(j)
+                .iter()
+                .enumerate()
+                .fold(0u64, |m, (i, &x)| if x != 0.0 { m | (1 << i) } else { m })
+        }));
     }
     for _sweep in 0..60 {
         let mut rotated = false;
         for p in 0..c {
             for q in p + 1..c {
-                if !support.is_empty() && support[p] & support[q] == 0 {
-                    continue;
-                }
+                // Rows lo..hi hold every nonzero entry of the pair.
+                let (lo, hi) = if support.is_empty() {
+                    (0, r)
+                } else {
+                    let u = support[p] | support[q];
+                    if support[p] & support[q] == 0 {
+                        continue;
+                    }
+                    (u.trailing_zeros() as usize, 64 - u.leading_zeros() as usize)
+                };
                 // Columns p < q of the column-major W (contiguous): the
                 // sums and rotations run over their rows in increasing i.
                 let (wp, wq) = column_pair(w.as_mut_slice(), r, p, q);
                 let (mut al, mut be, mut ga) = (0.0, 0.0, 0.0);
-                for (x, y) in wp.iter().zip(wq.iter()) {
+                for (x, y) in wp[lo..hi].iter().zip(wq[lo..hi].iter()) {
                     al += x * x;
                     be += y * y;
                     ga += x * y;
@@ -112,8 +176,9 @@ fn jacobi_svd_impl(
         }
         sweeps += 1;
     }
-    let sv = (0..c).map(|j| w.column(j).norm()).collect();
-    (sv, w, v, sweeps)
+    sv.clear();
+    sv.extend((0..c).map(|j| w.column(j).norm()));
+    sweeps
 }
 
 /// Columns `p < q` (length `len`) of a column-major matrix's storage.
@@ -205,15 +270,16 @@ mod tests {
                         }
                     }
                 }
-                let (s1, w1, v1, n1) = jacobi_svd_impl(&a, true);
-                let (s2, w2, v2, n2) = jacobi_svd_impl(&a, false);
+                let (mut o1, mut o2) = (SvdWork::default(), SvdWork::default());
+                let n1 = jacobi_svd_impl(&a, true, &mut o1);
+                let n2 = jacobi_svd_impl(&a, false, &mut o2);
                 assert_eq!(n1, n2);
                 assert_eq!(
-                    s1.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
-                    s2.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+                    o1.sv.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                    o2.sv.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
                 );
-                assert_eq!(bits(&w1), bits(&w2));
-                assert_eq!(bits(&v1), bits(&v2));
+                assert_eq!(bits(&o1.w), bits(&o2.w));
+                assert_eq!(bits(&o1.v), bits(&o2.v));
             }
         }
     }

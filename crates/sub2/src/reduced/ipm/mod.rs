@@ -220,6 +220,22 @@ impl Ipm {
         }
     }
 
+    /// Makes this method ready for a new grasp with `nl` linear rows, `nc`
+    /// cones and `n` variables: the same as [`Ipm::new`] for the solves
+    /// that follow. Of the state, only the certificates' range basis
+    /// (`cq_rank`) is a function of the grasp, and it is forgotten; every
+    /// other buffer is written by each solve before it is read. Keeps the
+    /// buffers when the shape is the same (no allocation), else builds
+    /// anew.
+    pub(in crate::reduced) fn reset_grasp(&mut self, nl: usize, nc: usize, n: usize) {
+        if (self.nl, self.nc, self.n) == (nl, nc, n) {
+            self.cq_rank = None;
+            self.rel = f64::INFINITY;
+        } else {
+            *self = Ipm::new(nl, nc, n);
+        }
+    }
+
     /// The primal point `u = (z, t)` of the last optimal solve.
     pub(in crate::reduced) fn x(&self) -> &[f64] {
         &self.x
