@@ -320,11 +320,7 @@ impl Ipm {
             if dcost > 0.0 {
                 // h . z < 0: a candidate certificate.
                 let hz = -dcost;
-                let mut cres = 0.0f64;
-                for j in 0..n {
-                    let v: f64 = (0..rows).map(|i| g[i * n + j] * self.z[i]).sum();
-                    cres = cres.max(v.abs());
-                }
+                let cres = gtz_max_abs(&self.rx, g, &self.z, rows, n);
                 if cres <= IPM_CERT_TRY * hz.abs() && self.certify(g, h) {
                     return (ReducedValue::Infeasible, it);
                 }
@@ -469,9 +465,65 @@ fn dual_residuals(
     (res, scale)
 }
 
+/// `max_j |(G^T z)_j|` given `rx = G^T z + e_t` from [`dual_residuals`]
+/// (same `z`): for `j < n - 1`, `rx_j` is the sum `sum_i g_ij z_i` (in
+/// increasing `i`, from `+0`), whose absolute value is that of the same
+/// sum started from `-0` (`Iterator::sum`'s start: the two running sums
+/// are equal or both zeros); only the last column's sum is computed here.
+/// Bit for bit the strided loop over every column (`tests`).
+fn gtz_max_abs(rx: &[f64], g: &[f64], z: &[f64], rows: usize, n: usize) -> f64 {
+    let last: f64 = (0..rows).map(|i| g[i * n + n - 1] * z[i]).sum();
+    rx[..n - 1]
+        .iter()
+        .chain(std::iter::once(&last))
+        .fold(0.0f64, |m, v| m.max(v.abs()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn gtz_max_abs_is_the_strided_loop_bit_for_bit() {
+        // Signed zeros in g and z (columns summing to -0 or +0), NaN and
+        // infinite entries, the IPM's shapes.
+        let mut rng = crate::synth::SplitMix64::new(31);
+        let mut zero_sums = 0;
+        for (rows, n) in [(33, 7), (27, 4), (21, 1), (12, 3)] {
+            for t in 0..300 {
+                let g: Vec<f64> = (0..rows * n)
+                    .map(|i| match (i + t) % 13 {
+                        0 => -0.0,
+                        1 | 2 if t % 4 == 0 => 0.0,
+                        3 if t == 77 => f64::NAN,
+                        4 if t == 91 => f64::INFINITY,
+                        _ if t % 4 == 1 && i % n == 0 => -0.0,
+                        _ => rng.range(-1.0, 1.0) * 10f64.powi((t % 7) as i32 - 3),
+                    })
+                    .collect();
+                let z: Vec<f64> = (0..rows)
+                    .map(|i| {
+                        if (i + t) % 9 == 0 {
+                            -0.0
+                        } else {
+                            rng.range(0.0, 2.0)
+                        }
+                    })
+                    .collect();
+                let mut want = 0.0f64;
+                for j in 0..n {
+                    let v: f64 = (0..rows).map(|i| g[i * n + j] * z[i]).sum();
+                    zero_sums += usize::from(v == 0.0);
+                    want = want.max(v.abs());
+                }
+                let (mut rx, mut sc) = (vec![0.0; n], vec![0.0; n]);
+                dual_residuals(&mut rx, &mut sc, &g, &z, rows, n);
+                let got = gtz_max_abs(&rx, &g, &z, rows, n);
+                assert_eq!(got.to_bits(), want.to_bits(), "{rows}x{n} case {t}");
+            }
+        }
+        assert!(zero_sums > 0);
+    }
 
     #[test]
     fn dual_residuals_are_the_strided_residuals_bit_for_bit() {

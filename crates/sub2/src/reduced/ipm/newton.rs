@@ -11,26 +11,50 @@ use crate::reduced::dense::triangular::{solve, Diag, Tri};
 impl Ipm {
     /// `gs = W^-1 G` and its QR factorisation; `false` if singular.
     pub(super) fn factor(&mut self, g: &[f64]) -> bool {
-        let (n, nl) = (self.n, self.nl);
-        for i in 0..nl {
-            let w = 1.0 / self.w[i];
-            for j in 0..n {
-                self.gs[i * n + j] = g[i * n + j] * w;
+        let (n, nl, rows) = (self.n, self.nl, self.rows);
+        // The same products as entry-by-entry loops, over rows (no bounds
+        // checks in the inner loops), into gs and its QR copy at once.
+        let (gs, qr) = (&mut self.gs[..rows * n], &mut self.qr[..rows * n]);
+        let g = &g[..rows * n];
+        let (g_lin, g_soc) = g.split_at(nl * n);
+        let (gs_lin, gs_soc) = gs.split_at_mut(nl * n);
+        let (qr_lin, qr_soc) = qr.split_at_mut(nl * n);
+        for (((gr, sr), qr), &wi) in g_lin
+            .chunks_exact(n)
+            .zip(gs_lin.chunks_exact_mut(n))
+            .zip(qr_lin.chunks_exact_mut(n))
+            .zip(&self.w[..nl])
+        {
+            let w = 1.0 / wi;
+            for ((x, s), q) in gr.iter().zip(sr.iter_mut()).zip(qr.iter_mut()) {
+                *s = x * w;
+                *q = *s;
             }
         }
-        for c in 0..self.nc {
-            let o = nl + 3 * c;
+        for (((gc, sc), qc), wi) in g_soc
+            .chunks_exact(3 * n)
+            .zip(gs_soc.chunks_exact_mut(3 * n))
+            .zip(qr_soc.chunks_exact_mut(3 * n))
+            .zip(self.wi.chunks_exact(9))
+        {
+            let (g0, rest) = gc.split_at(n);
+            let (g1, g2) = rest.split_at(n);
             for a in 0..3 {
+                let (wa, sa, qa) = (
+                    &wi[3 * a..3 * a + 3],
+                    &mut sc[a * n..(a + 1) * n],
+                    &mut qc[a * n..(a + 1) * n],
+                );
                 for j in 0..n {
                     let mut v = 0.0;
-                    for b in 0..3 {
-                        v += self.wi[9 * c + 3 * a + b] * g[(o + b) * n + j];
-                    }
-                    self.gs[(o + a) * n + j] = v;
+                    v += wa[0] * g0[j];
+                    v += wa[1] * g1[j];
+                    v += wa[2] * g2[j];
+                    sa[j] = v;
+                    qa[j] = v;
                 }
             }
         }
-        self.qr.copy_from_slice(&self.gs);
         householder_qr(self.rows, n, &mut self.qr, &mut self.rdiag, &mut self.hbeta)
     }
 
@@ -55,13 +79,20 @@ impl Ipm {
             self.dx[j] -= self.qt[j];
         }
         solve(n, r, Tri::Upper, rd, &mut self.dx);
-        for i in 0..rows {
-            let mut v = t1[i];
-            for j in 0..n {
-                v += self.gs[i * n + j] * self.dx[j];
+        let dx = &self.dx[..n];
+        for ((((row, &t), dzt), dst), &q) in self.gs[..rows * n]
+            .chunks_exact(n)
+            .zip(&t1[..rows])
+            .zip(&mut self.dzt[..rows])
+            .zip(&mut self.dst[..rows])
+            .zip(&self.q[..rows])
+        {
+            let mut v = t;
+            for (gij, dj) in row.iter().zip(dx) {
+                v += gij * dj;
             }
-            self.dzt[i] = v;
-            self.dst[i] = self.q[i] - v;
+            *dzt = v;
+            *dst = q - v;
         }
         self.t1 = t1;
         let (mut ds, mut dz) = (std::mem::take(&mut self.ds), std::mem::take(&mut self.dz));
