@@ -78,14 +78,17 @@ fn pair(
 }
 
 /// Jacobi against nalgebra's SVD (`U` and `V` wanted: the reduction needs
-/// the range and the null space) on `a`.
+/// the range and the null space) on `a`; the Jacobi SVD writes into kept
+/// storage, as in the reduction.
 fn svd_pair(group: &'static str, what: &str, a: DMatrix<f64>) -> Pair {
     let b = a.clone();
+    let mut work = dense::jacobi_svd::SvdWork::default();
     pair(
         group,
         format!("{}x{} {what}", a.nrows(), a.ncols()),
         move || {
-            black_box(dense::jacobi_svd::jacobi_svd(&a));
+            dense::jacobi_svd::jacobi_svd_in(&a, &mut work);
+            black_box(&work.sv);
         },
         move || {
             black_box(SVD::new(b.clone(), true, true));

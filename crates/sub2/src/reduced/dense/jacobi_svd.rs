@@ -21,24 +21,9 @@
 
 use nalgebra::DMatrix;
 
-/// One-sided Jacobi SVD of `a` (`r x c`): returns the singular values
-/// (column norms of `W = A V`, one per column, unsorted), `W` and the
-/// orthogonal `V` (`c x c`). Accurate to a few ulps relative to the largest
-/// singular value (nalgebra's bidiagonal SVD was measured at ~1e-11 on grasp
-/// matrices with two nearly equal singular values, too coarse here), and
-/// deterministic (fixed cyclic sweep order). Allocates its result; the
-/// reduction uses [`jacobi_svd_in`]; this form serves the tests and
-/// `benches/kernels.rs`.
-#[cfg_attr(not(test), allow(dead_code))]
-pub(crate) fn jacobi_svd(a: &DMatrix<f64>) -> (Vec<f64>, DMatrix<f64>, DMatrix<f64>) {
-    let mut out = SvdWork::default();
-    jacobi_svd_in(a, &mut out);
-    (out.sv, out.w, out.v)
-}
-
-/// The result of [`jacobi_svd_in`] (singular values `sv`, `W`, `V` as in
-/// [`jacobi_svd`]) and its work storage, kept by the caller across calls so
-/// that a matrix of a shape seen before allocates nothing.
+/// The result of [`jacobi_svd_in`] (singular values `sv`, `W`, `V`) and its
+/// work storage, kept by the caller across calls so that a matrix of a
+/// shape seen before allocates nothing.
 #[derive(Clone, Debug)]
 pub(crate) struct SvdWork {
     /// Singular values (column norms of `W`, unsorted).
@@ -62,7 +47,13 @@ impl Default for SvdWork {
     }
 }
 
-/// [`jacobi_svd`] into `out` (no allocation for a shape seen before).
+/// One-sided Jacobi SVD of `a` (`r x c`) into `out`: the singular values
+/// (column norms of `W = A V`, one per column, unsorted), `W` and the
+/// orthogonal `V` (`c x c`); no allocation for a shape seen before.
+/// Accurate to a few ulps relative to the largest singular value
+/// (nalgebra's bidiagonal SVD was measured at ~1e-11 on grasp matrices with
+/// two nearly equal singular values, too coarse here), and deterministic
+/// (fixed cyclic sweep order).
 pub(crate) fn jacobi_svd_in(a: &DMatrix<f64>, out: &mut SvdWork) {
     jacobi_svd_impl(a, true, out);
 }
@@ -71,7 +62,8 @@ pub(crate) fn jacobi_svd_in(a: &DMatrix<f64>, out: &mut SvdWork) {
 /// the module docs).
 const NEGLIGIBLE: f64 = 1e-15;
 
-/// [`jacobi_svd`], also returning the number of sweeps that rotated.
+/// [`jacobi_svd_in`] into fresh storage, also returning the number of
+/// sweeps that rotated.
 #[cfg(test)]
 fn jacobi_svd_counted(a: &DMatrix<f64>) -> (Vec<f64>, DMatrix<f64>, DMatrix<f64>, usize) {
     let mut out = SvdWork::default();
