@@ -40,12 +40,15 @@
 use crate::error::GeometryError;
 use crate::mesh::{load_mesh, P3, V3};
 use crate::object::{ObjectModel, Piece};
+use crate::support::HullSupport;
 use model::math::{Iso3, Rot3};
 use model::{GeometryDesc, Hand, HandData, JointKind};
 use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
-use parry3d_f64::shape::{Ball, ConvexPolyhedron, Shape, SharedShape};
+use parry3d_f64::query::details::contact_support_map_support_map;
+use parry3d_f64::shape::{Ball, ConvexPolyhedron, HalfSpace, Shape, SharedShape, SupportMap};
 use std::collections::HashMap;
 use std::path::PathBuf;
+use std::sync::Arc;
 
 /// One collision shape of a link.
 #[allow(non_snake_case)]
@@ -62,6 +65,9 @@ pub struct LinkShape {
     pub shape: SharedShape,
     /// Bounding box in the shape frame (m).
     pub local_aabb: Aabb,
+    /// `shape`'s support function, faster and bit for bit parry's, when
+    /// `shape` is a convex polyhedron (see [`crate::support`]).
+    pub support: Option<Arc<HullSupport>>,
 }
 
 impl std::fmt::Debug for LinkShape {
@@ -325,12 +331,17 @@ impl HandShapes {
             for (ci, c) in link.collisions.iter().enumerate() {
                 let mut push = |x: Iso3, s: SharedShape| {
                     let local_aabb = s.compute_local_aabb();
+                    let support = s
+                        .as_convex_polyhedron()
+                        .and_then(|c| HullSupport::new(c.points()))
+                        .map(Arc::new);
                     shapes.push(LinkShape {
                         link: li,
                         collision: ci,
                         X_LS: x,
                         shape: s,
                         local_aabb,
+                        support,
                     });
                 };
                 let pos = |v: f64| v.is_finite() && v > 0.0;
@@ -516,9 +527,13 @@ impl HandShapes {
                 if !scratch.aabb_O[k].intersects(&piece.aabb.loosened(tol.contact)) {
                     continue;
                 }
-                let Some(b) =
-                    piece_contact(piece, &scratch.X_OS[k], &*s.shape, tol.contact, k as u32)
-                else {
+                let Some(b) = piece_contact(
+                    piece,
+                    &scratch.X_OS[k],
+                    s.as_support(),
+                    tol.contact,
+                    k as u32,
+                ) else {
                     continue;
                 };
                 match ball {
@@ -564,7 +579,7 @@ impl HandShapes {
                 if !ball_box.intersects(&piece.aabb.loosened(tol.contact)) {
                     continue;
                 }
-                if let Some(b) = piece_contact(piece, &x_ob, &ball, tol.contact, 0) {
+                if let Some(b) = piece_contact(piece, &x_ob, (&ball, None), tol.contact, 0) {
                     if b.dist < -tol.contact {
                         return Err(PruneReason::FingerObject {
                             finger: f,
@@ -601,7 +616,9 @@ impl HandShapes {
                 if !scratch.aabb_O[k].intersects(&piece.aabb) {
                     continue;
                 }
-                if let Some(b) = piece_contact(piece, &scratch.X_OS[k], &*s.shape, 0.0, k as u32) {
+                if let Some(b) =
+                    piece_contact(piece, &scratch.X_OS[k], s.as_support(), 0.0, k as u32)
+                {
                     if b.dist < -tol.contact {
                         return Err(PruneReason::PalmObject { link: s.link });
                     }
@@ -711,6 +728,52 @@ fn joint_limits(hand: &Hand, data: &HandData, tol: &CheckTolerances) -> Result<(
     Ok(())
 }
 
+/// A shape with its [`HullSupport`] when it has one.
+type WithSupport<'a> = (&'a dyn Shape, Option<&'a HullSupport>);
+
+impl LinkShape {
+    /// The shape and its faster support function.
+    fn as_support(&self) -> WithSupport<'_> {
+        (&*self.shape, self.support.as_deref())
+    }
+}
+
+/// `parry3d_f64::query::contact(X_OS, shape, identity, piece.shape,
+/// prediction)`. When the piece has a [`HullSupport`] and parry's
+/// dispatcher would take its support-map path (`shape` neither a ball nor a
+/// half-space, and a support map), that path is called with the faster
+/// support functions of the piece and (when it has one) of `shape`, which
+/// return parry's points bit for bit: the same GJK / EPA operations and the
+/// same contact.
+#[allow(non_snake_case)]
+fn contact(
+    X_OS: &Iso3,
+    (shape, support): WithSupport,
+    piece: &Piece,
+    prediction: f64,
+) -> Result<Option<parry3d_f64::query::Contact>, parry3d_f64::query::Unsupported> {
+    let id = Iso3::identity();
+    let s1 = support
+        .map(|h| h as &dyn SupportMap)
+        .or(shape.as_support_map());
+    if let (Some(hull), None, None, Some(s1)) = (
+        piece.support.as_deref(),
+        shape.as_ball(),
+        shape.as_shape::<HalfSpace>(),
+        s1,
+    ) {
+        // As parry's `contact`: pos12 = pos1^-1 pos2, then the contact
+        // moved back by (pos1, pos2).
+        let pos12 = X_OS.inv_mul(&id);
+        let mut c = contact_support_map_support_map(&pos12, s1, hull, prediction);
+        if let Some(c) = &mut c {
+            c.transform_by_mut(X_OS, &id);
+        }
+        return Ok(c);
+    }
+    parry3d_f64::query::contact(X_OS, shape, &id, &*piece.shape, prediction)
+}
+
 /// Contact (signed distance within `prediction`) of a shape at `X_OS`
 /// against one object piece. Points: on the object in O, on the shape in the
 /// shape frame.
@@ -718,12 +781,11 @@ fn joint_limits(hand: &Hand, data: &HandData, tol: &CheckTolerances) -> Result<(
 fn piece_contact(
     piece: &Piece,
     X_OS: &Iso3,
-    shape: &dyn Shape,
+    shape: WithSupport,
     prediction: f64,
     k: u32,
 ) -> Option<Best> {
-    let id = Iso3::identity();
-    match parry3d_f64::query::contact(X_OS, shape, &id, &*piece.shape, prediction) {
+    match contact(X_OS, shape, piece, prediction) {
         Ok(Some(c)) => Some(Best {
             dist: c.dist,
             shape: k,

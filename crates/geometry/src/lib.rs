@@ -22,6 +22,7 @@ pub mod mesh;
 pub mod object;
 pub mod planar;
 pub mod sample;
+pub mod support;
 
 pub use error::GeometryError;
 pub use interference::{

@@ -10,6 +10,7 @@
 
 use crate::error::GeometryError;
 use crate::mesh::{load_mesh, mem_path, MeshReport, TriMeshData, P3, V3};
+use crate::support::HullSupport;
 use model::math::{iso_from_xyz_rpy, Iso3, Mat3};
 use nalgebra::Vector2;
 use parry3d_f64::bounding_volume::Aabb;
@@ -30,6 +31,9 @@ pub struct Piece {
     pub closed: bool,
     /// Bounding box in O (m).
     pub aabb: Aabb,
+    /// `shape`'s support function, faster and bit for bit parry's, when
+    /// `shape` is a convex polyhedron (see [`crate::support`]).
+    pub support: Option<Arc<HullSupport>>,
     /// The component's triangles (oriented outward), in O.
     pub mesh: Arc<TriMeshData>,
 }
@@ -504,7 +508,12 @@ impl ObjectModel {
             }
             surf_piece.extend(std::iter::repeat_n(ci as u32, sub.triangles.len()));
             surf.append(&sub);
+            let support = shape
+                .as_convex_polyhedron()
+                .and_then(|c| HullSupport::new(c.points()))
+                .map(Arc::new);
             pieces.push(Piece {
+                support,
                 shape,
                 convex,
                 closed,
