@@ -4,7 +4,8 @@
 //!   (axes parallel to the palm z axis), both elbow branches.
 //! - [`dls_tip_ik`]: damped least squares for any finger (spatial), with
 //!   joint limits enforced by projection; [`dls_seeds`] gives deterministic
-//!   starting points and [`dls_solutions`] keeps the distinct solutions.
+//!   starting points and [`dls_solutions_or_unreachable`] keeps the
+//!   distinct solutions.
 
 use crate::hand::{Hand, JointKind};
 use crate::kinematics::{forward_kinematics, tip_position, HandData};
@@ -518,33 +519,11 @@ fn halton(mut i: u32, b: u32) -> f64 {
     r
 }
 
-/// The distinct converged DLS solutions of finger `finger` for `target`
-/// (palm frame, m) from `seeds` (finger coordinates): two solutions are the
-/// same when every coordinate differs by less than `distinct` (rad or m).
-/// Returned in seed order (first seed reaching a solution wins), each as
-/// the finger's coordinates. `q` is the full configuration used for the
-/// other fingers (left unchanged on return).
-#[allow(clippy::too_many_arguments)]
-pub fn dls_solutions(
-    hand: &Hand,
-    data: &mut HandData,
-    finger: usize,
-    target: &Vec3,
-    q: &mut [f64],
-    seeds: &[Vec<f64>],
-    distinct: f64,
-    opts: &DlsOptions,
-) -> Vec<Vec<f64>> {
-    dls_solutions_or_unreachable(hand, data, finger, target, q, seeds, distinct, opts, || {
-        false
-    })
-    .solutions
-}
-
 /// What [`dls_solutions_or_unreachable`] did.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct DlsSolutions {
-    /// The distinct solutions, as [`dls_solutions`] returns them.
+    /// The distinct converged solutions, in seed order (the first seed
+    /// reaching a solution wins), each as the finger's coordinates.
     pub solutions: Vec<Vec<f64>>,
     /// IK runs made (seeds tried).
     pub runs: usize,
@@ -554,8 +533,12 @@ pub struct DlsSolutions {
     pub proved_unreachable: bool,
 }
 
-/// [`dls_solutions`], asking `unreachable()` once, after the first seed
-/// fails with no solution found yet, whether the target is out of reach of
+/// The distinct converged DLS solutions of finger `finger` for `target`
+/// (palm frame, m) from `seeds` (finger coordinates): two solutions are the
+/// same when every coordinate differs by less than `distinct` (rad or m).
+/// `q` is the full configuration used for the other fingers (left
+/// unchanged on return). `unreachable()` is asked once, after the first
+/// seed fails with no solution found yet, whether the target is out of reach of
 /// every configuration within the limits (to within `opts.tol`). It must
 /// answer `true` only with a proof (e.g. [`crate::reach::TipReach`]); then
 /// no later seed can converge (a converged solve ends inside the limits
@@ -628,8 +611,18 @@ mod tests {
                     forward_kinematics(&hand, &mut d, &q);
                     let target = tip_position(&hand, &d, f);
                     let mut q2 = hand.q_mid();
-                    let sols =
-                        dls_solutions(&hand, &mut d, f, &target, &mut q2, &seeds, 1e-3, &opts);
+                    let sols = dls_solutions_or_unreachable(
+                        &hand,
+                        &mut d,
+                        f,
+                        &target,
+                        &mut q2,
+                        &seeds,
+                        1e-3,
+                        &opts,
+                        || false,
+                    )
+                    .solutions;
                     assert_eq!(q2, hand.q_mid(), "other coordinates untouched");
                     for s in &sols {
                         let mut q3 = hand.q_mid();
@@ -645,10 +638,9 @@ mod tests {
                 assert!(hits >= 36, "{}: finger {f} solved {hits}/40", hand.name);
             }
             // Out of reach: fails, no solution.
-            let mut q = hand.q_mid();
             let far = Vec3::new(5.0, 5.0, 5.0);
             let seeds = dls_seeds(&hand, 0, 3);
-            assert!(dls_solutions(&hand, &mut d, 0, &far, &mut q, &seeds, 1e-3, &opts).is_empty());
+            assert!(crate::testutil::ik_solutions(&hand, 0, &far, &seeds).is_empty());
         }
     }
 

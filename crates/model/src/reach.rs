@@ -619,8 +619,9 @@ impl Ord for Boxed {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ik::{dls_seeds, dls_solutions, DlsOptions};
+    use crate::ik::{dls_seeds, DlsOptions};
     use crate::kinematics::{forward_kinematics, tip_position, HandData};
+    use crate::testutil::ik_solutions;
 
     use crate::testutil::Lcg;
 
@@ -696,8 +697,7 @@ mod tests {
                     if (t - o0).norm() < size {
                         inside += 1;
                     }
-                    let mut q = q_mid.clone();
-                    let sols = dls_solutions(&hand, &mut d, f, &t, &mut q, &seeds, 1e-3, &opts);
+                    let sols = ik_solutions(&hand, f, &t, &seeds);
                     assert!(sols.is_empty(), "{}: finger {f}: {t:?}", hand.name);
                 }
             }
@@ -776,7 +776,6 @@ mod tests {
         // cube are not answered; the table does not depend on the order in
         // which a level's cells are proved.
         let tol = 1e-7;
-        let opts = DlsOptions::default();
         let mut g = Lcg(23);
         let budget = CellBudget {
             levels: 4,
@@ -814,8 +813,7 @@ mod tests {
             let seeds = dls_seeds(&hand, f, 40);
             for t in random.iter().filter(|t| cells.contains(t)) {
                 proved += 1;
-                let mut q = q_mid.clone();
-                let sols = dls_solutions(&hand, &mut d, f, t, &mut q, &seeds, 1e-3, &opts);
+                let sols = ik_solutions(&hand, f, t, &seeds);
                 assert!(sols.is_empty(), "{}: finger {f}: {t:?}", hand.name);
             }
             assert!(!cells.contains(&(o0 + Vec3::repeat(1.01 * size))));

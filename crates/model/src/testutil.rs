@@ -2,6 +2,34 @@
 
 use std::path::{Path, PathBuf};
 
+/// The distinct solutions of the damped-least-squares IK of finger `f`'s
+/// tip to `target` (palm frame, m) from every seed of `seeds`, the other
+/// fingers at mid-range, default options, solutions distinct by 1e-3 rad
+/// (no reachability proof skips a seed).
+pub fn ik_solutions(
+    hand: &crate::Hand,
+    f: usize,
+    target: &crate::math::Vec3,
+    seeds: &[Vec<f64>],
+) -> Vec<Vec<f64>> {
+    let mut d = crate::HandData::new(hand);
+    let mut q = hand.q_mid();
+    crate::forward_kinematics(hand, &mut d, &q);
+    let opts = crate::ik::DlsOptions::default();
+    crate::ik::dls_solutions_or_unreachable(
+        hand,
+        &mut d,
+        f,
+        target,
+        &mut q,
+        seeds,
+        1e-3,
+        &opts,
+        || false,
+    )
+    .solutions
+}
+
 /// The workspace root (two levels above this crate).
 pub fn workspace_root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
