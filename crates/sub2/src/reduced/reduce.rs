@@ -123,6 +123,7 @@ pub struct ReducedScratch {
     q: Vec<f64>,
     w: Vec<f64>,
     svd: SvdWork,
+    gcache: FactorCache,
 }
 
 impl Default for ReducedScratch {
@@ -156,7 +157,107 @@ impl Default for ReducedScratch {
             q: Vec::new(),
             w: Vec::new(),
             svd: SvdWork::default(),
+            gcache: FactorCache::default(),
         }
+    }
+}
+
+impl ReducedScratch {
+    /// Grasp-matrix factors answered from the cache so far.
+    #[cfg(test)]
+    pub(super) fn factor_cache_hits(&self) -> u64 {
+        self.gcache.hits
+    }
+}
+
+/// Most grasp matrices a [`FactorCache`] keeps (then it starts again empty);
+/// about 1 KiB each for three contacts.
+pub const FACTOR_CACHE_CAP: usize = 8192;
+
+/// The factors of grasp matrices `G` seen before, keyed by the exact bits
+/// of `G` (and its shape). [`factor`] is a pure function of its matrix, so
+/// a kept factor is bit for bit what the SVD would give again. Candidates
+/// that touch the object at the same points share `G` at each object pose
+/// (it depends on the contact points and the object pose only): on
+/// allegro_mug_240 the 110,000 reductions of a search have 1,604 distinct
+/// `G`. Bounded by [`FACTOR_CACHE_CAP`].
+#[derive(Clone, Debug, Default)]
+struct FactorCache {
+    /// Hash of the bits -> the entries with that hash.
+    map: std::collections::HashMap<u64, Vec<FactorEntry>>,
+    len: usize,
+    /// Lookups answered from the cache (for the tests).
+    hits: u64,
+}
+
+/// A [`FactorCache`] entry: `G`'s bits (shape first, [`key_bits`]) and its
+/// factor (`None`: ill-conditioned).
+type FactorEntry = (Vec<u64>, Option<Factor>);
+
+/// The bits of `a`'s shape and entries, as a [`FactorCache`] key.
+fn key_bits(a: &DMat) -> impl Iterator<Item = u64> + '_ {
+    [a.nrows() as u64, a.ncols() as u64]
+        .into_iter()
+        .chain(a.iter().map(|x| x.to_bits()))
+}
+
+impl FactorCache {
+    /// A hash of `a`'s key bits (no allocation).
+    fn hash(a: &DMat) -> u64 {
+        key_bits(a).fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+            (h.rotate_left(5) ^ b).wrapping_mul(0x0100_0000_01b3)
+        })
+    }
+
+    /// [`factor`] of `a` into `f`, from the cache when `a` was seen (the
+    /// same bits), else computed and kept.
+    fn factor(
+        &mut self,
+        a: &DMat,
+        f: &mut Factor,
+        regular: &mut Vec<usize>,
+        zero: &mut Vec<usize>,
+        svd: &mut SvdWork,
+    ) -> bool {
+        let h = Self::hash(a);
+        if let Some(entries) = self.map.get(&h) {
+            if let Some((_, kept)) = entries
+                .iter()
+                .find(|(k, _)| k.iter().copied().eq(key_bits(a)))
+            {
+                self.hits += 1;
+                return match kept {
+                    Some(k) => {
+                        copy_factor(k, f);
+                        true
+                    }
+                    None => false,
+                };
+            }
+        }
+        let ok = factor(a, f, regular, zero, svd);
+        if self.len >= FACTOR_CACHE_CAP {
+            self.map.clear();
+            self.len = 0;
+        }
+        self.map
+            .entry(h)
+            .or_default()
+            .push((key_bits(a).collect(), ok.then(|| f.clone())));
+        self.len += 1;
+        ok
+    }
+}
+
+/// `f = k` in `f`'s storage.
+fn copy_factor(k: &Factor, f: &mut Factor) {
+    for (src, dst) in [
+        (&k.range, &mut f.range),
+        (&k.pinv, &mut f.pinv),
+        (&k.null, &mut f.null),
+    ] {
+        reshape(dst, src.nrows(), src.ncols());
+        dst.copy_from(src);
     }
 }
 
@@ -313,7 +414,10 @@ impl Reduced {
         if !factor(&inst.j, &mut s.fj, &mut s.regular, &mut s.zero, &mut s.svd) {
             return Err(Fallback::IllConditionedJ);
         }
-        if !factor(&inst.g, &mut s.fg, &mut s.regular, &mut s.zero, &mut s.svd) {
+        if !s
+            .gcache
+            .factor(&inst.g, &mut s.fg, &mut s.regular, &mut s.zero, &mut s.svd)
+        {
             return Err(Fallback::IllConditionedG);
         }
         let (fj, fg) = (&s.fj, &s.fg);

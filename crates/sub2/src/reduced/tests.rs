@@ -584,6 +584,59 @@ fn rebuild_in_place_is_bit_identical_to_fresh_reduction() {
     assert!(solved >= 1500 && declined >= 1, "{solved} {declined}");
 }
 
+/// Issue 12: a reduction whose grasp matrix `G` was seen before takes its
+/// factor from the kept cache; the reduction and every solve are bit for
+/// bit those of a fresh reduction. Grasps share `G` (and the normals,
+/// friction and object inertia) but have their own `J` and `M_r`, as
+/// candidates touching the object at the same points from different palm
+/// poses do; exact and pyramid cones.
+#[test]
+fn factor_cache_hits_are_bit_identical_to_fresh_reduction() {
+    let mut rng = SplitMix64::new(2718);
+    let gs: Vec<Case> = (0..12).map(|_| redundant_soc_case(&mut rng, 0)).collect();
+    let mut red = Reduced::empty();
+    let mut scratch = ReducedScratch::default();
+    let mut compared = 0;
+    for i in 0..360 {
+        let (mut inst, verts) = redundant_soc_case(&mut rng, 3);
+        let src = &gs[(i * 7) % gs.len()].0;
+        inst.g.copy_from(&src.g);
+        inst.m_b.copy_from(&src.m_b);
+        inst.normals.clone_from(&src.normals);
+        inst.mu.clone_from(&src.mu);
+        if i % 3 == 2 {
+            inst.cone = ConeKind::Pyramid {
+                edges: 8,
+                placement: PyramidPlacement::Inscribed,
+            };
+        }
+        let fresh = Reduced::new(&inst);
+        let kept = red.rebuild(&inst, &mut scratch);
+        match (fresh, kept) {
+            (Ok(mut fresh), Ok(())) => {
+                assert_eq!(reduction_bits(&fresh), reduction_bits(&red), "grasp {i}");
+                for v in &verts {
+                    assert_eq!(
+                        solve_bits(&mut fresh, v),
+                        solve_bits(&mut red, v),
+                        "grasp {i}"
+                    );
+                    compared += 1;
+                }
+            }
+            (Err(a), Err(b)) => assert_eq!(a, b, "grasp {i}"),
+            (a, b) => panic!("grasp {i}: fresh {:?} vs kept {b:?}", a.map(|_| ())),
+        }
+    }
+    // Every grasp after the first twelve reuses a kept factor.
+    assert!(
+        scratch.factor_cache_hits() >= 340,
+        "{}",
+        scratch.factor_cache_hits()
+    );
+    assert!(compared >= 900, "{compared}");
+}
+
 /// Issue 12: the interior-point method kept across grasps of one shape
 /// (`Ipm::reset_grasp`) answers bit for bit like a new one per grasp, on
 /// grasps whose infeasible vertices are certified through the range basis
@@ -751,7 +804,9 @@ fn same_shape_sets() -> Vec<(&'static str, Vec<Sub2Instance>)> {
 }
 
 /// Issue 12: loading a planar grasp of a shape seen before allocates
-/// nothing (the three Jacobi SVDs write into kept storage since session 5;
+/// nothing but the grasp-matrix cache's entry for a new `G` (its key and
+/// factor, at most 8 allocations), and nothing at all for a `G` seen
+/// before (the three Jacobi SVDs write into kept storage since session 5;
 /// before, they allocated `W`, `V` and the singular values each); every
 /// shape allocates far less than a reduction in fresh storage
 /// (`Reduced::new`) with the instance's derived `clone_from`, which is what
@@ -770,22 +825,31 @@ fn set_grasp_of_a_seen_shape_allocates_little() {
         let old = (alloc_count::count() - a0) as f64 / 15.0;
         let mut ws = Sub2Solver::with_backend(Sub2Backend::Reduced);
         ws.set_grasp(&insts[0]).unwrap();
-        let a0 = alloc_count::count();
-        for inst in &insts[1..] {
-            ws.set_grasp(inst).unwrap();
-        }
-        let new = (alloc_count::count() - a0) as f64 / 15.0;
-        eprintln!("{name}: allocations per set_grasp: before {old:.1}, after {new:.1}");
-        assert_eq!(ws.counters().reduced_grasps, 16);
-        // Planar: nothing at all.
+        let mut per_pass = || {
+            let a0 = alloc_count::count();
+            for inst in &insts[1..] {
+                ws.set_grasp(inst).unwrap();
+            }
+            (alloc_count::count() - a0) as f64 / 15.0
+        };
+        let (new_g, seen_g) = (per_pass(), per_pass());
+        eprintln!(
+            "{name}: allocations per set_grasp: before {old:.1}, after {new_g:.1} (new G), {seen_g:.1} (G seen)"
+        );
+        assert_eq!(ws.counters().reduced_grasps, 31);
+        // Planar: the cache entry only, and nothing for a G seen before.
         if name.starts_with("planar") {
-            assert_eq!(new, 0.0, "{name}");
+            assert!(new_g <= 8.0, "{name}: {new_g}");
+            assert_eq!(seen_g, 0.0, "{name}");
         }
         // Spatial: matrixmultiply's packing buffers only (nalgebra's
         // product of matrices with every dimension above 5; the exact
         // cones' interior-point method is kept across grasps since
         // session 5).
-        assert!(new * 4.0 < old, "{name}: {new} vs {old}");
+        assert!(
+            new_g * 4.0 < old && seen_g < new_g,
+            "{name}: {new_g} {seen_g} vs {old}"
+        );
     }
 }
 
