@@ -100,8 +100,7 @@ pub struct ReducedScratch {
     cmat: DMat,
     fj: Factor,
     fg: Factor,
-    regular: Vec<usize>,
-    zero: Vec<usize>,
+    work: FactorWork,
     keep: Vec<usize>,
     gt: DMat,
     jt: DMat,
@@ -122,7 +121,6 @@ pub struct ReducedScratch {
     s_mat: DMat,
     q: Vec<f64>,
     w: Vec<f64>,
-    svd: SvdWork,
     gcache: FactorCache,
 }
 
@@ -134,8 +132,7 @@ impl Default for ReducedScratch {
             cmat: z(),
             fj: Factor::default(),
             fg: Factor::default(),
-            regular: Vec::new(),
-            zero: Vec::new(),
+            work: FactorWork::default(),
             keep: Vec::new(),
             gt: z(),
             jt: z(),
@@ -156,7 +153,6 @@ impl Default for ReducedScratch {
             s_mat: z(),
             q: Vec::new(),
             w: Vec::new(),
-            svd: SvdWork::default(),
             gcache: FactorCache::default(),
         }
     }
@@ -211,14 +207,7 @@ impl FactorCache {
 
     /// [`factor`] of `a` into `f`, from the cache when `a` was seen (the
     /// same bits), else computed and kept.
-    fn factor(
-        &mut self,
-        a: &DMat,
-        f: &mut Factor,
-        regular: &mut Vec<usize>,
-        zero: &mut Vec<usize>,
-        svd: &mut SvdWork,
-    ) -> bool {
+    fn factor(&mut self, a: &DMat, f: &mut Factor, work: &mut FactorWork) -> bool {
         let h = Self::hash(a);
         if let Some(entries) = self.map.get(&h) {
             if let Some((_, kept)) = entries
@@ -235,7 +224,7 @@ impl FactorCache {
                 };
             }
         }
-        let ok = factor(a, f, regular, zero, svd);
+        let ok = factor(a, f, work);
         if self.len >= FACTOR_CACHE_CAP {
             self.map.clear();
             self.len = 0;
@@ -261,16 +250,20 @@ fn copy_factor(k: &Factor, f: &mut Factor) {
     }
 }
 
+/// The work storage of [`factor`]: the SVD's, and the indices of the
+/// regular and the zero singular values.
+#[derive(Clone, Debug, Default)]
+struct FactorWork {
+    svd: SvdWork,
+    regular: Vec<usize>,
+    zero: Vec<usize>,
+}
+
 /// Rank-revealing SVD with the `RANK_ZERO` / `RANK_FULL` classification,
-/// into `f` (`svd`: the SVD's storage); `false` if ill-conditioned.
-fn factor(
-    a: &DMat,
-    f: &mut Factor,
-    regular: &mut Vec<usize>,
-    zero: &mut Vec<usize>,
-    svd: &mut SvdWork,
-) -> bool {
+/// into `f` (`work`: its storage); `false` if ill-conditioned.
+fn factor(a: &DMat, f: &mut Factor, work: &mut FactorWork) -> bool {
     let (r, c) = a.shape();
+    let FactorWork { svd, regular, zero } = work;
     jacobi_svd_in(a, svd);
     let (sv, w, v) = (&svd.sv, &svd.w, &svd.v);
     let smax = sv.iter().fold(0.0f64, |m, &x| m.max(x));
@@ -411,13 +404,10 @@ impl Reduced {
                 }
             }
         }
-        if !factor(&inst.j, &mut s.fj, &mut s.regular, &mut s.zero, &mut s.svd) {
+        if !factor(&inst.j, &mut s.fj, &mut s.work) {
             return Err(Fallback::IllConditionedJ);
         }
-        if !s
-            .gcache
-            .factor(&inst.g, &mut s.fg, &mut s.regular, &mut s.zero, &mut s.svd)
-        {
+        if !s.gcache.factor(&inst.g, &mut s.fg, &mut s.work) {
             return Err(Fallback::IllConditionedG);
         }
         let (fj, fg) = (&s.fj, &s.fg);
@@ -505,8 +495,8 @@ impl Reduced {
         }
         zeros_in(&mut s.basis_z, k0, 0);
         if k0 > 0 {
-            jacobi_svd_in(kmat, &mut s.svd);
-            let (sv, vz) = (&s.svd.sv, &s.svd.v);
+            jacobi_svd_in(kmat, &mut s.work.svd);
+            let (sv, vz) = (&s.work.svd.sv, &s.work.svd.v);
             let smax = sv.iter().fold(0.0f64, |m, &x| m.max(x));
             s.keep.clear();
             s.keep
@@ -589,13 +579,7 @@ mod tests {
 
     /// [`factor`] of `a` in fresh storage: whether it accepted, and `f`.
     fn factor_of(a: &DMat, f: &mut Factor) -> bool {
-        factor(
-            a,
-            f,
-            &mut Vec::new(),
-            &mut Vec::new(),
-            &mut SvdWork::default(),
-        )
+        factor(a, f, &mut FactorWork::default())
     }
 
     #[test]
