@@ -535,6 +535,33 @@ fn solve_bits(r: &mut Reduced, v: &(DVec, DVec, DVec)) -> Vec<u64> {
     out
 }
 
+/// Rebuilds `red` in place (`scratch`) for grasp `i`'s `inst` and checks it
+/// against `Reduced::new(inst)` in fresh storage: the same reduction bits and
+/// the same bits of every solve of `verts` (`Some(solves compared)`), or the
+/// same decline reason (`None`).
+fn rebuild_matches_fresh(
+    red: &mut Reduced,
+    scratch: &mut ReducedScratch,
+    inst: &Sub2Instance,
+    verts: &[(DVec, DVec, DVec)],
+    i: usize,
+) -> Option<usize> {
+    match (Reduced::new(inst), red.rebuild(inst, scratch)) {
+        (Ok(mut fresh), Ok(())) => {
+            assert_eq!(reduction_bits(&fresh), reduction_bits(red), "grasp {i}");
+            for v in verts {
+                assert_eq!(solve_bits(&mut fresh, v), solve_bits(red, v), "grasp {i}");
+            }
+            Some(verts.len())
+        }
+        (Err(a), Err(b)) => {
+            assert_eq!(a, b, "grasp {i}");
+            None
+        }
+        (a, b) => panic!("grasp {i}: fresh {:?} vs in place {b:?}", a.map(|_| ())),
+    }
+}
+
 /// Issue 12: a reduction rebuilt in place in dirty storage (one `Reduced`
 /// and one scratch over a sequence of grasps of changing shapes: planar
 /// with one and two contacts per finger, single contact, singular and
@@ -556,26 +583,12 @@ fn rebuild_in_place_is_bit_identical_to_fresh_reduction() {
         } else {
             random_case(&mut rng, 3)
         };
-        let fresh = Reduced::new(&inst);
-        let kept = red.rebuild(&inst, &mut scratch);
-        match (fresh, kept) {
-            (Ok(mut fresh), Ok(())) => {
-                assert_eq!(reduction_bits(&fresh), reduction_bits(&red), "grasp {i}");
+        match rebuild_matches_fresh(&mut red, &mut scratch, &inst, &verts, i) {
+            Some(n) => {
                 kinds.insert((red.m, red.ld, red.dd, red.nr, red.k, red.soc));
-                for v in &verts {
-                    assert_eq!(
-                        solve_bits(&mut fresh, v),
-                        solve_bits(&mut red, v),
-                        "grasp {i}"
-                    );
-                    solved += 1;
-                }
+                solved += n;
             }
-            (Err(a), Err(b)) => {
-                assert_eq!(a, b, "grasp {i}");
-                declined += 1;
-            }
-            (a, b) => panic!("grasp {i}: fresh {:?} vs in place {b:?}", a.map(|_| ())),
+            None => declined += 1,
         }
     }
     // The sequence really changes shapes (buffers reused dirty) and
@@ -610,23 +623,7 @@ fn factor_cache_hits_are_bit_identical_to_fresh_reduction() {
                 placement: PyramidPlacement::Inscribed,
             };
         }
-        let fresh = Reduced::new(&inst);
-        let kept = red.rebuild(&inst, &mut scratch);
-        match (fresh, kept) {
-            (Ok(mut fresh), Ok(())) => {
-                assert_eq!(reduction_bits(&fresh), reduction_bits(&red), "grasp {i}");
-                for v in &verts {
-                    assert_eq!(
-                        solve_bits(&mut fresh, v),
-                        solve_bits(&mut red, v),
-                        "grasp {i}"
-                    );
-                    compared += 1;
-                }
-            }
-            (Err(a), Err(b)) => assert_eq!(a, b, "grasp {i}"),
-            (a, b) => panic!("grasp {i}: fresh {:?} vs kept {b:?}", a.map(|_| ())),
-        }
+        compared += rebuild_matches_fresh(&mut red, &mut scratch, &inst, &verts, i).unwrap_or(0);
     }
     // Every grasp after the first twelve reuses a kept factor.
     assert!(
