@@ -331,10 +331,7 @@ impl HandShapes {
             for (ci, c) in link.collisions.iter().enumerate() {
                 let mut push = |x: Iso3, s: SharedShape| {
                     let local_aabb = s.compute_local_aabb();
-                    let support = s
-                        .as_convex_polyhedron()
-                        .and_then(|c| HullSupport::new(c.points()))
-                        .map(Arc::new);
+                    let support = HullSupport::of_shape(&s);
                     shapes.push(LinkShape {
                         link: li,
                         collision: ci,

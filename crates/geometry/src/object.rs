@@ -508,10 +508,7 @@ impl ObjectModel {
             }
             surf_piece.extend(std::iter::repeat_n(ci as u32, sub.triangles.len()));
             surf.append(&sub);
-            let support = shape
-                .as_convex_polyhedron()
-                .and_then(|c| HullSupport::new(c.points()))
-                .map(Arc::new);
+            let support = HullSupport::of_shape(&shape);
             pieces.push(Piece {
                 support,
                 shape,

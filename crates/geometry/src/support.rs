@@ -49,6 +49,15 @@ pub struct HullSupport {
 }
 
 impl HullSupport {
+    /// The support function of `shape` when it is a convex polyhedron
+    /// ([`HullSupport::new`] of its points), shared; `None` for other shapes.
+    pub fn of_shape(shape: &parry3d_f64::shape::SharedShape) -> Option<std::sync::Arc<Self>> {
+        shape
+            .as_convex_polyhedron()
+            .and_then(|c| Self::new(c.points()))
+            .map(std::sync::Arc::new)
+    }
+
     /// The support function of `points`, in the order
     /// `ConvexPolyhedron::points` gives them; `None` when empty or not
     /// finite.
