@@ -692,3 +692,47 @@ fn whole_hand_check_reuse_equals_full_checks() {
     }
     let _ = std::fs::remove_dir_all(dir);
 }
+
+/// `check` then `solve` with the candidate cache on (issue 12): `solve`
+/// reads the generation `check` stored (the file is left as it was, not
+/// regenerated and rewritten) and its table is the table of a `solve`
+/// without the cache, every field but the timings.
+#[test]
+fn solve_after_check_reads_the_candidate_cache_and_gives_the_same_table() {
+    let t = common::small_sphere_file("cache");
+    let dir = tmpdir("cache");
+    let args = |out: &Path, cache: bool| RunArgs {
+        task: t.clone(),
+        out: Some(out.to_path_buf()),
+        threads: Some(2),
+        top: Some(4),
+        cache,
+        ..Default::default()
+    };
+    let (cached, plain) = (dir.join("cached"), dir.join("plain"));
+    graspsynth::run::run_check(&args(&cached, true)).unwrap();
+    let file = cached.join(graspsynth::cache::CACHE_FILE);
+    let state = || {
+        (
+            std::fs::read(&file).unwrap(),
+            std::fs::metadata(&file).unwrap().modified().unwrap(),
+        )
+    };
+    let written = state();
+    let (a, _) = run_solve(&args(&cached, true)).unwrap();
+    assert!(
+        written == state(),
+        "solve rewrote the cache instead of reading it"
+    );
+    let (b, _) = run_solve(&args(&plain, false)).unwrap();
+    assert!(!plain.join(graspsynth::cache::CACHE_FILE).exists());
+    assert!(!a.grasps.is_empty());
+    let compared = |t: &TableFile| {
+        let mut v = serde_json::to_value(t).unwrap();
+        v.as_object_mut().unwrap().remove("timings_s");
+        v
+    };
+    assert_eq!(compared(&a), compared(&b));
+    std::fs::remove_file(&t).ok();
+    std::fs::remove_dir_all(&dir).ok();
+}

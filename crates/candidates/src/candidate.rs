@@ -3,10 +3,10 @@
 //! pruned.
 
 use model::math::{Iso3, Mat3, Vec3};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// What a contact is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum ContactKind {
     /// The fingertip on candidate point `point` of the object.
@@ -40,7 +40,7 @@ impl ContactKind {
 
 /// One contact of a grasp at one object pose.
 #[allow(non_snake_case)]
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GraspContact {
     /// Finger index.
     pub finger: usize,
@@ -61,7 +61,7 @@ pub struct GraspContact {
 
 /// A grasp at one object pose.
 #[allow(non_snake_case)]
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PoseGrasp {
     /// Joint coordinates (rad or m), length M.
     pub q: Vec<f64>,
@@ -73,7 +73,7 @@ pub struct PoseGrasp {
 
 /// A candidate grasp C_r with its configuration C_kI at every pose B_I of S_B.
 #[allow(non_snake_case)]
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Candidate {
     /// Index of the base pose in the task's list.
     pub base_index: usize,
@@ -245,7 +245,7 @@ impl PruneRecord {
 }
 
 /// Counts of a candidate generation.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct GenStats {
     /// Base poses considered.
     pub bases: usize,

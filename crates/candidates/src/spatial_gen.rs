@@ -53,11 +53,11 @@ use model::reach::{CellBudget, CellProver, ReachCells, ReachWork, TipReach};
 use model::{forward_kinematics, tip_position, Hand, HandData};
 use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use task::{ContactGeneration, GenerationSpec};
 
 /// Stage counts of one finger (summed over bases).
-#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct FingerStage {
     /// The finger's name (from the hand description or URDF).
     pub finger: String,
@@ -87,18 +87,18 @@ pub struct FingerStage {
     pub with_link_contacts: u64,
     /// How the finger's tip contacts were generated: `"sweep"` (joint-space
     /// sweep); absent for IK.
-    #[serde(skip_serializing_if = "is_ik")]
-    pub generation: &'static str,
+    #[serde(skip_serializing_if = "is_ik", default)]
+    pub generation: std::borrow::Cow<'static, str>,
     /// Sweep: grid cells scanned (one scan of the swept coordinate each).
-    #[serde(skip_serializing_if = "is_zero")]
+    #[serde(skip_serializing_if = "is_zero", default)]
     pub sweep_cells: u64,
     /// Sweep: touching configurations found (tip ball on the surface,
     /// refined by bisection), before the approach and interference checks.
-    #[serde(skip_serializing_if = "is_zero")]
+    #[serde(skip_serializing_if = "is_zero", default)]
     pub sweep_touching: u64,
 }
 
-fn is_ik(s: &&'static str) -> bool {
+fn is_ik(s: &std::borrow::Cow<'static, str>) -> bool {
     s.is_empty()
 }
 
@@ -123,7 +123,7 @@ impl FingerStage {
         self.sweep_cells += o.sweep_cells;
         self.sweep_touching += o.sweep_touching;
         if self.generation.is_empty() {
-            self.generation = o.generation;
+            self.generation.clone_from(&o.generation);
         }
     }
 }
@@ -151,7 +151,7 @@ pub struct FingerPruneRecord {
 }
 
 /// What each stage of the spatial generator kept (see the module docs).
-#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct SpatialGenReport {
     /// Palm poses.
     pub bases: u64,
@@ -176,7 +176,7 @@ pub struct SpatialGenReport {
 }
 
 /// Work done by the spatial generator (for benchmarks; not part of tables).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct GenWork {
     /// Damped-least-squares IK runs (one per seed at B_r, one per later pose).
     pub ik_solves: u64,
@@ -763,7 +763,7 @@ fn generate_base(
         let st = &mut stage;
         let mut opts: Vec<FingerOpt> = Vec::new();
         if let Some(plan) = &prep.sweep[f] {
-            st.generation = "sweep";
+            st.generation = "sweep".into();
             let mut rejected = Vec::new();
             opts = sweep_options(s, prep, plan, f, x_wp, sc, st, &mut out.work, &mut rejected);
             for (reason, sample, pose) in rejected {

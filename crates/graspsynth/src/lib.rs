@@ -3,6 +3,7 @@
 
 pub mod batch;
 pub mod bench;
+pub mod cache;
 pub mod describe;
 pub mod gltf;
 /// Print to stdout; a closed pipe (`graspsynth ... | head`) ends the
@@ -169,6 +170,11 @@ pub struct SolveArgs {
     /// eliminated for exceeding a joint's URDF effort (`effort_limit`).
     #[arg(long)]
     pub pruned: bool,
+    /// Spatial tasks: neither read nor write the candidate cache
+    /// (`<out>/candidates.cache`): generate the candidates again even when
+    /// an earlier `check` or `solve` of the same inputs stored them.
+    #[arg(long)]
+    pub no_cache: bool,
 }
 
 /// Arguments of `batch` (and the options of [`batch::run_batch`]).
@@ -222,6 +228,11 @@ pub struct CheckArgs {
     /// Run even when the plan estimates a large run.
     #[arg(long)]
     pub accept_large: bool,
+    /// Spatial tasks: do not write the candidate cache
+    /// (`<out>/candidates.cache`, which a later `solve` of the same inputs
+    /// reads instead of generating again).
+    #[arg(long)]
+    pub no_cache: bool,
 }
 
 /// Arguments of `render`.
@@ -421,6 +432,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 bound: a.bound,
                 accept_large: a.accept_large,
                 pruned: a.pruned,
+                cache: !a.no_cache,
             };
             let (t, dir) = run::run_solve(&args)?;
             out!("{}", run::summary(&t));
@@ -468,6 +480,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 out: a.out,
                 progress: true,
                 accept_large: a.accept_large,
+                cache: !a.no_cache,
                 ..Default::default()
             };
             if a.plan {

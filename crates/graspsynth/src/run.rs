@@ -1,5 +1,6 @@
 //! `solve` and `check`.
 
+use crate::cache::CandidateCache;
 use crate::table::{
     planar_table, set_provenance, spatial_table, table_csv, write_atomic, TableFile,
 };
@@ -8,7 +9,7 @@ use candidates::candidate::PruneReason;
 use candidates::setup::{planar_setup, PlanarSetup};
 use candidates::spatial_setup::{spatial_setup, SpatialSetup};
 use search::solve::{
-    run_planar, run_spatial, DistinctMode, Progress, RunOptions, RunOutput, Shard, SpatialRunOutput,
+    run_planar, DistinctMode, Progress, RunOptions, RunOutput, Shard, SpatialRunOutput,
 };
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
@@ -48,6 +49,11 @@ pub struct RunArgs {
     /// `solve`: also write pruned.csv (every prune recorded, the search's
     /// effort-limit eliminations included).
     pub pruned: bool,
+    /// Spatial tasks: keep the generated candidates in
+    /// `<out>/candidates.cache` and let `solve` read them back when the
+    /// inputs and the build are the same ([`crate::cache`]). Off by default
+    /// (library, Python); the CLI turns it on unless `--no-cache`.
+    pub cache: bool,
 }
 
 /// Environment variables `--shard auto/N` reads the 0-based index from, in
@@ -370,8 +376,14 @@ trait ModeSetup {
     /// Largest contact drift (m) under which two candidates are the same
     /// grasp (`search.distinct = "contacts"`).
     fn drift(&self) -> f64;
-    /// Generate, prune and search.
-    fn search(&self, opts: &RunOptions, progress: &Progress) -> Result<Self::Out>;
+    /// Generate (or read the candidate cache `cache`, spatial tasks), prune
+    /// and search.
+    fn search(
+        &self,
+        opts: &RunOptions,
+        progress: &Progress,
+        cache: &CandidateCache,
+    ) -> Result<Self::Out>;
     /// The run's output of the candidates and the search.
     fn run(out: &Self::Out) -> &RunOutput;
     /// The table of a run (`method`, table size `top_k`, `total` seconds).
@@ -404,7 +416,12 @@ impl ModeSetup for PlanarSetup {
     fn drift(&self) -> f64 {
         0.005
     }
-    fn search(&self, opts: &RunOptions, progress: &Progress) -> Result<RunOutput> {
+    fn search(
+        &self,
+        opts: &RunOptions,
+        progress: &Progress,
+        _: &CandidateCache,
+    ) -> Result<RunOutput> {
         Ok(run_planar(self, opts, progress)?)
     }
     fn run(out: &RunOutput) -> &RunOutput {
@@ -427,8 +444,18 @@ impl ModeSetup for SpatialSetup {
     fn drift(&self) -> f64 {
         self.gen.link_contact_drift
     }
-    fn search(&self, opts: &RunOptions, progress: &Progress) -> Result<SpatialRunOutput> {
-        Ok(run_spatial(self, opts, progress)?)
+    fn search(
+        &self,
+        opts: &RunOptions,
+        progress: &Progress,
+        cache: &CandidateCache,
+    ) -> Result<SpatialRunOutput> {
+        Ok(search::solve::run_spatial_with(
+            self,
+            opts,
+            progress,
+            |work| cache.generate(self, opts.record_pruned, work).0,
+        )?)
     }
     fn run(out: &SpatialRunOutput) -> &RunOutput {
         &out.run
@@ -455,8 +482,9 @@ fn solve_mode<S: ModeSetup>(
     let s = setup(t)?;
     print_warnings(&s.warnings());
     let (opts, check) = solve_options(a, &s.task().file.search, s.drift())?;
+    let cache = candidate_cache(a, s.task(), s.hand(), &dir, !opts.record_pruned)?;
     let progress = checkpointing(&dir);
-    let out = with_progress(a.progress, &progress, || s.search(&opts, &progress))?;
+    let out = with_progress(a.progress, &progress, || s.search(&opts, &progress, &cache))?;
     report_check(&check);
     let total = t0.elapsed().as_secs_f64();
     let table = s.table(&out, method_name(opts.method), opts.top_k, total);
@@ -485,9 +513,27 @@ fn check_mode<S: ModeSetup>(
     let s = setup(t)?;
     print_warnings(&s.warnings());
     let opts = check_options(a, &s.task().file.search);
+    let cache = candidate_cache(a, s.task(), s.hand(), &dir, false)?;
     let progress = Progress::default();
-    let out = with_progress(a.progress, &progress, || s.search(&opts, &progress))?;
+    let out = with_progress(a.progress, &progress, || s.search(&opts, &progress, &cache))?;
     Ok((dir, s, out))
+}
+
+/// The candidate cache of a run ([`crate::cache`]): `dir/candidates.cache`
+/// for a spatial task when `a.cache` is set (else off); `read`: the run may
+/// use a stored generation.
+fn candidate_cache(
+    a: &RunArgs,
+    t: &Task,
+    hand: &model::Hand,
+    dir: &Path,
+    read: bool,
+) -> Result<CandidateCache> {
+    if !a.cache || t.file.mode != TaskMode::Spatial {
+        return Ok(CandidateCache::off());
+    }
+    let fingerprint = task::fingerprint(&candidates::setup::input_files(t, hand)?);
+    Ok(CandidateCache::at(dir, &fingerprint, read, a.progress))
 }
 
 /// Frees a run's output (every candidate's poses and contacts: tens of

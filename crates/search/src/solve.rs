@@ -910,12 +910,29 @@ pub fn run_spatial(
     opts: &RunOptions,
     progress: &Progress,
 ) -> Result<SpatialRunOutput, SolveError> {
+    run_spatial_with(s, opts, progress, |work| {
+        candidates::spatial_gen::generate_spatial_with(s, opts.record_pruned, work)
+    })
+}
+
+/// [`run_spatial`] with the candidate set made by `generate` (called once,
+/// inside the run's thread pool, with the progress counter): it must return
+/// what [`candidates::spatial_gen::generate_spatial_with`] would for `s`
+/// and `opts.record_pruned`, e.g. a stored copy of an earlier generation of
+/// the same inputs (the CLI's candidate cache). The `generate` stage time
+/// is `generate`'s.
+pub fn run_spatial_with(
+    s: &candidates::spatial_setup::SpatialSetup,
+    opts: &RunOptions,
+    progress: &Progress,
+    generate: impl FnOnce(&candidates::progress::WorkCounter) -> candidates::spatial_gen::SpatialGenerated
+        + Send,
+) -> Result<SpatialRunOutput, SolveError> {
     in_pool(opts.threads, || {
         let mut timings = Timings::default();
         let t = Instant::now();
         progress.phase.store(0, Ordering::Relaxed);
-        let g =
-            candidates::spatial_gen::generate_spatial_with(s, opts.record_pruned, &progress.work);
+        let g = generate(&progress.work);
         timings.generate = t.elapsed();
         let template = spatial_evaluator(s, &[]);
         let generated = (g.candidates, g.stats, g.pruned);
