@@ -98,6 +98,7 @@ pub struct FingerStage {
     pub sweep_touching: u64,
 }
 
+#[allow(clippy::ptr_arg)] // serde's skip_serializing_if passes the field by reference
 fn is_ik(s: &std::borrow::Cow<'static, str>) -> bool {
     s.is_empty()
 }
