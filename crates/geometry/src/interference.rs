@@ -45,7 +45,9 @@ use model::math::{Iso3, Rot3};
 use model::{GeometryDesc, Hand, HandData, JointKind};
 use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
 use parry3d_f64::query::details::contact_support_map_support_map;
-use parry3d_f64::shape::{Ball, ConvexPolyhedron, HalfSpace, Shape, SharedShape, SupportMap};
+use parry3d_f64::shape::{
+    Ball, ConvexPolyhedron, HalfSpace, Shape, SharedShape, SupportMap, TriMesh,
+};
 use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -768,7 +770,44 @@ fn contact(
         }
         return Ok(c);
     }
+    if let (Some(mesh), Some(hull), None) = (piece.shape.as_trimesh(), support, shape.as_ball()) {
+        return Ok(trimesh_contact(X_OS, shape, hull, mesh, prediction));
+    }
     parry3d_f64::query::contact(X_OS, shape, &id, &*piece.shape, prediction)
+}
+
+/// `parry3d_f64::query::contact(X_OS, shape, identity, mesh, prediction)`
+/// for a convex polyhedron `shape` with its [`HullSupport`] `hull` (not a
+/// ball) against a triangle mesh, with `hull` as the shape's support
+/// function. Operation for operation parry 0.25's path (its dispatcher
+/// takes `contact_shape_composite_shape`, then, per triangle of the mesh's
+/// BVH whose box meets the shape's box loosened by `prediction`, in the
+/// BVH's order, the support-map pair with the triangle first; the first
+/// deepest contact is kept, flipped and moved back), and `hull` returns
+/// parry's support points bit for bit: the same contact.
+#[allow(non_snake_case)]
+fn trimesh_contact(
+    X_OS: &Iso3,
+    shape: &dyn Shape,
+    hull: &HullSupport,
+    mesh: &TriMesh,
+    prediction: f64,
+) -> Option<parry3d_f64::query::Contact> {
+    let id = Iso3::identity();
+    let pos21 = X_OS.inv_mul(&id).inverse();
+    let aabb = shape.compute_aabb(&pos21).loosened(prediction);
+    let mut best: Option<parry3d_f64::query::Contact> = None;
+    for part in mesh.bvh().intersect_aabb(&aabb) {
+        let tri = mesh.triangle(part);
+        if let Some(c) = contact_support_map_support_map(&pos21, &tri, hull, prediction) {
+            if best.is_none_or(|b| c.dist < b.dist) {
+                best = Some(c);
+            }
+        }
+    }
+    let mut c = best?.flipped();
+    c.transform_by_mut(X_OS, &id);
+    Some(c)
 }
 
 /// Contact (signed distance within `prediction`) of a shape at `X_OS`
@@ -809,5 +848,111 @@ fn piece_contact(
             }
         }
         _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A closed, outward-oriented torus about z (radii `big`, `small`, m):
+    /// a non-convex triangle mesh.
+    fn torus(big: f64, small: f64, nu: u32, nv: u32) -> TriMesh {
+        let mut v = Vec::new();
+        for i in 0..nu {
+            let u = i as f64 * std::f64::consts::TAU / nu as f64;
+            for j in 0..nv {
+                let w = j as f64 * std::f64::consts::TAU / nv as f64;
+                let r = big + small * w.cos();
+                v.push(P3::new(r * u.cos(), r * u.sin(), small * w.sin()));
+            }
+        }
+        let id = |i: u32, j: u32| (i % nu) * nv + (j % nv);
+        let mut t = Vec::new();
+        for i in 0..nu {
+            for j in 0..nv {
+                t.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+                t.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+            }
+        }
+        TriMesh::with_flags(v, t, parry3d_f64::shape::TriMeshFlags::ORIENTED).unwrap()
+    }
+
+    fn bits(c: &parry3d_f64::query::Contact) -> Vec<u64> {
+        let mut b = vec![c.dist.to_bits()];
+        for v in [c.point1.coords, c.point2.coords, *c.normal1, *c.normal2] {
+            b.extend(v.iter().map(|x| x.to_bits()));
+        }
+        b
+    }
+
+    #[test]
+    fn trimesh_contact_equals_parrys_bit_for_bit() {
+        // A 400-point hull (grouped support) and a 60-point one (scanned),
+        // at poses on a lattice around a torus (outside, touching within
+        // the prediction, penetrating, in the hole), several rotations,
+        // predictions 0 and 1 mm: the same contact as parry's `contact`.
+        let mesh = torus(0.04, 0.012, 24, 12);
+        let shape_tm = SharedShape::new(mesh.clone());
+        let hulls: Vec<SharedShape> = [400usize, 60]
+            .iter()
+            .map(|&n| {
+                let pts: Vec<P3> = (0..n)
+                    .map(|k| {
+                        // Fibonacci points on an ellipsoid (0.01 x 0.006 x 0.02 m).
+                        let z = 1.0 - (2 * k + 1) as f64 / n as f64;
+                        let r = (1.0 - z * z).sqrt();
+                        let a = k as f64 * 2.399963229728653;
+                        P3::new(0.01 * r * a.cos(), 0.006 * r * a.sin(), 0.02 * z)
+                    })
+                    .collect();
+                SharedShape::new(ConvexPolyhedron::from_convex_hull(&pts).unwrap())
+            })
+            .collect();
+        let id = Iso3::identity();
+        let (mut some, mut deep, mut none) = (0, 0, 0);
+        for hull in &hulls {
+            let support = HullSupport::of_shape(hull).unwrap();
+            for ix in -6..=6 {
+                for iy in -2..=2 {
+                    for iz in -3..=3 {
+                        for (k, pred) in [0.0, 1e-3].into_iter().enumerate() {
+                            let rot = Rot3::from_scaled_axis(V3::new(
+                                0.3 * ix as f64,
+                                0.7 + k as f64,
+                                -0.2 * iz as f64,
+                            ));
+                            let x = Iso3::from_parts(
+                                nalgebra::Translation3::new(
+                                    0.0095 * ix as f64,
+                                    0.011 * iy as f64 + 0.003,
+                                    0.0061 * iz as f64,
+                                ),
+                                rot,
+                            );
+                            let want =
+                                parry3d_f64::query::contact(&x, &**hull, &id, &*shape_tm, pred)
+                                    .unwrap();
+                            let got = trimesh_contact(&x, &**hull, &support, &mesh, pred);
+                            match (&want, &got) {
+                                (Some(a), Some(b)) => {
+                                    assert_eq!(bits(a), bits(b), "{x:?} pred {pred}");
+                                    some += 1;
+                                    if a.dist < -1e-3 {
+                                        deep += 1;
+                                    }
+                                }
+                                (None, None) => none += 1,
+                                _ => panic!("{x:?} pred {pred}: {want:?} vs {got:?}"),
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        assert!(
+            some > 100 && deep > 20 && none > 100,
+            "{some} {deep} {none}"
+        );
     }
 }
