@@ -47,7 +47,9 @@ use crate::spatial_setup::SpatialSetup;
 use geometry::interference::CheckScratch;
 use geometry::{HandShapes, LinkContact, PruneReason as GeoPrune, TipContact};
 use model::ik::{dls_seeds, dls_solutions_or_unreachable, dls_tip_ik, DlsOptions, DlsOutcome};
-use model::kinematics::{forward_kinematics_finger, point_jacobian};
+use model::kinematics::{
+    forward_kinematics_finger, forward_kinematics_links, point_jacobian, with_ancestors,
+};
 use model::math::{DMat, Iso3, Vec3};
 use model::reach::{CellBudget, CellProver, ReachCells, ReachWork, TipReach};
 use model::{forward_kinematics, tip_position, Hand, HandData};
@@ -355,6 +357,10 @@ struct Prep {
     sweep: Vec<Option<SweepPlan>>,
     /// Per finger: the links whose poses its own check reads (its links and its tip link).
     finger_links: Vec<Vec<usize>>,
+    /// Per finger: its `finger_links`, the child link of its last moving
+    /// joint and their ancestors ([`with_ancestors`]): the links whose
+    /// poses and joints [`add_pose`] reads, all its forward kinematics updates.
+    option_links: Vec<Vec<usize>>,
     /// Palm-group links and their poses in P at `q_mid` (the palm check's configuration).
     palm_links: Vec<(usize, Iso3)>,
     /// The whole-hand check may reuse the per-finger and palm checks (see
@@ -423,6 +429,15 @@ fn generate_spatial_impl(
     let mut d_mid = HandData::new(hand);
     forward_kinematics(hand, &mut d_mid, &hand.q_mid());
     let reach_centre = reach_sph.iter().map(|&(j0, _)| d_mid.p_PJ[j0]).collect();
+    let last_joint: Vec<usize> = (0..nf)
+        .map(|f| {
+            *hand.fingers[f]
+                .joints
+                .iter()
+                .rfind(|&&j| hand.joints[j].is_moving())
+                .expect("a finger has a moving joint")
+        })
+        .collect();
     let finger_links: Vec<Vec<usize>> = (0..nf)
         .map(|f| {
             let mut l: Vec<usize> = (0..hand.links.len())
@@ -438,20 +453,19 @@ fn generate_spatial_impl(
         .filter(|&l| s.shapes.finger[l].is_none())
         .map(|l| (l, d_mid.X_PL[l]))
         .collect();
+    let option_links: Vec<Vec<usize>> = (0..nf)
+        .map(|f| {
+            let mut l = finger_links[f].clone();
+            l.push(hand.joints[last_joint[f]].child);
+            with_ancestors(hand, &l)
+        })
+        .collect();
     let prep = Prep {
         finger_shapes: (0..nf).map(|f| subset(&s.shapes, Some(f))).collect(),
         palm_shapes: subset(&s.shapes, None),
         reach: reach_sph,
         reach_centre,
-        last_joint: (0..nf)
-            .map(|f| {
-                *hand.fingers[f]
-                    .joints
-                    .iter()
-                    .rfind(|&&j| hand.joints[j].is_moving())
-                    .expect("a finger has a moving joint")
-            })
-            .collect(),
+        last_joint,
         seeds: (0..nf)
             .map(|f| dls_seeds(hand, f, s.gen.ik_seeds))
             .collect(),
@@ -467,6 +481,7 @@ fn generate_spatial_impl(
             })
             .collect(),
         finger_links,
+        option_links,
         palm_links,
         reuse: reuse && s.shapes.finger_bodies_disjoint(),
         tip_reach: (0..nf)
@@ -978,7 +993,8 @@ struct PoseRef<'a> {
 }
 
 /// Pose `at.pi` of finger option `o`, at the configuration `sc.q`, with
-/// tip contact `tip` (object point `p_o` in O): the full FK, then the
+/// tip contact `tip` (object point `p_o` in O): the FK of the links the
+/// checks read (`Prep::option_links`, bit for bit a full FK's), then the
 /// option's checks ([`option_checks`]); when they pass, the pose's
 /// coordinates, link contacts, shapes and link poses are appended to `o`.
 /// Counts a rejection in `st` and names its stage.
@@ -995,7 +1011,7 @@ fn add_pose(
     st: &mut FingerStage,
     work: &mut GenWork,
 ) -> Result<(), &'static str> {
-    forward_kinematics(&s.hand, &mut sc.data, &sc.q);
+    forward_kinematics_links(&s.hand, &mut sc.data, &sc.q, &prep.option_links[f]);
     let (links, sh) = option_checks(s, prep, f, at, &tip, o.links.first(), sc, st, work)?;
     o.q.push(sc.q[s.hand.fingers[f].q_range.clone()].to_vec());
     o.links.push(links);
@@ -1012,7 +1028,7 @@ fn add_pose(
 }
 
 /// The checks of a finger option at object pose `at.pi`, its
-/// configuration in `sc.data` (full FK done), tip contact `tip`: at B_r the
+/// configuration in `sc.data` (FK of `Prep::option_links` done), tip contact `tip`: at B_r the
 /// approach angle (distal direction against the inward normal), then the
 /// finger's interference check (its shapes only), then at later poses the
 /// same link contacts as at B_r (`first`). Counts a rejection in `st` and

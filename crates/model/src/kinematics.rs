@@ -83,6 +83,37 @@ pub fn forward_kinematics_finger(hand: &Hand, data: &mut HandData, q: &[f64], fi
     }
 }
 
+/// `links` and all their ancestors (the palm, link 0, excluded), sorted
+/// and without repeats: parents come before children (link indices
+/// increase down the tree), the order [`forward_kinematics_links`] needs.
+pub fn with_ancestors(hand: &Hand, links: &[usize]) -> Vec<usize> {
+    let mut out = Vec::new();
+    for &l in links {
+        let mut k = l;
+        while k != 0 {
+            out.push(k);
+            k = hand.links[k].parent.expect("non-palm link has a parent");
+        }
+    }
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
+/// [`forward_kinematics`] restricted to `links`, a list from
+/// [`with_ancestors`]: their poses, and the axes, origins and positions of
+/// their joints, are exactly (bit for bit) those of a full FK at `q`
+/// (each link's update reads only its parent's pose); other links keep
+/// what the previous FK left. `data.q` is set to `q`. No allocation.
+pub fn forward_kinematics_links(hand: &Hand, data: &mut HandData, q: &[f64], links: &[usize]) {
+    assert_eq!(q.len(), hand.nq(), "q has the wrong length");
+    data.q.copy_from_slice(q);
+    data.X_PL[0] = Iso3::identity();
+    for &i in links {
+        update_link(hand, data, q, i);
+    }
+}
+
 /// One link of the FK recursion (its parent already updated).
 #[inline]
 fn update_link(hand: &Hand, data: &mut HandData, q: &[f64], i: usize) {
@@ -250,6 +281,53 @@ mod tests {
                     assert_eq!(part.q, q);
                 }
             }
+        }
+    }
+
+    #[test]
+    fn link_fk_matches_full_fk_on_the_closure() {
+        // Every single link and a few link sets: the closure holds each
+        // link's ancestors (and nothing else), and the restricted FK gives
+        // the full FK's poses, axes, origins and positions bit for bit
+        // there, starting from stale data (another configuration).
+        for hand in [test_hand(), r1_hand()] {
+            let n = hand.links.len();
+            let mut sets: Vec<Vec<usize>> = (0..n).map(|l| vec![l]).collect();
+            sets.push((0..n).rev().collect());
+            sets.push(vec![n - 1, 1, n - 1]);
+            let mut full = HandData::new(&hand);
+            let mut part = HandData::new(&hand);
+            let qs = configs(&hand, 6);
+            let mut compared = 0;
+            for set in &sets {
+                let links = with_ancestors(&hand, set);
+                assert!(links.windows(2).all(|w| w[0] < w[1]));
+                for (l, link) in hand.links.iter().enumerate().skip(1) {
+                    let needed = set.iter().any(|&s| {
+                        let mut k = s;
+                        while k != 0 && k != l {
+                            k = hand.links[k].parent.unwrap();
+                        }
+                        k == l
+                    });
+                    assert_eq!(links.contains(&l), needed, "link {l} ({})", link.name);
+                }
+                for (i, q) in qs.iter().enumerate() {
+                    forward_kinematics(&hand, &mut part, &qs[(i + 1) % qs.len()]);
+                    forward_kinematics(&hand, &mut full, q);
+                    forward_kinematics_links(&hand, &mut part, q, &links);
+                    assert_eq!(part.q, *q);
+                    for &l in &links {
+                        assert_eq!(part.X_PL[l], full.X_PL[l], "link {l}");
+                        let j = hand.links[l].joint.unwrap();
+                        assert_eq!(part.p_PJ[j], full.p_PJ[j]);
+                        assert_eq!(part.a_P[j], full.a_P[j]);
+                        assert_eq!(part.joint_pos[j].to_bits(), full.joint_pos[j].to_bits());
+                        compared += 1;
+                    }
+                }
+            }
+            assert!(compared > 50);
         }
     }
 
