@@ -682,6 +682,50 @@ fn ipm_kept_across_grasps_is_bit_identical_to_new_ipm() {
     assert_eq!(kept.counters().reduced_grasps, 300);
 }
 
+/// Issue 12: the interior-point method keeps the vertex-independent part
+/// of its initial point (the identity-scaled factor of the grasp's matrix,
+/// the least-norm dual point) from a grasp's first solve for the next ones.
+/// Every vertex solved after others of its grasp, in two orders, is bit for
+/// bit the vertex solved first on a new reduction (which computes the start
+/// itself); exact cones, with redundant fingers (certified infeasible
+/// vertices) and without.
+#[test]
+fn ipm_start_kept_within_a_grasp_is_bit_identical_to_a_fresh_start() {
+    let mut rng = SplitMix64::new(9090);
+    let (mut red, mut rev) = (Reduced::empty(), Reduced::empty());
+    let mut scratch = ReducedScratch::default();
+    let (mut optimal, mut infeasible) = (0, 0);
+    for i in 0..200 {
+        let (inst, verts) = if i % 2 == 0 {
+            redundant_soc_case(&mut rng, 5)
+        } else {
+            random_soc_case(&mut rng, 5)
+        };
+        let Ok(()) = red.rebuild(&inst, &mut scratch) else {
+            continue;
+        };
+        rev.rebuild(&inst, &mut scratch).unwrap();
+        let kept: Vec<_> = verts.iter().map(|v| solve_bits(&mut red, v)).collect();
+        let mut back: Vec<_> = verts
+            .iter()
+            .rev()
+            .map(|v| solve_bits(&mut rev, v))
+            .collect();
+        back.reverse();
+        for (j, v) in verts.iter().enumerate() {
+            let want = solve_bits(&mut Reduced::new(&inst).unwrap(), v);
+            assert_eq!(want, kept[j], "grasp {i} vertex {j}");
+            assert_eq!(want, back[j], "grasp {i} vertex {j} (reversed)");
+            match want[1..] {
+                [1] => infeasible += 1,
+                [_] => {}
+                _ => optimal += 1,
+            }
+        }
+    }
+    assert!(optimal >= 300 && infeasible >= 20, "{optimal} {infeasible}");
+}
+
 /// Issue 12 at the solver: one `Sub2Solver` loading a sequence of grasps
 /// (reduced backend, storage reused) answers bit for bit like a new solver
 /// per grasp.

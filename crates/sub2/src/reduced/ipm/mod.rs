@@ -10,7 +10,9 @@
 //!
 //! - Initial point: least-squares `x`, least-norm `z` (`G^T z = -e_t`), both
 //!   shifted into the cone as in CVXOPT. Always the same, so the answer is a
-//!   pure function of (grasp, vertex).
+//!   pure function of (grasp, vertex). The vertex-independent part (the
+//!   identity-scaled QR of `G` and the shifted `z`) is computed at a grasp's
+//!   first solve and kept for its other vertices ([`StartCache`]).
 //! - Iteration: infeasible-start Mehrotra predictor-corrector with
 //!   Nesterov-Todd scaling; the Newton system `G^T W^-2 G dx = r` is solved
 //!   through a Householder QR of `W^-1 G` (`(2 M + 3 L) x (k + 1)`, no normal
@@ -53,9 +55,11 @@
 //!
 //! # What is deterministic
 //!
-//! The initial point is a function of the data, no state is carried from
-//! one vertex to the next and every loop has a fixed order: the answer is a
-//! pure function of (grasp, vertex), bit-identical on every thread.
+//! The initial point is a function of the data, the only state carried from
+//! one vertex to the next is a function of the grasp (the start and the
+//! certificates' range basis, both forgotten by [`Ipm::reset_grasp`]) and
+//! every loop has a fixed order: the answer is a pure function of (grasp,
+//! vertex), bit-identical on every thread.
 //!
 //! Files: the iteration (this file), the cone algebra and scaling
 //! (`cone.rs`), the Newton systems (`newton.rs`), the polish (`polish.rs`),
@@ -165,6 +169,29 @@ pub(super) struct Ipm {
     pd: Vec<f64>,
     /// Largest of the relative residuals and gap of the current iterate.
     rel: f64,
+    /// The part of the initial point that does not depend on the vertex,
+    /// kept for the loaded grasp ([`StartCache`]).
+    start: StartCache,
+}
+
+/// What every solve of one grasp starts from, whatever the vertex: the
+/// factor of `G` under the identity scaling (`gs`, `qr`, `rdiag`, `hbeta`
+/// as [`Ipm::factor`] leaves them) and the least-norm dual point `z`
+/// (`G^T z = -e_t`, shifted into the cone). Both are functions of the
+/// grasp's matrix only (the identity scaling and a zero right-hand side
+/// `q`, `bz`), so keeping them from the grasp's first solve gives every
+/// later solve the same bits as computing them again; [`Ipm::reset_grasp`]
+/// forgets them.
+#[derive(Clone, Debug, Default)]
+struct StartCache {
+    /// `None`: not computed for this grasp; `Some(false)`: the factor is
+    /// singular (every solve declines).
+    state: Option<bool>,
+    gs: Vec<f64>,
+    qr: Vec<f64>,
+    rdiag: Vec<f64>,
+    hbeta: Vec<f64>,
+    z: Vec<f64>,
 }
 
 impl Ipm {
@@ -217,23 +244,82 @@ impl Ipm {
             pm: v(rows),
             pf: v(n + rows),
             pd: v(n + rows),
+            start: StartCache::default(),
         }
     }
 
     /// Makes this method ready for a new grasp with `nl` linear rows, `nc`
     /// cones and `n` variables: the same as [`Ipm::new`] for the solves
     /// that follow. Of the state, only the certificates' range basis
-    /// (`cq_rank`) is a function of the grasp, and it is forgotten; every
-    /// other buffer is written by each solve before it is read. Keeps the
-    /// buffers when the shape is the same (no allocation), else builds
-    /// anew.
+    /// (`cq_rank`) and the start ([`StartCache`]) are functions of the
+    /// grasp, and they are forgotten; every other buffer is written by each
+    /// solve before it is read. Keeps the buffers when the shape is the
+    /// same (no allocation), else builds anew.
     pub(in crate::reduced) fn reset_grasp(&mut self, nl: usize, nc: usize, n: usize) {
         if (self.nl, self.nc, self.n) == (nl, nc, n) {
             self.cq_rank = None;
+            self.start.state = None;
+            self.start.z.clear();
             self.rel = f64::INFINITY;
         } else {
             *self = Ipm::new(nl, nc, n);
         }
+    }
+
+    /// [`Ipm::factor`] of `g` under the identity scaling (set by the
+    /// caller), from the grasp's [`StartCache`] after its first solve.
+    fn start_factor(&mut self, g: &[f64]) -> bool {
+        let len = self.rows * self.n;
+        let c = &mut self.start;
+        match c.state {
+            Some(true) => {
+                self.gs[..len].copy_from_slice(&c.gs);
+                self.qr[..len].copy_from_slice(&c.qr);
+                self.rdiag.copy_from_slice(&c.rdiag);
+                self.hbeta.copy_from_slice(&c.hbeta);
+                true
+            }
+            Some(false) => false,
+            None => {
+                let ok = self.factor(g);
+                let c = &mut self.start;
+                c.state = Some(ok);
+                if ok {
+                    for (dst, src) in [
+                        (&mut c.gs, &self.gs[..len]),
+                        (&mut c.qr, &self.qr[..len]),
+                        (&mut c.rdiag, &self.rdiag[..]),
+                        (&mut c.hbeta, &self.hbeta[..]),
+                    ] {
+                        dst.clear();
+                        dst.extend_from_slice(src);
+                    }
+                }
+                ok
+            }
+        }
+    }
+
+    /// The initial dual point: the least-norm `z` with `G^T z = -e_t`
+    /// (Newton system under the identity scaling, with `q = 0` set by the
+    /// caller), shifted into the cone; from the grasp's [`StartCache`] once
+    /// computed. Leaves `bx`, `bz` and the Newton outputs unspecified
+    /// (each iteration writes them before reading).
+    fn start_z(&mut self) {
+        if !self.start.z.is_empty() {
+            self.z.copy_from_slice(&self.start.z);
+            return;
+        }
+        self.bx.fill(0.0);
+        self.bx[self.n - 1] = -1.0;
+        self.bz.fill(0.0);
+        self.newton(); // G^T dz = -c, dz least norm
+        self.z.copy_from_slice(&self.dz);
+        let mut z = std::mem::take(&mut self.z);
+        self.shift_interior(&mut z);
+        self.z = z;
+        self.start.z.clear();
+        self.start.z.extend_from_slice(&self.z);
     }
 
     /// The primal point `u = (z, t)` of the last optimal solve.
@@ -254,7 +340,7 @@ impl Ipm {
         let deg = (nl + nc) as f64;
         // Initial point (identity scaling): least squares x, least-norm z.
         self.identity_scaling();
-        if !self.factor(g) {
+        if !self.start_factor(g) {
             return (ReducedValue::Fallback(Fallback::SingularBasis), 0);
         }
         self.bx.fill(0.0);
@@ -265,17 +351,10 @@ impl Ipm {
         for i in 0..rows {
             self.s[i] = -self.dzt[i];
         }
-        self.bx.fill(0.0);
-        self.bx[n - 1] = -1.0;
-        self.bz.fill(0.0);
-        self.newton(); // G^T dz = -c, dz least norm
-        self.z.copy_from_slice(&self.dz);
+        self.start_z();
         let mut s = std::mem::take(&mut self.s);
         self.shift_interior(&mut s);
         self.s = s;
-        let mut z = std::mem::take(&mut self.z);
-        self.shift_interior(&mut z);
-        self.z = z;
         let hmag = mag.iter().fold(f64::MIN_POSITIVE, |m, x| m.max(*x));
         let mut polish_at = IPM_POLISH_AT;
         for it in 0..IPM_MAX_ITER {
