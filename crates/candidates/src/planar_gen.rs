@@ -486,16 +486,9 @@ impl FailAt {
     }
 }
 
-/// The first failure of a combination of finger options: the palm's, the
-/// earliest (pose, order) of the options' own (ties: the palm, then the
-/// lower finger), or the first finger/finger crossing at a pose up to the
-/// first failing one (inclusive) if it comes earlier.
-fn combo_failure(
-    np: usize,
-    palm: &Option<(usize, usize)>,
-    combo: &[&FingerOption],
-) -> Option<FailAt> {
-    let nf = combo.len();
+/// The earliest (pose, order) of the palm's failure and the options' own
+/// (ties: the palm, then the lower finger), without finger/finger checks.
+fn own_failure(palm: &Option<(usize, usize)>, combo: &[&FingerOption]) -> Option<FailAt> {
     let mut first: Option<FailAt> = palm.map(|(i, l)| FailAt {
         pose: i,
         order: 0,
@@ -517,8 +510,21 @@ fn combo_failure(
             }
         }
     }
-    // Finger/finger up to the first failing pose (inclusive when the segments exist there).
-    let limit = first.as_ref().map(|f| f.pose + 1).unwrap_or(np);
+    first
+}
+
+/// The first failure of a combination of finger options: its
+/// [`own_failure`], or the first finger/finger crossing at an earlier pose.
+/// (A crossing at the failing pose itself cannot come first: its order, 5,
+/// is above every other check's, 0-4, so those poses are not tested.)
+fn combo_failure(
+    np: usize,
+    palm: &Option<(usize, usize)>,
+    combo: &[&FingerOption],
+) -> Option<FailAt> {
+    let nf = combo.len();
+    let first = own_failure(palm, combo);
+    let limit = first.as_ref().map_or(np, |f| f.pose);
     for i in 0..limit {
         for a in 0..nf {
             for b in a + 1..nf {
@@ -528,15 +534,12 @@ fn combo_failure(
                 for s in sa {
                     for t in sb {
                         if segments_cross(s.0, s.1, t.0, t.1) {
-                            if first.as_ref().is_none_or(|b| (i, 5u8) < (b.pose, b.order)) {
-                                first = Some(FailAt {
-                                    pose: i,
-                                    order: 5,
-                                    reason: PruneReason::FingerFinger,
-                                    src: FailSrc::Cross(s.2, t.2),
-                                });
-                            }
-                            return first;
+                            return Some(FailAt {
+                                pose: i,
+                                order: 5,
+                                reason: PruneReason::FingerFinger,
+                                src: FailSrc::Cross(s.2, t.2),
+                            });
                         }
                     }
                 }
@@ -544,6 +547,47 @@ fn combo_failure(
         }
     }
     first
+}
+
+/// The last finger's options sorted by their failure at pose 0, for
+/// counting the combinations they end without forming them: bucket
+/// `order` (1-4) holds the options whose first failure is at pose 0 with
+/// that order, bucket 0 the others (`late`, by index).
+struct EarlyCounts {
+    /// Options per bucket.
+    total: [u64; 5],
+    /// Options per bucket and tip point.
+    by_tip: Vec<[u64; 5]>,
+    /// The reason of each failing bucket.
+    reason: [PruneReason; 5],
+    /// Indices of the bucket-0 options, in order.
+    late: Vec<usize>,
+}
+
+impl EarlyCounts {
+    fn of(opts: &[FingerOption], n_points: usize) -> Self {
+        let mut e = EarlyCounts {
+            total: [0; 5],
+            by_tip: vec![[0; 5]; n_points],
+            reason: [PruneReason::Unreachable; 5],
+            late: Vec::new(),
+        };
+        for (k, o) in opts.iter().enumerate() {
+            let b = match o.fail {
+                Some(f) if f.pose == 0 => {
+                    e.reason[f.order as usize] = f.reason;
+                    f.order as usize
+                }
+                _ => {
+                    e.late.push(k);
+                    0
+                }
+            };
+            e.total[b] += 1;
+            e.by_tip[o.tip][b] += 1;
+        }
+        e
+    }
 }
 
 /// Whether the tips of `combo` are pairwise distinct.
@@ -607,39 +651,83 @@ fn generate_base(
     if options.iter().any(|o| o.is_empty()) {
         return out;
     }
-    let mut idx = vec![0usize; nf];
+    // The combinations in order (the last finger fastest). Without records,
+    // a combination whose first failure is at pose 0 is only counted:
+    // there, no finger/finger check runs ([`combo_failure`]) and its failure
+    // is the earlier (ties: the outer fingers') of the outer fingers' own
+    // failure and the last finger option's ([`own_failure`]), so it is
+    // counted per bucket of [`EarlyCounts`], less the options whose tip an
+    // outer finger takes (not considered with `tips_distinct`). Kept
+    // candidates come only from the options formed, in the same order.
+    let last = nf - 1;
+    let early = (!record).then(|| EarlyCounts::of(options[last], p.points.len()));
+    let all: Vec<usize> = (0..options[last].len()).collect();
+    let mut idx = vec![0usize; last];
     let mut combo: Vec<&FingerOption> = Vec::with_capacity(nf);
     loop {
         combo.clear();
-        combo.extend((0..nf).map(|f| &options[f][idx[f]]));
-        let distinct = !p.tips_distinct || tips_distinct(&combo);
-        if distinct {
-            out.stats.considered += 1;
-            match combo_failure(np, &palm, &combo) {
-                Some(fa) => {
-                    out.stats.add(fa.pose, fa.reason, 1);
-                    if record {
-                        let (i, _, r, detail, _) = fa.failure(hand, &combo);
-                        out.pruned.push(PruneRecord {
-                            base_index: bi,
-                            tips: combo.iter().map(|o| o.tip).collect(),
-                            branches: combo.iter().map(|o| o.branch).collect(),
-                            reason: r,
-                            pose: i,
-                            detail,
-                        });
+        combo.extend((0..last).map(|f| &options[f][idx[f]]));
+        let mut inner: &[usize] = &all;
+        if let Some(e) = &early {
+            if !p.tips_distinct || tips_distinct(&combo) {
+                let mut cnt = e.total;
+                if p.tips_distinct {
+                    for o in &combo {
+                        for (c, t) in cnt.iter_mut().zip(&e.by_tip[o.tip]) {
+                            *c -= t;
+                        }
                     }
                 }
-                None => {
-                    out.stats.kept += 1;
-                    out.candidates.push(build_candidate(
-                        hand, geo, p, bi, &x_wp, &pg.x_wo, &combo, data,
-                    ));
+                let outer = own_failure(&palm, &combo).filter(|f| f.pose == 0);
+                out.stats.considered += cnt[1..].iter().sum::<u64>();
+                for (b, (&n, &r)) in cnt.iter().zip(&e.reason).enumerate().skip(1) {
+                    match &outer {
+                        Some(f) if f.order <= b as u8 => out.stats.add(0, f.reason, n),
+                        _ => out.stats.add(0, r, n),
+                    }
+                }
+                inner = &e.late;
+                if let Some(f) = &outer {
+                    out.stats.considered += cnt[0];
+                    out.stats.add(0, f.reason, cnt[0]);
+                    inner = &[];
+                }
+            } else {
+                inner = &[];
+            }
+        }
+        for &k in inner {
+            combo.truncate(last);
+            combo.push(&options[last][k]);
+            let distinct = !p.tips_distinct || tips_distinct(&combo);
+            if distinct {
+                out.stats.considered += 1;
+                match combo_failure(np, &palm, &combo) {
+                    Some(fa) => {
+                        out.stats.add(fa.pose, fa.reason, 1);
+                        if record {
+                            let (i, _, r, detail, _) = fa.failure(hand, &combo);
+                            out.pruned.push(PruneRecord {
+                                base_index: bi,
+                                tips: combo.iter().map(|o| o.tip).collect(),
+                                branches: combo.iter().map(|o| o.branch).collect(),
+                                reason: r,
+                                pose: i,
+                                detail,
+                            });
+                        }
+                    }
+                    None => {
+                        out.stats.kept += 1;
+                        out.candidates.push(build_candidate(
+                            hand, geo, p, bi, &x_wp, &pg.x_wo, &combo, data,
+                        ));
+                    }
                 }
             }
         }
-        // Advance.
-        let mut f = nf;
+        // Advance the outer fingers.
+        let mut f = last;
         loop {
             if f == 0 {
                 return out;
@@ -844,5 +932,69 @@ fn build_candidate(
         tips: combo.iter().map(|o| o.tip).collect(),
         branches: combo.iter().map(|o| o.branch).collect(),
         poses,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every third base of a shipped planar task's grid (all of them would
+    /// take seconds in a test).
+    fn problem(task: &str) -> (Hand, PlanarProblem) {
+        let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../../tasks")
+            .join(task);
+        let t = task::Task::from_file(&path).expect("shipped task");
+        let s = crate::setup::planar_setup(&t).expect("planar setup");
+        let mut p = s.problem;
+        p.bases = p.bases.iter().step_by(3).copied().collect();
+        (s.hand, p)
+    }
+
+    /// Counting the combinations that fail at pose 0 without forming them
+    /// (no records) gives the counts of forming every one (with records,
+    /// each combination checked by [`combo_failure`]): the same
+    /// considered, kept and per-(pose, reason) pruned counts, the pruned
+    /// counts equal to the records', and the same candidates in the same
+    /// order. Case I (tips distinct) and Case II; most of their
+    /// combinations fail at pose 0, so both paths are exercised.
+    #[test]
+    fn counted_combinations_equal_formed_ones() {
+        for task in ["paper_case1.toml", "paper_case2.toml"] {
+            let (hand, p) = problem(task);
+            let counted = generate(&hand, &p, false).unwrap();
+            let formed = generate(&hand, &p, true).unwrap();
+            let (c, f) = (&counted.stats, &formed.stats);
+            assert_eq!(
+                (c.bases, c.considered, c.kept),
+                (f.bases, f.considered, f.kept),
+                "{task}"
+            );
+            assert_eq!(c.pruned, f.pruned, "{task}");
+            let mut from_records = vec![[0u64; PruneReason::COUNT]; p.poses.len()];
+            for r in &formed.pruned {
+                let i = PruneReason::ALL
+                    .iter()
+                    .position(|x| *x == r.reason)
+                    .unwrap();
+                from_records[r.pose][i] += 1;
+            }
+            assert_eq!(from_records, f.pruned, "{task}");
+            assert!(formed.pruned.iter().filter(|r| r.pose == 0).count() * 2 > formed.pruned.len());
+            assert!(c.kept > 0 && c.considered > 10 * c.kept, "{task}: {c:?}");
+            assert_eq!(counted.candidates.len(), formed.candidates.len(), "{task}");
+            for (a, b) in counted.candidates.iter().zip(&formed.candidates) {
+                assert_eq!(
+                    (a.base_index, &a.tips, &a.branches),
+                    (b.base_index, &b.tips, &b.branches)
+                );
+                for (x, y) in a.poses.iter().zip(&b.poses) {
+                    let bits = |v: &[f64]| v.iter().map(|t| t.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&x.q), bits(&y.q));
+                    assert_eq!(x.contacts.len(), y.contacts.len());
+                }
+            }
+        }
     }
 }
