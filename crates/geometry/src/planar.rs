@@ -288,6 +288,11 @@ pub enum LinkClass {
 ///   within `delta` of the segment, a vertex contact at the nearest such
 ///   vertex (lowest index on ties; at most one contact per link). Else if
 ///   `depth > touch_tol`, interference (entering near no vertex); else free.
+///
+/// A segment whose bounding box is apart from the polygon's by more than
+/// `delta` (proximal) or 0 (tip) plus a rounding margin ([`boxes_apart`])
+/// is classified from depth 0 and no vertex in reach without computing
+/// either: the full computation gives exactly that there.
 pub fn classify_link(
     a: V2,
     b: V2,
@@ -296,7 +301,83 @@ pub fn classify_link(
     role: LinkRole,
     rules: &PlanarRules,
 ) -> LinkClass {
+    let reach = match role {
+        LinkRole::Tip => 0.0,
+        LinkRole::Proximal => rules.delta,
+    };
+    if boxes_apart(a, b, poly, reach) {
+        return classify_depth(a, b, poly, centre, role, rules, 0.0, false);
+    }
+    classify_link_full(a, b, poly, centre, role, rules)
+}
+
+/// [`classify_link`] by the full computation ([`segment_depth`] and every
+/// vertex's distance).
+fn classify_link_full(
+    a: V2,
+    b: V2,
+    poly: &[V2],
+    centre: V2,
+    role: LinkRole,
+    rules: &PlanarRules,
+) -> LinkClass {
     let (depth, _) = segment_depth(a, b, poly);
+    classify_depth(a, b, poly, centre, role, rules, depth, true)
+}
+
+/// Whether the bounding boxes of segment `ab` and of `poly` are apart, along
+/// x or along y, by more than `gap` (m) plus `1e-9 (1 + M)` (m), `M` the
+/// largest coordinate magnitude of either box; `false` for non-finite
+/// input or an empty polygon.
+///
+/// Then every point [`segment_depth`] evaluates, `a + (b - a) t` for `t` in
+/// [0, 1] (each coordinate within `3 eps M` of the segment's box), is
+/// outside the polygon's box by more than `1e-9`, so [`point_in_polygon`]
+/// says outside: beyond the top or bottom no edge spans its `y`; beyond the
+/// right no edge's crossing `x` (an interpolation between the edge's ends,
+/// within `5 eps M` of its box) is to its right; beyond the left every edge
+/// spanning its `y` is counted, and a closed polygon has an even number of
+/// them (sign changes of `v.y > p.y` around the cycle). So the depth is 0
+/// at every point and [`segment_depth`] returns `(0, 0)`. Likewise every
+/// vertex is farther than `gap` from every point of the segment (the
+/// computed distance is at least one coordinate difference, less
+/// `3 eps M`), so none is within `gap`. The margin exceeds those rounding
+/// terms by over 10^6 for any coordinates.
+fn boxes_apart(a: V2, b: V2, poly: &[V2], gap: f64) -> bool {
+    let (mut lo, mut hi) = (V2::repeat(f64::INFINITY), V2::repeat(f64::NEG_INFINITY));
+    for p in poly {
+        if !(p.x.is_finite() && p.y.is_finite()) {
+            return false;
+        }
+        lo = lo.inf(p);
+        hi = hi.sup(p);
+    }
+    if poly.is_empty()
+        || !(a.x.is_finite() && a.y.is_finite() && b.x.is_finite() && b.y.is_finite())
+    {
+        return false;
+    }
+    let (slo, shi) = (a.inf(&b), a.sup(&b));
+    let m = [lo, hi, slo, shi]
+        .iter()
+        .fold(0.0f64, |m, v| m.max(v.x.abs()).max(v.y.abs()));
+    let g = gap.max(0.0) + 1e-9 * (1.0 + m);
+    shi.x + g < lo.x || hi.x + g < slo.x || shi.y + g < lo.y || hi.y + g < slo.y
+}
+
+/// The R1 rules of [`classify_link`] once the depth is known; the vertex
+/// search runs only when `near` (else no vertex is within `delta`).
+#[allow(clippy::too_many_arguments)]
+fn classify_depth(
+    a: V2,
+    b: V2,
+    poly: &[V2],
+    centre: V2,
+    role: LinkRole,
+    rules: &PlanarRules,
+    depth: f64,
+    near: bool,
+) -> LinkClass {
     match role {
         LinkRole::Tip => {
             if depth <= rules.touch_tol {
@@ -310,7 +391,7 @@ pub fn classify_link(
                 return LinkClass::Interference { depth };
             }
             let mut best: Option<(usize, f64, f64)> = None;
-            for (i, &v) in poly.iter().enumerate() {
+            for (i, &v) in poly.iter().enumerate().filter(|_| near) {
                 let (dist, t) = point_segment_distance(v, a, b);
                 if dist <= rules.delta && best.is_none_or(|(_, bd, _)| dist < bd) {
                     best = Some((i, dist, t));
@@ -403,4 +484,77 @@ pub fn polygon_intersects_rect(poly: &[V2], centre: V2, angle: f64, half: V2, to
         .sum::<f64>()
         / 2.0;
     area.abs() > 1e-12 * (4.0 * half.x * half.y)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A segment whose box is apart from the polygon's is classified as the
+    /// full computation classifies it (same variant and bits: the `Debug`
+    /// text), and [`segment_depth`] is `(0, 0)` there: random segments at
+    /// every distance from a rectangle and from a non-convex L, both roles,
+    /// with `delta` 2 mm; both paths are taken often.
+    #[test]
+    fn apart_segments_classify_as_the_full_computation() {
+        let rect = vec![
+            V2::new(-0.025, -0.05),
+            V2::new(0.025, -0.05),
+            V2::new(0.025, 0.05),
+            V2::new(-0.025, 0.05),
+        ];
+        let l = vec![
+            V2::new(0.0, 0.0),
+            V2::new(0.06, 0.0),
+            V2::new(0.06, 0.02),
+            V2::new(0.02, 0.02),
+            V2::new(0.02, 0.07),
+            V2::new(0.0, 0.07),
+        ];
+        let rules = PlanarRules {
+            delta: 0.002,
+            touch_tol: 1e-6,
+        };
+        let mut r = 0x9e3779b97f4a7c15u64;
+        let mut next = move || {
+            r ^= r << 13;
+            r ^= r >> 7;
+            r ^= r << 17;
+            (r >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let (mut apart, mut near) = (0, 0);
+        for poly in [&rect, &l] {
+            let centre = poly.iter().sum::<V2>() / poly.len() as f64;
+            for k in 0..4000 {
+                // Spread from touching to well clear (0.2 m box), short and long links.
+                let s = [0.03, 0.1, 0.2][k % 3];
+                let a = centre + V2::new(next(), next()) * s;
+                let b = a + V2::new(next(), next()) * 0.08;
+                for role in [LinkRole::Tip, LinkRole::Proximal] {
+                    let reach = if role == LinkRole::Tip {
+                        0.0
+                    } else {
+                        rules.delta
+                    };
+                    let fast = classify_link(a, b, poly, centre, role, &rules);
+                    let full = classify_link_full(a, b, poly, centre, role, &rules);
+                    assert_eq!(format!("{fast:?}"), format!("{full:?}"), "{a:?} {b:?}");
+                    if boxes_apart(a, b, poly, reach) {
+                        apart += 1;
+                        let (d, t) = segment_depth(a, b, poly);
+                        assert_eq!((d.to_bits(), t.to_bits()), (0, 0));
+                    } else {
+                        near += 1;
+                    }
+                }
+            }
+        }
+        assert!(apart > 3000 && near > 3000, "{apart} apart, {near} near");
+        // Touching boxes are not apart; non-finite input never is.
+        let (a, b) = (V2::new(0.025, 0.0), V2::new(0.05, 0.0));
+        assert!(!boxes_apart(a, b, &rect, 0.0));
+        assert!(!boxes_apart(V2::new(f64::NAN, 1.0), b, &rect, 0.0));
+        assert!(boxes_apart(V2::new(0.03, 0.0), b, &rect, 0.0));
+        assert!(!boxes_apart(V2::new(0.03, 0.0), b, &rect, 0.005));
+    }
 }
