@@ -305,24 +305,51 @@ pub fn classify_link(
         LinkRole::Tip => 0.0,
         LinkRole::Proximal => rules.delta,
     };
-    if boxes_apart(a, b, poly, reach) {
-        return classify_depth(a, b, poly, centre, role, rules, 0.0, false);
+    let near = !boxes_apart(a, b, poly, reach);
+    let depth = if near {
+        segment_depth(a, b, poly).0
+    } else {
+        0.0
+    };
+    match role {
+        LinkRole::Tip => {
+            if depth <= rules.touch_tol {
+                LinkClass::Free
+            } else {
+                LinkClass::Interference { depth }
+            }
+        }
+        LinkRole::Proximal => {
+            if depth > rules.delta {
+                return LinkClass::Interference { depth };
+            }
+            let mut best: Option<(usize, f64, f64)> = None;
+            for (i, &v) in poly.iter().enumerate().filter(|_| near) {
+                let (dist, t) = point_segment_distance(v, a, b);
+                if dist <= rules.delta && best.is_none_or(|(_, bd, _)| dist < bd) {
+                    best = Some((i, dist, t));
+                }
+            }
+            match best {
+                Some((vertex, distance, t)) => {
+                    let dir = (b - a).normalize();
+                    let mut normal = V2::new(-dir.y, dir.x);
+                    if normal.dot(&(centre - poly[vertex])) < 0.0 {
+                        normal = -normal;
+                    }
+                    LinkClass::VertexContact {
+                        vertex,
+                        normal,
+                        t,
+                        distance,
+                        depth,
+                    }
+                }
+                None if depth > rules.touch_tol => LinkClass::Interference { depth },
+                None => LinkClass::Free,
+            }
+        }
     }
-    classify_link_full(a, b, poly, centre, role, rules)
-}
-
-/// [`classify_link`] by the full computation ([`segment_depth`] and every
-/// vertex's distance).
-fn classify_link_full(
-    a: V2,
-    b: V2,
-    poly: &[V2],
-    centre: V2,
-    role: LinkRole,
-    rules: &PlanarRules,
-) -> LinkClass {
-    let (depth, _) = segment_depth(a, b, poly);
-    classify_depth(a, b, poly, centre, role, rules, depth, true)
 }
 
 /// Whether the bounding boxes of segment `ab` and of `poly` are apart, along
@@ -363,60 +390,6 @@ fn boxes_apart(a: V2, b: V2, poly: &[V2], gap: f64) -> bool {
         .fold(0.0f64, |m, v| m.max(v.x.abs()).max(v.y.abs()));
     let g = gap.max(0.0) + 1e-9 * (1.0 + m);
     shi.x + g < lo.x || hi.x + g < slo.x || shi.y + g < lo.y || hi.y + g < slo.y
-}
-
-/// The R1 rules of [`classify_link`] once the depth is known; the vertex
-/// search runs only when `near` (else no vertex is within `delta`).
-#[allow(clippy::too_many_arguments)]
-fn classify_depth(
-    a: V2,
-    b: V2,
-    poly: &[V2],
-    centre: V2,
-    role: LinkRole,
-    rules: &PlanarRules,
-    depth: f64,
-    near: bool,
-) -> LinkClass {
-    match role {
-        LinkRole::Tip => {
-            if depth <= rules.touch_tol {
-                LinkClass::Free
-            } else {
-                LinkClass::Interference { depth }
-            }
-        }
-        LinkRole::Proximal => {
-            if depth > rules.delta {
-                return LinkClass::Interference { depth };
-            }
-            let mut best: Option<(usize, f64, f64)> = None;
-            for (i, &v) in poly.iter().enumerate().filter(|_| near) {
-                let (dist, t) = point_segment_distance(v, a, b);
-                if dist <= rules.delta && best.is_none_or(|(_, bd, _)| dist < bd) {
-                    best = Some((i, dist, t));
-                }
-            }
-            match best {
-                Some((vertex, distance, t)) => {
-                    let dir = (b - a).normalize();
-                    let mut normal = V2::new(-dir.y, dir.x);
-                    if normal.dot(&(centre - poly[vertex])) < 0.0 {
-                        normal = -normal;
-                    }
-                    LinkClass::VertexContact {
-                        vertex,
-                        normal,
-                        t,
-                        distance,
-                        depth,
-                    }
-                }
-                None if depth > rules.touch_tol => LinkClass::Interference { depth },
-                None => LinkClass::Free,
-            }
-        }
-    }
 }
 
 /// Whether the object polygon `poly` (CCW, any simple polygon) and the palm
@@ -490,13 +463,14 @@ pub fn polygon_intersects_rect(poly: &[V2], centre: V2, angle: f64, half: V2, to
 mod tests {
     use super::*;
 
-    /// A segment whose box is apart from the polygon's is classified as the
-    /// full computation classifies it (same variant and bits: the `Debug`
-    /// text), and [`segment_depth`] is `(0, 0)` there: random segments at
-    /// every distance from a rectangle and from a non-convex L, both roles,
-    /// with `delta` 2 mm; both paths are taken often.
+    /// Where [`boxes_apart`] holds, the full computation gives what
+    /// [`classify_link`] then takes without running it: [`segment_depth`]
+    /// `(0, 0)` bit for bit and no vertex within the reach (`delta` for a
+    /// proximal link, 0 for a tip). Random segments at every distance from a
+    /// rectangle and from a non-convex L, with `delta` 2 mm; both outcomes
+    /// of the test occur often, and near segments that enter are found.
     #[test]
-    fn apart_segments_classify_as_the_full_computation() {
+    fn apart_segments_have_depth_zero_and_no_vertex_in_reach() {
         let rect = vec![
             V2::new(-0.025, -0.05),
             V2::new(0.025, -0.05),
@@ -522,7 +496,7 @@ mod tests {
             r ^= r << 17;
             (r >> 11) as f64 / (1u64 << 53) as f64 - 0.5
         };
-        let (mut apart, mut near) = (0, 0);
+        let (mut apart, mut near, mut entering) = (0, 0, 0);
         for poly in [&rect, &l] {
             let centre = poly.iter().sum::<V2>() / poly.len() as f64;
             for k in 0..4000 {
@@ -530,26 +504,26 @@ mod tests {
                 let s = [0.03, 0.1, 0.2][k % 3];
                 let a = centre + V2::new(next(), next()) * s;
                 let b = a + V2::new(next(), next()) * 0.08;
-                for role in [LinkRole::Tip, LinkRole::Proximal] {
-                    let reach = if role == LinkRole::Tip {
-                        0.0
-                    } else {
-                        rules.delta
-                    };
-                    let fast = classify_link(a, b, poly, centre, role, &rules);
-                    let full = classify_link_full(a, b, poly, centre, role, &rules);
-                    assert_eq!(format!("{fast:?}"), format!("{full:?}"), "{a:?} {b:?}");
+                for reach in [0.0, rules.delta] {
                     if boxes_apart(a, b, poly, reach) {
                         apart += 1;
                         let (d, t) = segment_depth(a, b, poly);
-                        assert_eq!((d.to_bits(), t.to_bits()), (0, 0));
+                        assert_eq!((d.to_bits(), t.to_bits()), (0, 0), "{a:?} {b:?}");
+                        for &v in poly.iter() {
+                            assert!(point_segment_distance(v, a, b).0 > reach);
+                        }
+                        let role = [LinkRole::Tip, LinkRole::Proximal][(reach > 0.0) as usize];
+                        let c = classify_link(a, b, poly, centre, role, &rules);
+                        assert_eq!(c, LinkClass::Free);
                     } else {
                         near += 1;
+                        entering += (segment_depth(a, b, poly).0 > 0.0) as usize;
                     }
                 }
             }
         }
         assert!(apart > 3000 && near > 3000, "{apart} apart, {near} near");
+        assert!(entering > 500, "{entering} entering");
         // Touching boxes are not apart; non-finite input never is.
         let (a, b) = (V2::new(0.025, 0.0), V2::new(0.05, 0.0));
         assert!(!boxes_apart(a, b, &rect, 0.0));
