@@ -3,49 +3,75 @@
 //!
 //! parry's `ConvexPolyhedron::local_support_point` scans the vertices in
 //! order and keeps the first one whose `p.coords.dot(dir)` is largest
-//! (strictly greater than every earlier one). [`HullSupport`] groups the
-//! vertices by the direction they face from the centroid (98 directions),
-//! with each group's centre `c` and radius `r`: no vertex of a group has a
-//! dot product above `c . dir + r |dir|`. It scans the group with the
-//! largest bound first, then only the groups whose bound (plus a margin far
-//! above the rounding of the dot products) is not below the best value
-//! found, and among equal values keeps the smallest index. The dot products
-//! are nalgebra's (`(x dx + y dy) + z dz`), so the result is the vertex of
-//! the sequential scan, and parry's GJK / EPA
+//! (strictly greater than every earlier one). [`HullSupport`] splits the
+//! directions into the cells of a cube map (each face of the cube about
+//! the origin cut into `CELLS x CELLS` squares; a direction belongs to the
+//! square its ray crosses). For each cell, with `a` the unit direction of
+//! its centre and `delta` a bound on `|d / |d| - a|` over its directions
+//! (the largest at its corners, the cell grown a little for the rounding
+//! of the look-up), a vertex `v` is left out when the vertex `u` furthest
+//! along `a` beats it everywhere in the cell:
+//! `(u - v) . a - |u - v| delta > margin`, since then
+//! `(u - v) . d / |d| > margin` for every direction `d` of the cell. The
+//! margin (1e-9 of the largest `|p|`) is far above the rounding of the dot
+//! products (a few 1e-16 of `|p| |d|`), so a left-out vertex's computed dot
+//! product is below `u`'s and it is never the first largest. The support
+//! function looks up the cell of `dir` and scans the cell's vertices in
+//! index order with parry's strict `>`: the first vertex of the largest
+//! dot product (`(x dx + y dy) + z dz`, nalgebra's order) among all
+//! vertices, the vertex of parry's sequential scan, so parry's GJK / EPA
 //! (`contact_support_map_support_map`) run the same operations.
+//! Directions that are zero, not finite, or of a norm outside
+//! `[1e-100, 1e100]`, and clouds of fewer than 200 vertices, use parry's
+//! scan itself.
 
 use crate::mesh::{P3, V3};
 use parry3d_f64::shape::SupportMap;
 
-/// Fewest vertices grouped; smaller clouds are scanned in full.
+/// Fewest vertices with a cube map; smaller clouds are scanned in full.
 const MIN_GROUPED: usize = 200;
 
-/// Most groups (one per grouping direction).
-const MAX_GROUPS: usize = 98;
+/// Squares per cube-face edge (`6 CELLS^2` cells).
+const CELLS: usize = 16;
 
-/// One group of vertices facing one direction.
-#[derive(Debug, Clone)]
-struct Group {
-    /// Centre (m).
-    c: V3,
-    /// Radius about `c`, inflated (m).
-    r: f64,
-    /// Rounding margin per unit of `|dir|` (m).
-    margin: f64,
-    /// Range in the group-ordered arrays.
-    start: usize,
-    end: usize,
-}
-
-/// Vertices of a convex polyhedron in groups, with parry's support function.
+/// The vertices of a convex polyhedron with a cube map of the ones that
+/// can be the support point in each cell, and parry's support function.
 #[derive(Debug, Clone)]
 pub struct HullSupport {
     /// The vertices in parry's order (m).
     points: Vec<P3>,
-    /// Coordinates (m) and original index, ordered by group.
-    xyz: Vec<[f64; 3]>,
-    index: Vec<usize>,
-    groups: Vec<Group>,
+    /// Cell `c`'s candidates are `cand[start[c]..start[c + 1]]` (empty
+    /// `start`: no cube map, parry's scan).
+    start: Vec<u32>,
+    /// Candidate vertex indices, increasing within a cell.
+    cand: Vec<u32>,
+    /// Their coordinates (m), in `cand`'s order.
+    cand_xyz: Vec<[f64; 3]>,
+}
+
+/// The cube-map cell of a direction with `big = |dir[axis]|`, the largest
+/// component's magnitude (> 0): face `2 axis + (dir[axis] < 0)`, then the
+/// square of the two other components (in the cyclic order after `axis`)
+/// divided by `big`.
+fn cell_of(dir: &V3, axis: usize, big: f64) -> usize {
+    let face = 2 * axis + usize::from(dir[axis] < 0.0);
+    let sq = |x: f64| {
+        // In [0, CELLS): `as` saturates negatives (and NaN) to 0.
+        (((x / big + 1.0) * (0.5 * CELLS as f64)) as usize).min(CELLS - 1)
+    };
+    let (iu, iv) = (sq(dir[(axis + 1) % 3]), sq(dir[(axis + 2) % 3]));
+    (face * CELLS + iu) * CELLS + iv
+}
+
+/// The point of face `face`'s plane (distance 1 from the origin) at square
+/// coordinates `(u, v)` in [-1, 1].
+fn face_point(face: usize, u: f64, v: f64) -> V3 {
+    let axis = face / 2;
+    let mut p = V3::zeros();
+    p[axis] = if face % 2 == 0 { 1.0 } else { -1.0 };
+    p[(axis + 1) % 3] = u;
+    p[(axis + 2) % 3] = v;
+    p
 }
 
 impl HullSupport {
@@ -69,106 +95,94 @@ impl HullSupport {
         {
             return None;
         }
-        let centroid = points.iter().fold(V3::zeros(), |a, p| a + p.coords) / points.len() as f64;
-        // The 98 directions of the surface points of a 5 x 5 x 5 grid.
-        let dirs: Vec<V3> = (0..125)
-            .map(|k| {
-                V3::new(
-                    (k % 5) as f64 - 2.0,
-                    ((k / 5) % 5) as f64 - 2.0,
-                    (k / 25) as f64 - 2.0,
-                )
-            })
-            .filter(|v| v.amax() == 2.0)
-            .map(|v| v.normalize())
-            .collect();
-        let mut members: Vec<Vec<usize>> = vec![Vec::new(); dirs.len()];
-        // Small clouds: parry's scan (the groups would cost more).
-        let grouped = if points.len() >= MIN_GROUPED {
-            points.len()
-        } else {
-            0
+        let mut out = Self {
+            points: points.to_vec(),
+            start: Vec::new(),
+            cand: Vec::new(),
+            cand_xyz: Vec::new(),
         };
-        for (i, p) in points.iter().enumerate().take(grouped) {
-            let v = p.coords - centroid;
-            let mut best = 0;
-            for (g, d) in dirs.iter().enumerate() {
-                if v.dot(d) > v.dot(&dirs[best]) {
-                    best = g;
+        if points.len() < MIN_GROUPED {
+            return Some(out);
+        }
+        let scale = points.iter().map(|p| p.coords.norm()).fold(0.0, f64::max);
+        let margin = 1e-9 * scale + 1e-300;
+        let step = 2.0 / CELLS as f64;
+        // Cells grown by this much (square units) on every side.
+        let grow = 1e-6;
+        out.start.push(0);
+        for face in 0..6 {
+            for iu in 0..CELLS {
+                for iv in 0..CELLS {
+                    let (u0, v0) = (-1.0 + step * iu as f64, -1.0 + step * iv as f64);
+                    let a = face_point(face, u0 + 0.5 * step, v0 + 0.5 * step).normalize();
+                    let mut delta = 0.0f64;
+                    for (cu, cv) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)] {
+                        let c = face_point(
+                            face,
+                            u0 - grow + cu * (step + 2.0 * grow),
+                            v0 - grow + cv * (step + 2.0 * grow),
+                        );
+                        delta = delta.max((c.normalize() - a).norm());
+                    }
+                    let delta = delta * (1.0 + 1e-6) + 1e-12;
+                    let top = points
+                        .iter()
+                        .enumerate()
+                        .fold((0, f64::NEG_INFINITY), |(bi, bd), (i, p)| {
+                            let d = p.coords.dot(&a);
+                            if d > bd {
+                                (i, d)
+                            } else {
+                                (bi, bd)
+                            }
+                        })
+                        .0;
+                    let u = points[top].coords;
+                    for (i, p) in points.iter().enumerate() {
+                        let w = u - p.coords;
+                        if w.dot(&a) - w.norm() * delta > margin {
+                            continue;
+                        }
+                        out.cand.push(i as u32);
+                        out.cand_xyz.push([p.x, p.y, p.z]);
+                    }
+                    out.start.push(out.cand.len() as u32);
                 }
             }
-            members[best].push(i);
         }
-        let (mut xyz, mut index, mut groups) = (Vec::new(), Vec::new(), Vec::new());
-        for m in members.into_iter().filter(|m| !m.is_empty()) {
-            let c = m.iter().fold(V3::zeros(), |a, &i| a + points[i].coords) / m.len() as f64;
-            let r = m
-                .iter()
-                .map(|&i| (points[i].coords - c).norm())
-                .fold(0.0, f64::max);
-            let start = xyz.len();
-            for &i in &m {
-                xyz.push([points[i].x, points[i].y, points[i].z]);
-                index.push(i);
-            }
-            groups.push(Group {
-                c,
-                r: r * (1.0 + 1e-9),
-                margin: 1e-9 * (c.norm() + r) + 1e-300,
-                start,
-                end: xyz.len(),
-            });
-        }
-        Some(Self {
-            points: points.to_vec(),
-            xyz,
-            index,
-            groups,
-        })
+        Some(out)
     }
 
     /// Index of the first vertex with the largest `dot(p, dir)`, as
     /// parry's `point_cloud_support_point_id` (0 when no value compares
     /// greater than the first one, e.g. a NaN direction).
     pub fn support_id(&self, dir: &V3) -> usize {
-        let (dx, dy, dz) = (dir.x, dir.y, dir.z);
-        let dot = |p: &[f64; 3]| p[0] * dx + p[1] * dy + p[2] * dz;
-        let p0 = &self.points[0];
-        let first = dot(&[p0.x, p0.y, p0.z]);
-        let norm = dir.norm();
-        if self.groups.is_empty() || first.is_nan() || !norm.is_finite() {
+        let (ax, ay, az) = (dir.x.abs(), dir.y.abs(), dir.z.abs());
+        let (axis, big) = if ax >= ay && ax >= az {
+            (0, ax)
+        } else if ay >= az {
+            (1, ay)
+        } else {
+            (2, az)
+        };
+        // NaN fails both comparisons.
+        if self.start.is_empty() || !(1e-100..=1e100).contains(&big) {
             return parry3d_f64::utils::point_cloud_support_point_id(dir, &self.points);
         }
-        let (mut best, mut bi) = (first, 0usize);
-        let scan = |g: &Group, best: &mut f64, bi: &mut usize| {
-            for (p, &i) in self.xyz[g.start..g.end]
-                .iter()
-                .zip(&self.index[g.start..g.end])
-            {
-                let d = dot(p);
-                if d > *best || (d == *best && i < *bi) {
-                    *best = d;
-                    *bi = i;
-                }
-            }
-        };
-        // Each group's bound plus its margin; the largest first.
-        let mut ub = [0.0f64; MAX_GROUPS];
-        let mut top = 0;
-        for (k, g) in self.groups.iter().enumerate() {
-            ub[k] = g.c.dot(dir) + g.r * norm + g.margin * norm;
-            if ub[k] > ub[top] {
-                top = k;
+        let c = cell_of(dir, axis, big);
+        let (s, e) = (self.start[c] as usize, self.start[c + 1] as usize);
+        let (dx, dy, dz) = (dir.x, dir.y, dir.z);
+        let dot = |p: &[f64; 3]| p[0] * dx + p[1] * dy + p[2] * dz;
+        let mut best = dot(&self.cand_xyz[s]);
+        let mut bi = self.cand[s];
+        for t in s + 1..e {
+            let d = dot(&self.cand_xyz[t]);
+            if d > best {
+                best = d;
+                bi = self.cand[t];
             }
         }
-        scan(&self.groups[top], &mut best, &mut bi);
-        for (k, g) in self.groups.iter().enumerate() {
-            // Not below the best (a NaN bound is scanned too).
-            if k != top && ub[k].partial_cmp(&best) != Some(std::cmp::Ordering::Less) {
-                scan(g, &mut best, &mut bi);
-            }
-        }
-        bi
+        bi as usize
     }
 }
 
@@ -235,6 +249,34 @@ mod tests {
             }
             for _ in 0..20 {
                 dirs.push(V3::new(g.next() - 0.5, g.next() - 0.5, g.next() - 0.5));
+            }
+            if n >= MIN_GROUPED {
+                // On and next to the cells' edges and corners (a look-up
+                // may round into the neighbouring cell), scaled, and tiny,
+                // huge and infinite ones.
+                for face in 0..6 {
+                    for iu in 0..=CELLS {
+                        for iv in (0..=CELLS).step_by(3) {
+                            let u = -1.0 + 2.0 * iu as f64 / CELLS as f64;
+                            let v = -1.0 + 2.0 * iv as f64 / CELLS as f64;
+                            let d = face_point(face, u, v) * (0.1 + 3.0 * g.next());
+                            dirs.push(d);
+                            let ulp = V3::new(1.0, -1.0, 1.0) * (f64::EPSILON * d.norm());
+                            dirs.push(d + ulp);
+                            dirs.push(d - ulp);
+                        }
+                    }
+                }
+                dirs.push(V3::new(1e-101, -3e-101, 2e-101));
+                dirs.push(V3::new(1e-99, -3e-99, 2e-99));
+                dirs.push(V3::new(1e99, -3e99, 2e99));
+                dirs.push(V3::new(1.0, f64::INFINITY, 0.0));
+                // Without the lattice's repeated points, the map leaves
+                // most vertices out of each cell.
+                if case % 3 != 0 {
+                    let h = HullSupport::new(&pts).unwrap();
+                    assert!(h.cand.len() < h.start.len() * n / 10, "case {case}");
+                }
             }
             for d in &dirs {
                 let want = parry3d_f64::utils::point_cloud_support_point_id(d, &pts);
