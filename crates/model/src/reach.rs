@@ -58,7 +58,14 @@ use crate::math::{Mat3, Vec3};
 const MAX_DIM: usize = 8;
 /// Most joints on a finger's path with a bound.
 const MAX_PATH: usize = 32;
+/// Most driven joints whose sine and cosine a box hands to its children.
+const MAX_DRIVEN: usize = 8;
 const REL: f64 = 1e-9;
+
+/// `sin_cos` of the rotation argument of each driven joint (its slot: its
+/// position in `TipReach::driven`, the first [`MAX_DRIVEN`]) at a box
+/// centre.
+type SinCos = [[f64; 2]; MAX_DRIVEN];
 const ABS: f64 = 1e-9;
 
 /// How a joint rotates about its axis.
@@ -236,9 +243,21 @@ impl TipReach {
     }
 
     /// Lower bound of `|tip(q) - target|` over the box `[lo, hi]`, the tip
-    /// error at the box's centre, and the coordinate to split.
+    /// error at the box's centre, and the coordinate to split. `sc` holds
+    /// the driven joints' `sin_cos` at the centre: with `fresh = Some(k)`
+    /// it is the parent box's, which differs from this box only in
+    /// coordinate k (the same centre bits elsewhere, hence the same
+    /// values), and only the joints k drives are recomputed; with `None`
+    /// all are. On return it holds this box's.
     #[allow(clippy::needless_range_loop)] // parallel arrays of length n
-    fn bound(&self, lo: &[f64; MAX_DIM], hi: &[f64; MAX_DIM], target: &Vec3) -> (f64, f64, usize) {
+    fn bound(
+        &self,
+        lo: &[f64; MAX_DIM],
+        hi: &[f64; MAX_DIM],
+        target: &Vec3,
+        sc: &mut SinCos,
+        fresh: Option<usize>,
+    ) -> (f64, f64, usize) {
         let n = self.n;
         let mut c = [0.0f64; MAX_DIM];
         let mut h = [0.0f64; MAX_DIM];
@@ -253,6 +272,7 @@ impl TipReach {
         let mut rot = Mat3::identity();
         let mut pos = Vec3::zeros();
         let mut lb = f64::NEG_INFINITY;
+        let mut slot = 0;
         for (i, j) in self.joints.iter().enumerate() {
             pos += rot * j.t_pj;
             if let Some(r) = &j.r_pj {
@@ -266,16 +286,33 @@ impl TipReach {
             if !j.revolute {
                 continue;
             }
-            let v = match j.drive {
-                Some((k, mult, off)) => mult * c[k] + off,
-                None => j.held,
+            // sin_cos of the rotation argument (`sign v` about +-e_a, `v`
+            // about a general axis), or the parent box's.
+            let arg = |v: f64| match j.kind {
+                AxisKind::Coord(sign, _) => sign * v,
+                AxisKind::General => v,
+            };
+            let (s, co) = match j.drive {
+                Some((k, mult, off)) => {
+                    slot += 1;
+                    if slot > MAX_DRIVEN {
+                        arg(mult * c[k] + off).sin_cos()
+                    } else {
+                        let e = &mut sc[slot - 1];
+                        if fresh.is_none_or(|f| f == k) {
+                            let (s, co) = arg(mult * c[k] + off).sin_cos();
+                            *e = [s, co];
+                        }
+                        (e[0], e[1])
+                    }
+                }
+                None => arg(j.held).sin_cos(),
             };
             org[i] = pos;
             match j.kind {
                 AxisKind::Coord(sign, a) => {
                     axs[i] = rot.column(a) * sign;
                     // Rotation about +-e_a mixes the two other columns.
-                    let (s, co) = (sign * v).sin_cos();
                     let (b, d) = ((a + 1) % 3, (a + 2) % 3);
                     let cb = rot.column(b).into_owned();
                     let cd = rot.column(d).into_owned();
@@ -284,7 +321,6 @@ impl TipReach {
                 }
                 AxisKind::General => {
                     axs[i] = rot * j.axis;
-                    let (s, co) = v.sin_cos();
                     // Rodrigues: cos I + sin [a]x + (1 - cos) a a^T.
                     rot *= Mat3::identity() * co + j.ax * s + j.aat * (1.0 - co);
                 }
@@ -375,21 +411,23 @@ impl TipReach {
         let proved = (|| {
             // Smallest lower bound first: a reachable target's boxes come
             // first, so the give-up test fires early.
-            let mut heap = std::collections::BinaryHeap::new();
+            let mut queue = BoxQueue::default();
             used += 1;
-            let (lb, e, k) = self.bound(&self.lo, &self.hi, target);
+            let mut sc: SinCos = [[0.0; 2]; MAX_DRIVEN];
+            let (lb, e, k) = self.bound(&self.lo, &self.hi, target, &mut sc, None);
             if e <= give_up {
                 return false;
             }
             if lb <= thresh {
-                heap.push(Boxed {
-                    lb,
+                let b = Boxed {
                     lo: self.lo,
                     hi: self.hi,
                     split: k,
-                });
+                    sc,
+                };
+                queue.push(b, lb);
             }
-            while let Some(b) = heap.pop() {
+            while let Some(b) = queue.pop() {
                 let k = b.split;
                 if b.hi[k] - b.lo[k] <= 0.0 {
                     return false;
@@ -403,17 +441,13 @@ impl TipReach {
                         return false;
                     }
                     used += 1;
-                    let (lb, e, k) = self.bound(&lo, &hi, target);
+                    let mut sc = b.sc;
+                    let (lb, e, split) = self.bound(&lo, &hi, target, &mut sc, Some(k));
                     if e <= give_up {
                         return false;
                     }
                     if lb <= thresh {
-                        heap.push(Boxed {
-                            lb,
-                            lo,
-                            hi,
-                            split: k,
-                        });
+                        queue.push(Boxed { lo, hi, split, sc }, lb);
                     }
                 }
             }
@@ -591,26 +625,68 @@ impl ReachCells {
     }
 }
 
-/// A box of the search, ordered for a min-heap on its lower bound.
+/// A box of the search: its limits, the coordinate to split, and the
+/// `sin_cos` of its centre for its children.
+#[derive(Clone)]
 struct Boxed {
-    lb: f64,
     lo: [f64; MAX_DIM],
     hi: [f64; MAX_DIM],
     split: usize,
+    sc: SinCos,
 }
 
-impl PartialEq for Boxed {
+/// The boxes of a search, smallest lower bound first: a binary heap of
+/// (bound, slot) only, the boxes in `boxes`, a popped box's slot reused
+/// by the next push.
+#[derive(Default)]
+struct BoxQueue {
+    heap: std::collections::BinaryHeap<Queued>,
+    boxes: Vec<Boxed>,
+    free: Option<u32>,
+}
+
+impl BoxQueue {
+    fn push(&mut self, b: Boxed, lb: f64) {
+        let slot = match self.free.take() {
+            Some(i) => {
+                self.boxes[i as usize] = b;
+                i
+            }
+            None => {
+                self.boxes.push(b);
+                (self.boxes.len() - 1) as u32
+            }
+        };
+        self.heap.push(Queued { lb, slot });
+    }
+
+    fn pop(&mut self) -> Option<Boxed> {
+        let q = self.heap.pop()?;
+        self.free = Some(q.slot);
+        Some(self.boxes[q.slot as usize].clone())
+    }
+}
+
+/// A box's lower bound and its slot, ordered for a min-heap on the bound
+/// (equal bounds compare equal: the heap's order depends only on the
+/// bounds).
+struct Queued {
+    lb: f64,
+    slot: u32,
+}
+
+impl PartialEq for Queued {
     fn eq(&self, o: &Self) -> bool {
         self.lb.total_cmp(&o.lb).is_eq()
     }
 }
-impl Eq for Boxed {}
-impl PartialOrd for Boxed {
+impl Eq for Queued {}
+impl PartialOrd for Queued {
     fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
         Some(self.cmp(o))
     }
 }
-impl Ord for Boxed {
+impl Ord for Queued {
     fn cmp(&self, o: &Self) -> std::cmp::Ordering {
         o.lb.total_cmp(&self.lb)
     }
@@ -732,13 +808,68 @@ mod tests {
                 forward_kinematics(&hand, &mut d, &q);
                 let t = tip_position(&hand, &d, f);
                 for r in [&tr, &general] {
-                    let (_, e, _) = r.bound(&b, &b, &t);
+                    let (_, e, _) = r.bound(&b, &b, &t, &mut [[0.0; 2]; MAX_DRIVEN], None);
                     assert!(e < 1e-14, "{}: finger {f}: {e}", hand.name);
                     compared += 1;
                 }
             }
         }
         assert!(compared >= 2 * 50 * 3, "{compared}");
+    }
+
+    #[test]
+    fn children_reusing_the_parents_sin_cos_equal_fresh_bounds_bit_for_bit() {
+        // Random boxes of every bounded finger, each child (halved along
+        // each coordinate) bounded from the parent's sin_cos and afresh:
+        // the same bound, centre error and split, bit for bit, and the
+        // same sin_cos handed on.
+        let mut g = Lcg(11);
+        let mut compared = 0;
+        for (hand, f, tr) in bounded_fingers() {
+            let n = tr.n;
+            let mut d = HandData::new(&hand);
+            for _ in 0..40 {
+                let (mut lo, mut hi) = (tr.lo, tr.hi);
+                for k in 0..n {
+                    let (a, b) = (g.next(), g.next());
+                    let w = tr.hi[k] - tr.lo[k];
+                    lo[k] = tr.lo[k] + a.min(b) * w;
+                    hi[k] = tr.lo[k] + a.max(b) * w;
+                }
+                let mut q = hand.q_mid();
+                for (k, i) in hand.fingers[f].q_range.clone().enumerate() {
+                    q[i] = tr.lo[k] + g.next() * (tr.hi[k] - tr.lo[k]);
+                }
+                forward_kinematics(&hand, &mut d, &q);
+                let t = tip_position(&hand, &d, f) + Vec3::new(0.01, -0.02, 0.015) * g.next();
+                let mut parent = [[f64::NAN; 2]; MAX_DRIVEN];
+                tr.bound(&lo, &hi, &t, &mut parent, None);
+                for k in 0..n {
+                    let mid = 0.5 * (lo[k] + hi[k]);
+                    let (mut lo2, mut hi1) = (lo, hi);
+                    hi1[k] = mid;
+                    lo2[k] = mid;
+                    for (a, b) in [(lo, hi1), (lo2, hi)] {
+                        let mut reused = parent;
+                        let mut fresh = [[f64::NAN; 2]; MAX_DRIVEN];
+                        let x = tr.bound(&a, &b, &t, &mut reused, Some(k));
+                        let y = tr.bound(&a, &b, &t, &mut fresh, None);
+                        assert_eq!(
+                            (x.0.to_bits(), x.1.to_bits(), x.2),
+                            (y.0.to_bits(), y.1.to_bits(), y.2),
+                            "{}: finger {f} coordinate {k}",
+                            hand.name
+                        );
+                        let slots = tr.driven.len().min(MAX_DRIVEN);
+                        for s in 0..slots {
+                            assert_eq!(reused[s].map(f64::to_bits), fresh[s].map(f64::to_bits));
+                        }
+                        compared += 1;
+                    }
+                }
+            }
+        }
+        assert!(compared > 500, "{compared}");
     }
 
     /// Finger `f`'s tips at `n` configurations of its box (inside, on
