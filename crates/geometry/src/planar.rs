@@ -184,7 +184,7 @@ pub fn segment_depth(a: V2, b: V2, poly: &[V2]) -> (f64, f64) {
                 let c0 = qs[i][0] - qs[j][0];
                 let c1 = qs[i][1] - qs[j][1];
                 let c2 = qs[i][2] - qs[j][2];
-                for r in quadratic_roots(c0, c1, c2) {
+                for &r in quadratic_roots(c0, c1, c2).as_slice() {
                     if r > t0 && r < t1 {
                         cand.push(r);
                     }
@@ -205,30 +205,49 @@ pub fn segment_depth(a: V2, b: V2, poly: &[V2]) -> (f64, f64) {
 /// Real roots of `c0 + c1 t + c2 t^2 = 0` (a linear or constant equation
 /// when `c2` vanishes relative to the others; a zero polynomial has no
 /// isolated roots).
-fn quadratic_roots(c0: f64, c1: f64, c2: f64) -> Vec<f64> {
+fn quadratic_roots(c0: f64, c1: f64, c2: f64) -> Roots {
+    let mut r = Roots::default();
     let scale = c0.abs().max(c1.abs()).max(c2.abs());
     if scale == 0.0 {
-        return vec![];
+        return r;
     }
     if c2.abs() <= 1e-14 * scale {
         if c1.abs() <= 1e-14 * scale {
-            return vec![];
+            return r;
         }
-        return vec![-c0 / c1];
+        r.push(-c0 / c1);
+        return r;
     }
     let disc = c1 * c1 - 4.0 * c2 * c0;
     if disc < 0.0 {
-        return vec![];
+        return r;
     }
     let sq = disc.sqrt();
     // Numerically stable form.
     let q = -0.5 * (c1 + c1.signum() * sq);
-    let mut r = vec![];
     if q != 0.0 {
         r.push(c0 / q);
     }
     r.push(q / c2);
     r
+}
+
+/// At most two roots, in the order found (no allocation).
+#[derive(Debug, Default, Clone, Copy, PartialEq)]
+struct Roots {
+    t: [f64; 2],
+    n: usize,
+}
+
+impl Roots {
+    fn push(&mut self, t: f64) {
+        self.t[self.n] = t;
+        self.n += 1;
+    }
+
+    fn as_slice(&self) -> &[f64] {
+        &self.t[..self.n]
+    }
 }
 
 /// Parameters of the R1 link rules (task-file values, SPEC §5).
@@ -462,6 +481,19 @@ pub fn polygon_intersects_rect(poly: &[V2], centre: V2, angle: f64, half: V2, to
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The roots of `(t - 1/4)(t - 1/2)` (in the order the stable form finds
+    /// them), `2 t - 1`, a constant, zero, `t^2 + 1` and `t^2` (its double
+    /// root once: the stable form's `q` is 0).
+    #[test]
+    fn quadratic_roots_of_known_polynomials() {
+        assert_eq!(quadratic_roots(0.125, -0.75, 1.0).as_slice(), &[0.25, 0.5]);
+        assert_eq!(quadratic_roots(-1.0, 2.0, 0.0).as_slice(), &[0.5]);
+        assert!(quadratic_roots(3.0, 0.0, 0.0).as_slice().is_empty());
+        assert!(quadratic_roots(0.0, 0.0, 0.0).as_slice().is_empty());
+        assert!(quadratic_roots(1.0, 0.0, 1.0).as_slice().is_empty());
+        assert_eq!(quadratic_roots(0.0, 0.0, 1.0).as_slice(), &[0.0]);
+    }
 
     /// Where [`boxes_apart`] holds, the full computation gives what
     /// [`classify_link`] then takes without running it: [`segment_depth`]
