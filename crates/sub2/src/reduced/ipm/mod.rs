@@ -361,12 +361,7 @@ impl Ipm {
             // Residuals and their scales.
             let (s, x, z) = (&self.s, &self.x, &self.z);
             // Primal rz = G x + s - h; dual rx = G^T z + e_t.
-            let (pres, pscale) = residuals(
-                &mut self.rz,
-                hmag,
-                |i| (s[i] - h[i], h[i].abs() + s[i].abs()),
-                |i| (0..n).map(move |j| g[i * n + j] * x[j]),
-            );
+            let (pres, pscale) = primal_residuals(&mut self.rz, hmag, g, x, s, h, rows, n);
             let (dres, dscale) = dual_residuals(&mut self.rx, &mut self.rxs, g, z, rows, n);
             let gap: f64 = self.s.iter().zip(&self.z).map(|(a, b)| a * b).sum();
             let pcost = self.x[n - 1];
@@ -489,7 +484,10 @@ impl Ipm {
 
 /// Fills `out[i] = v0_i + sum_t p_it` (terms in order) and returns
 /// `(max_i |out[i]|, max(scale0, max_i (sc0_i + sum_t |p_it|)))`, where
-/// `init(i) = (v0_i, sc0_i)` and `terms(i)` yields the `p_it`.
+/// `init(i) = (v0_i, sc0_i)` and `terms(i)` yields the `p_it`: the
+/// residual loop that [`primal_residuals`] and [`dual_residuals`] replaced
+/// in the solver, kept as their tests' reference.
+#[cfg(test)]
 fn residuals<I: Iterator<Item = f64>>(
     out: &mut [f64],
     scale0: f64,
@@ -511,7 +509,7 @@ fn residuals<I: Iterator<Item = f64>>(
 }
 
 /// The dual residual `rx = G^T z + e_t` with its rounding scales `sc`:
-/// what [`residuals`] computes with `init(j) = (e_j, e_j)` (`e` = the last
+/// what `residuals` (the tests' reference) computes with `init(j) = (e_j, e_j)` (`e` = the last
 /// unit vector) and `terms(j) = (g_ij z_i for i in 0..rows)`, bit for bit
 /// (every `rx_j` and `sc_j` sums its terms in increasing `i`), with the
 /// `n` sums accumulated side by side in one pass over the rows of `g`
@@ -541,6 +539,78 @@ fn dual_residuals(
         res = res.max(v.abs());
         scale = scale.max(*s);
     }
+    (res, scale)
+}
+
+/// For each row `i` of `g` (row-major `rows x n`), in increasing `i`:
+/// `v_i = v0_i + sum_j g_ij x_j` and (with `ABS`) `sc_i = sc0_i + sum_j
+/// |g_ij x_j|`, each summed in increasing `j` from `init(i) = (v0_i,
+/// sc0_i)`, then `out(i, v_i, sc_i)`. The same operations as one row at a
+/// time, bit for bit; four rows' sums are carried side by side (independent
+/// chains instead of one row's chain at a time).
+#[inline(always)]
+pub(super) fn row_sums<const ABS: bool>(
+    g: &[f64],
+    x: &[f64],
+    rows: usize,
+    n: usize,
+    init: impl Fn(usize) -> (f64, f64),
+    mut out: impl FnMut(usize, f64, f64),
+) {
+    const B: usize = 4;
+    let x = &x[..n];
+    let mut i = 0;
+    while i < rows {
+        let b = B.min(rows - i);
+        let (mut v, mut sc) = ([0.0f64; B], [0.0f64; B]);
+        for r in 0..b {
+            (v[r], sc[r]) = init(i + r);
+        }
+        let blk = &g[i * n..(i + b) * n];
+        for (j, &xj) in x.iter().enumerate() {
+            for r in 0..b {
+                let p = blk[r * n + j] * xj;
+                v[r] += p;
+                if ABS {
+                    sc[r] += p.abs();
+                }
+            }
+        }
+        for r in 0..b {
+            out(i + r, v[r], sc[r]);
+        }
+        i += b;
+    }
+}
+
+/// The primal residual `rz = G x + s - h` with its rounding scales: what
+/// `residuals` (tests) computes with `init(i) = (s_i - h_i, |h_i| + |s_i|)` and
+/// `terms(i) = (g_ij x_j for j in 0..n)`, bit for bit ([`row_sums`]; the
+/// maxima run over the rows in increasing `i`).
+#[allow(clippy::too_many_arguments)]
+fn primal_residuals(
+    rz: &mut [f64],
+    scale0: f64,
+    g: &[f64],
+    x: &[f64],
+    s: &[f64],
+    h: &[f64],
+    rows: usize,
+    n: usize,
+) -> (f64, f64) {
+    let (mut res, mut scale) = (0.0f64, scale0);
+    row_sums::<true>(
+        g,
+        x,
+        rows,
+        n,
+        |i| (s[i] - h[i], h[i].abs() + s[i].abs()),
+        |i, v, sc| {
+            rz[i] = v;
+            res = res.max(v.abs());
+            scale = scale.max(sc);
+        },
+    );
     (res, scale)
 }
 
@@ -602,6 +672,45 @@ mod tests {
             }
         }
         assert!(zero_sums > 0);
+    }
+
+    #[test]
+    fn primal_residuals_are_the_row_residuals_bit_for_bit() {
+        // Signed zeros, NaN and infinite entries, row counts that are and
+        // are not multiples of the block; every output and both maxima.
+        let mut rng = crate::synth::SplitMix64::new(57);
+        for (rows, n) in [(33, 7), (27, 4), (21, 1), (50, 12), (3, 2)] {
+            for t in 0..300 {
+                let val = |rng: &mut crate::synth::SplitMix64, i: usize| match (i + t) % 17 {
+                    0 => -0.0,
+                    1 => 0.0,
+                    2 if t == 41 => f64::NAN,
+                    3 if t == 53 => f64::NEG_INFINITY,
+                    _ => rng.range(-1.0, 1.0) * 10f64.powi((t % 9) as i32 - 4),
+                };
+                let g: Vec<f64> = (0..rows * n).map(|i| val(&mut rng, i)).collect();
+                let x: Vec<f64> = (0..n).map(|i| val(&mut rng, i + 5)).collect();
+                let s: Vec<f64> = (0..rows).map(|i| val(&mut rng, i + 7)).collect();
+                let h: Vec<f64> = (0..rows).map(|i| val(&mut rng, i + 11)).collect();
+                let mut want = vec![0.0; rows];
+                let (gr, xr) = (&g, &x);
+                let (r0, s0) = residuals(
+                    &mut want,
+                    0.5,
+                    |i| (s[i] - h[i], h[i].abs() + s[i].abs()),
+                    |i| (0..n).map(move |j| gr[i * n + j] * xr[j]),
+                );
+                let mut got = vec![0.0; rows];
+                let (r1, s1) = primal_residuals(&mut got, 0.5, &g, &x, &s, &h, rows, n);
+                assert_eq!(
+                    (r0.to_bits(), s0.to_bits()),
+                    (r1.to_bits(), s1.to_bits()),
+                    "{rows}x{n} case {t}"
+                );
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&want), bits(&got), "{rows}x{n} case {t}");
+            }
+        }
     }
 
     #[test]

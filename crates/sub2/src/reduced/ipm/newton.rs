@@ -4,7 +4,7 @@
 //! corrector; also the least-squares initial point). No normal equations:
 //! their squared conditioning fails near the optimum.
 
-use super::Ipm;
+use super::{row_sums, Ipm};
 use crate::reduced::dense::qr::{apply_qt, householder_qr};
 use crate::reduced::dense::triangular::{solve, Diag, Tri};
 
@@ -79,26 +79,76 @@ impl Ipm {
             self.dx[j] -= self.qt[j];
         }
         solve(n, r, Tri::Upper, rd, &mut self.dx);
-        let dx = &self.dx[..n];
-        for ((((row, &t), dzt), dst), &q) in self.gs[..rows * n]
-            .chunks_exact(n)
-            .zip(&t1[..rows])
-            .zip(&mut self.dzt[..rows])
-            .zip(&mut self.dst[..rows])
-            .zip(&self.q[..rows])
-        {
-            let mut v = t;
-            for (gij, dj) in row.iter().zip(dx) {
-                v += gij * dj;
-            }
-            *dzt = v;
-            *dst = q - v;
-        }
+        // dzt = t1 + W^-1 G dx (each row summed in increasing j), dst = q - dzt.
+        let (dzt, dst, q) = (&mut self.dzt, &mut self.dst, &self.q);
+        row_sums::<false>(
+            &self.gs[..rows * n],
+            &self.dx,
+            rows,
+            n,
+            |i| (t1[i], 0.0),
+            |i, v, _| {
+                dzt[i] = v;
+                dst[i] = q[i] - v;
+            },
+        );
         self.t1 = t1;
         let (mut ds, mut dz) = (std::mem::take(&mut self.ds), std::mem::take(&mut self.dz));
         self.apply_w(&self.dst, &mut ds, false);
         self.apply_w(&self.dzt, &mut dz, true);
         self.ds = ds;
         self.dz = dz;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn newton_row_sums_are_the_row_loop_bit_for_bit() {
+        // The loop `row_sums` replaced in `newton`: dzt_i = t_i + sum_j
+        // g_ij dx_j one row at a time, dst_i = q_i - dzt_i (signed zeros,
+        // NaN, infinities; row counts off the block of four).
+        let mut rng = crate::synth::SplitMix64::new(58);
+        for (rows, n) in [(33, 7), (27, 4), (21, 1), (50, 12), (3, 2)] {
+            for t in 0..300 {
+                let val = |rng: &mut crate::synth::SplitMix64, i: usize| match (i + t) % 19 {
+                    0 => -0.0,
+                    1 => 0.0,
+                    2 if t == 17 => f64::NAN,
+                    3 if t == 29 => f64::INFINITY,
+                    _ => rng.range(-1.0, 1.0) * 10f64.powi((t % 7) as i32 - 3),
+                };
+                let g: Vec<f64> = (0..rows * n).map(|i| val(&mut rng, i)).collect();
+                let dx: Vec<f64> = (0..n).map(|i| val(&mut rng, i + 3)).collect();
+                let t1: Vec<f64> = (0..rows).map(|i| val(&mut rng, i + 5)).collect();
+                let q: Vec<f64> = (0..rows).map(|i| val(&mut rng, i + 9)).collect();
+                let (mut dzt0, mut dst0) = (vec![0.0; rows], vec![0.0; rows]);
+                for i in 0..rows {
+                    let mut v = t1[i];
+                    for j in 0..n {
+                        v += g[i * n + j] * dx[j];
+                    }
+                    dzt0[i] = v;
+                    dst0[i] = q[i] - v;
+                }
+                let (mut dzt1, mut dst1) = (vec![0.0; rows], vec![0.0; rows]);
+                row_sums::<false>(
+                    &g,
+                    &dx,
+                    rows,
+                    n,
+                    |i| (t1[i], 0.0),
+                    |i, v, _| {
+                        dzt1[i] = v;
+                        dst1[i] = q[i] - v;
+                    },
+                );
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&dzt0), bits(&dzt1), "{rows}x{n} case {t}");
+                assert_eq!(bits(&dst0), bits(&dst1), "{rows}x{n} case {t}");
+            }
+        }
     }
 }
