@@ -85,13 +85,24 @@ impl Ipm {
     /// Nesterov-Todd scaling of the current `(s, z)` and `lambda = W z`;
     /// `false` if a point left the interior.
     pub(super) fn nt_scaling(&mut self) -> bool {
-        for i in 0..self.nl {
-            let (s, z) = (self.s[i], self.z[i]);
-            if !(s > 0.0 && z > 0.0) {
-                return false;
-            }
-            self.w[i] = (s / z).sqrt();
-            self.lam[i] = (s * z).sqrt();
+        // The linear rows: every row checked first, then the square roots
+        // in a loop without exits (the compiler pairs its divisions and
+        // square roots in vector instructions: correctly rounded, so the
+        // same bits). On a point outside the interior nothing is written;
+        // the caller then reads neither `w` nor `lam`.
+        let nl = self.nl;
+        let (s, z) = (&self.s[..nl], &self.z[..nl]);
+        if !s.iter().zip(z).all(|(&s, &z)| s > 0.0 && z > 0.0) {
+            return false;
+        }
+        for (((w, lam), &s), &z) in self.w[..nl]
+            .iter_mut()
+            .zip(&mut self.lam[..nl])
+            .zip(s)
+            .zip(z)
+        {
+            *w = (s / z).sqrt();
+            *lam = (s * z).sqrt();
         }
         for c in 0..self.nc {
             let o = self.nl + 3 * c;
@@ -144,12 +155,12 @@ impl Ipm {
 
     /// `out = W^-1 v` (`inv`) or `W v`, blockwise.
     pub(super) fn apply_w(&self, v: &[f64], out: &mut [f64], inv: bool) {
-        for i in 0..self.nl {
-            out[i] = if inv {
-                v[i] / self.w[i]
-            } else {
-                v[i] * self.w[i]
-            };
+        let nl = self.nl;
+        let rows = out[..nl].iter_mut().zip(&v[..nl]).zip(&self.w[..nl]);
+        if inv {
+            rows.for_each(|((o, &v), &w)| *o = v / w);
+        } else {
+            rows.for_each(|((o, &v), &w)| *o = v * w);
         }
         let m = if inv { &self.wi } else { &self.wm };
         for c in 0..self.nc {
@@ -217,6 +228,65 @@ impl Ipm {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn linear_scaling_is_the_row_loop_bit_for_bit() {
+        // The loops nt_scaling and apply_w replaced, on the linear rows:
+        // w_i = sqrt(s_i / z_i), lam_i = sqrt(s_i z_i), stopping at the
+        // first row outside the interior; W^-1 v and W v row by row.
+        let mut rng = crate::synth::SplitMix64::new(59);
+        let (nl, nc) = (24, 3);
+        let mut ipm = Ipm::new(nl, nc, 4);
+        let (mut ok, mut refused) = (0, 0);
+        for t in 0..2000 {
+            let val = |rng: &mut crate::synth::SplitMix64| {
+                rng.range(0.0, 1.0) * 10f64.powi(rng.range(-8.0, 8.0) as i32)
+            };
+            for i in 0..nl + 3 * nc {
+                ipm.s[i] = val(&mut rng);
+                ipm.z[i] = val(&mut rng);
+            }
+            for c in 0..nc {
+                // Keep the cones interior.
+                ipm.s[nl + 3 * c] += 1e9;
+                ipm.z[nl + 3 * c] += 1e9;
+            }
+            if t % 5 == 0 {
+                let i = t % nl;
+                ipm.s[i] = [0.0, -0.0, -1.0, f64::NAN][t % 4];
+            }
+            let (mut w0, mut l0, mut want) = (vec![0.0; nl], vec![0.0; nl], true);
+            for i in 0..nl {
+                let (s, z) = (ipm.s[i], ipm.z[i]);
+                if !(s > 0.0 && z > 0.0) {
+                    want = false;
+                    break;
+                }
+                w0[i] = (s / z).sqrt();
+                l0[i] = (s * z).sqrt();
+            }
+            let got = ipm.nt_scaling();
+            assert_eq!(want, got, "case {t}");
+            if !got {
+                refused += 1;
+                continue;
+            }
+            ok += 1;
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&w0), bits(&ipm.w[..nl]), "case {t}");
+            assert_eq!(bits(&l0), bits(&ipm.lam[..nl]), "case {t}");
+            let v: Vec<f64> = (0..nl + 3 * nc).map(|_| rng.range(-1.0, 1.0)).collect();
+            let mut out = vec![0.0; nl + 3 * nc];
+            for inv in [true, false] {
+                ipm.apply_w(&v, &mut out, inv);
+                for i in 0..nl {
+                    let w = if inv { v[i] / w0[i] } else { v[i] * w0[i] };
+                    assert_eq!(w.to_bits(), out[i].to_bits(), "case {t} row {i}");
+                }
+            }
+        }
+        assert!(ok > 1000 && refused > 300, "{ok} {refused}");
+    }
 
     #[test]
     fn nt_scaling_is_consistent() {
