@@ -675,10 +675,13 @@ mod tests {
     }
 
     #[test]
-    fn primal_residuals_are_the_row_residuals_bit_for_bit() {
-        // Signed zeros, NaN and infinite entries, row counts that are and
-        // are not multiples of the block; every output and both maxima.
+    fn row_sums_are_the_row_loops_bit_for_bit() {
+        // The loops `row_sums` replaced: the primal residual (`residuals`,
+        // every output and both maxima) and the Newton step's dzt_i = t_i +
+        // sum_j g_ij dx_j one row at a time, dst_i = q_i - dzt_i. Signed
+        // zeros, NaN and infinite entries, row counts off the block of four.
         let mut rng = crate::synth::SplitMix64::new(57);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         for (rows, n) in [(33, 7), (27, 4), (21, 1), (50, 12), (3, 2)] {
             for t in 0..300 {
                 let val = |rng: &mut crate::synth::SplitMix64, i: usize| match (i + t) % 17 {
@@ -686,6 +689,7 @@ mod tests {
                     1 => 0.0,
                     2 if t == 41 => f64::NAN,
                     3 if t == 53 => f64::NEG_INFINITY,
+                    4 if t == 29 => f64::INFINITY,
                     _ => rng.range(-1.0, 1.0) * 10f64.powi((t % 9) as i32 - 4),
                 };
                 let g: Vec<f64> = (0..rows * n).map(|i| val(&mut rng, i)).collect();
@@ -707,8 +711,31 @@ mod tests {
                     (r1.to_bits(), s1.to_bits()),
                     "{rows}x{n} case {t}"
                 );
-                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                 assert_eq!(bits(&want), bits(&got), "{rows}x{n} case {t}");
+                // Newton: t = s, q = h.
+                let (mut dzt0, mut dst0) = (vec![0.0; rows], vec![0.0; rows]);
+                for i in 0..rows {
+                    let mut v = s[i];
+                    for j in 0..n {
+                        v += g[i * n + j] * x[j];
+                    }
+                    dzt0[i] = v;
+                    dst0[i] = h[i] - v;
+                }
+                let (mut dzt1, mut dst1) = (vec![0.0; rows], vec![0.0; rows]);
+                row_sums::<false>(
+                    &g,
+                    &x,
+                    rows,
+                    n,
+                    |i| (s[i], 0.0),
+                    |i, v, _| {
+                        dzt1[i] = v;
+                        dst1[i] = h[i] - v;
+                    },
+                );
+                assert_eq!(bits(&dzt0), bits(&dzt1), "{rows}x{n} case {t}");
+                assert_eq!(bits(&dst0), bits(&dst1), "{rows}x{n} case {t}");
             }
         }
     }
