@@ -1133,8 +1133,7 @@ fn first_collision(
                     continue;
                 }
                 *queries += 1;
-                let (sha, shb) = (&s.shapes.shapes[*ka].shape, &s.shapes.shapes[*kb].shape);
-                if let Ok(Some(c)) = parry3d_f64::query::contact(xa, &**sha, xb, &**shb, 0.0) {
+                if let Ok(Some(c)) = s.shapes.shape_contact(*ka, xa, *kb, xb, 0.0) {
                     if c.dist < -s.tol.contact {
                         return Some(pi);
                     }

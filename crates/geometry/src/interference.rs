@@ -680,6 +680,22 @@ impl HandShapes {
         Ok(&scratch.contacts)
     }
 
+    /// `parry3d_f64::query::contact(x_i, shape i, x_j, shape j,
+    /// prediction)` of two of the shapes at poses `x_i`, `x_j` (one frame),
+    /// bit for bit, with their [`HullSupport`] where they have one (see
+    /// [`pair_contact`]).
+    pub fn shape_contact(
+        &self,
+        i: usize,
+        x_i: &Iso3,
+        j: usize,
+        x_j: &Iso3,
+        prediction: f64,
+    ) -> Result<Option<parry3d_f64::query::Contact>, parry3d_f64::query::Unsupported> {
+        let (a, b) = (self.shapes[i].as_support(), self.shapes[j].as_support());
+        pair_contact(x_i, a, x_j, b, prediction)
+    }
+
     /// Step 3 of [`HandShapes::check`] on the shape poses in `scratch`.
     fn finger_finger(
         &self,
@@ -692,13 +708,7 @@ impl HandShapes {
                 continue;
             }
             let (si, sj) = (&self.shapes[i], &self.shapes[j]);
-            if let Ok(Some(c)) = parry3d_f64::query::contact(
-                &scratch.X_OS[i],
-                &*si.shape,
-                &scratch.X_OS[j],
-                &*sj.shape,
-                0.0,
-            ) {
+            if let Ok(Some(c)) = self.shape_contact(i, &scratch.X_OS[i], j, &scratch.X_OS[j], 0.0) {
                 if c.dist < -tol.contact {
                     return Err(PruneReason::FingerFinger {
                         link_a: si.link,
@@ -737,13 +747,48 @@ impl LinkShape {
     }
 }
 
+/// The support function parry's dispatcher would use for `shape` on its
+/// support-map path, `shape`'s [`HullSupport`] when it has one; `None`
+/// for a ball or a half-space (the dispatcher takes other paths for them)
+/// and for shapes that are not support maps.
+fn support_map<'a>((shape, support): WithSupport<'a>) -> Option<&'a dyn SupportMap> {
+    if shape.as_ball().is_some() || shape.as_shape::<HalfSpace>().is_some() {
+        return None;
+    }
+    support
+        .map(|h| h as &dyn SupportMap)
+        .or(shape.as_support_map())
+}
+
+/// `parry3d_f64::query::contact(x1, a, x2, b, prediction)`. When parry's
+/// dispatcher would take its support-map path (neither shape a ball nor a
+/// half-space, both support maps), that path is called with the shapes'
+/// [`HullSupport`] where they have one, which return parry's points bit for
+/// bit: the same GJK / EPA operations and the same contact.
+fn pair_contact(
+    x1: &Iso3,
+    a: WithSupport,
+    x2: &Iso3,
+    b: WithSupport,
+    prediction: f64,
+) -> Result<Option<parry3d_f64::query::Contact>, parry3d_f64::query::Unsupported> {
+    if let (Some(s1), Some(s2)) = (support_map(a), support_map(b)) {
+        // As parry's `contact`: pos12 = pos1^-1 pos2, then the contact
+        // moved back by (pos1, pos2).
+        let pos12 = x1.inv_mul(x2);
+        let mut c = contact_support_map_support_map(&pos12, s1, s2, prediction);
+        if let Some(c) = &mut c {
+            c.transform_by_mut(x1, x2);
+        }
+        return Ok(c);
+    }
+    parry3d_f64::query::contact(x1, a.0, x2, b.0, prediction)
+}
+
 /// `parry3d_f64::query::contact(X_OS, shape, identity, piece.shape,
-/// prediction)`. When the piece has a [`HullSupport`] and parry's
-/// dispatcher would take its support-map path (`shape` neither a ball nor a
-/// half-space, and a support map), that path is called with the faster
-/// support functions of the piece and (when it has one) of `shape`, which
-/// return parry's points bit for bit: the same GJK / EPA operations and the
-/// same contact.
+/// prediction)`: [`pair_contact`] (the support-map path with the faster
+/// support functions), or for a triangle-mesh piece and a shape with a
+/// [`HullSupport`] (not a ball) [`trimesh_contact`]; the same contact.
 #[allow(non_snake_case)]
 fn contact(
     X_OS: &Iso3,
@@ -751,29 +796,12 @@ fn contact(
     piece: &Piece,
     prediction: f64,
 ) -> Result<Option<parry3d_f64::query::Contact>, parry3d_f64::query::Unsupported> {
-    let id = Iso3::identity();
-    let s1 = support
-        .map(|h| h as &dyn SupportMap)
-        .or(shape.as_support_map());
-    if let (Some(hull), None, None, Some(s1)) = (
-        piece.support.as_deref(),
-        shape.as_ball(),
-        shape.as_shape::<HalfSpace>(),
-        s1,
-    ) {
-        // As parry's `contact`: pos12 = pos1^-1 pos2, then the contact
-        // moved back by (pos1, pos2).
-        let pos12 = X_OS.inv_mul(&id);
-        let mut c = contact_support_map_support_map(&pos12, s1, hull, prediction);
-        if let Some(c) = &mut c {
-            c.transform_by_mut(X_OS, &id);
-        }
-        return Ok(c);
-    }
     if let (Some(mesh), Some(hull), None) = (piece.shape.as_trimesh(), support, shape.as_ball()) {
         return Ok(trimesh_contact(X_OS, shape, hull, mesh, prediction));
     }
-    parry3d_f64::query::contact(X_OS, shape, &id, &*piece.shape, prediction)
+    let id = Iso3::identity();
+    let p = (&*piece.shape, piece.support.as_deref());
+    pair_contact(X_OS, (shape, support), &id, p, prediction)
 }
 
 /// `parry3d_f64::query::contact(X_OS, shape, identity, mesh, prediction)`
@@ -884,6 +912,85 @@ mod tests {
             b.extend(v.iter().map(|x| x.to_bits()));
         }
         b
+    }
+
+    #[test]
+    fn pair_contact_equals_parrys_bit_for_bit() {
+        // Hulls of 400 (cube-mapped support) and 60 points, a box, a ball,
+        // a capsule, a cylinder and a segment, every ordered pair, at
+        // poses on a lattice (apart, touching, overlapping), predictions 0
+        // and 1 mm: the same contact as parry's `contact`.
+        let hull = |n: usize, a: f64| {
+            let pts: Vec<P3> = (0..n)
+                .map(|k| {
+                    let z = 1.0 - (2 * k + 1) as f64 / n as f64;
+                    let r = (1.0 - z * z).sqrt();
+                    let t = k as f64 * 2.399963229728653;
+                    P3::new(a * r * t.cos(), 0.6 * a * r * t.sin(), 2.0 * a * z)
+                })
+                .collect();
+            SharedShape::new(ConvexPolyhedron::from_convex_hull(&pts).unwrap())
+        };
+        let shapes = [
+            hull(400, 0.01),
+            hull(60, 0.008),
+            SharedShape::cuboid(0.01, 0.004, 0.006),
+            SharedShape::ball(0.007),
+            SharedShape::capsule_z(0.01, 0.004),
+            SharedShape::cylinder(0.01, 0.005),
+            SharedShape::segment(P3::new(0.0, 0.0, -0.01), P3::new(0.0, 0.0, 0.01)),
+        ];
+        let supports: Vec<_> = shapes.iter().map(HullSupport::of_shape).collect();
+        let (mut some, mut deep, mut none) = (0, 0, 0);
+        for (a, ha) in shapes.iter().zip(&supports) {
+            for (b, hb) in shapes.iter().zip(&supports) {
+                for ix in -4..=4 {
+                    for iy in -2..=2 {
+                        for (k, pred) in [0.0, 1e-3].into_iter().enumerate() {
+                            let x1 = Iso3::from_parts(
+                                nalgebra::Translation3::new(0.001, -0.002, 0.003),
+                                Rot3::from_scaled_axis(V3::new(0.2, -0.4 * k as f64, 0.1)),
+                            );
+                            let x2 = Iso3::from_parts(
+                                nalgebra::Translation3::new(
+                                    0.006 * ix as f64,
+                                    0.007 * iy as f64,
+                                    0.002 * (ix + iy) as f64,
+                                ),
+                                Rot3::from_scaled_axis(V3::new(
+                                    0.3 * iy as f64,
+                                    0.5,
+                                    -0.2 * ix as f64,
+                                )),
+                            );
+                            let want = parry3d_f64::query::contact(&x1, &**a, &x2, &**b, pred);
+                            let got = pair_contact(
+                                &x1,
+                                (&**a, ha.as_deref()),
+                                &x2,
+                                (&**b, hb.as_deref()),
+                                pred,
+                            );
+                            match (want.unwrap(), got.unwrap()) {
+                                (Some(w), Some(g)) => {
+                                    assert_eq!(bits(&w), bits(&g), "{x2:?} pred {pred}");
+                                    some += 1;
+                                    if w.dist < -1e-3 {
+                                        deep += 1;
+                                    }
+                                }
+                                (None, None) => none += 1,
+                                (w, g) => panic!("{x2:?} pred {pred}: {w:?} vs {g:?}"),
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        assert!(
+            some > 500 && deep > 200 && none > 200,
+            "{some} {deep} {none}"
+        );
     }
 
     #[test]
