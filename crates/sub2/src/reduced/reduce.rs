@@ -281,24 +281,46 @@ fn factor(a: &DMat, f: &mut Factor, work: &mut FactorWork) -> bool {
     let (range, pinv, null) = (&mut f.range, &mut f.pinv, &mut f.null);
     zeros_in(range, r, regular.len());
     zeros_in(pinv, c, r);
+    pinv_terms(r, c, regular, sv, w, v, range, pinv);
+    zeros_in(null, c, zero.len());
+    for (q, &i) in zero.iter().enumerate() {
+        null.column_mut(q).copy_from(&v.column(i));
+    }
+    true
+}
+
+/// `range` (`r x regular.len()`, column `q` = `W`'s column `regular[q]`
+/// over its singular value) and `pinv += sum_q (V_i / sigma_i) range_q^T`
+/// (`c x r`, zero on entry), over the columns of column-major storage:
+/// each entry of `pinv` adds its terms `(v_(col, i) * inv) * range_(row,
+/// q)` in increasing `q`, the operations of the entry-by-entry loops
+/// (kept in the tests), bit for bit.
+#[allow(clippy::too_many_arguments)]
+fn pinv_terms(
+    r: usize,
+    c: usize,
+    regular: &[usize],
+    sv: &[f64],
+    w: &DMat,
+    v: &DMat,
+    range: &mut DMat,
+    pinv: &mut DMat,
+) {
+    let (w, v) = (w.as_slice(), v.as_slice());
+    let (range, pinv) = (range.as_mut_slice(), pinv.as_mut_slice());
     for (q, &i) in regular.iter().enumerate() {
         let inv = 1.0 / sv[i];
-        for row in 0..r {
-            range[(row, q)] = w[(row, i)] * inv;
+        let rq = &mut range[q * r..(q + 1) * r];
+        for (x, &wi) in rq.iter_mut().zip(&w[i * r..(i + 1) * r]) {
+            *x = wi * inv;
         }
-        for col in 0..c {
-            for row in 0..r {
-                pinv[(col, row)] += v[(col, i)] * inv * range[(row, q)];
+        let vi = &v[i * c..(i + 1) * c];
+        for (pcol, &rr) in pinv.chunks_exact_mut(c).zip(rq.iter()) {
+            for (p, &vc) in pcol.iter_mut().zip(vi) {
+                *p += vc * inv * rr;
             }
         }
     }
-    zeros_in(null, c, zero.len());
-    for (q, &i) in zero.iter().enumerate() {
-        for col in 0..c {
-            null[(col, q)] = v[(col, i)];
-        }
-    }
-    true
 }
 
 /// `p = I - range range^T` (`n x n`), `rt` holding `range^T`.
@@ -580,6 +602,44 @@ mod tests {
     /// [`factor`] of `a` in fresh storage: whether it accepted, and `f`.
     fn factor_of(a: &DMat, f: &mut Factor) -> bool {
         factor(a, f, &mut FactorWork::default())
+    }
+
+    #[test]
+    fn pinv_terms_are_the_entry_loops_bit_for_bit() {
+        // The loops pinv_terms replaced (nalgebra indexing, col-row order),
+        // on the shapes of J and G and random wide / tall ones, with signed
+        // zeros in W and V and rank-deficient column subsets.
+        let mut rng = SplitMix64::new(61);
+        for (r, c) in [(9, 12), (6, 9), (3, 4), (12, 9), (2, 2), (1, 5)] {
+            for t in 0..200 {
+                let val = |rng: &mut SplitMix64, i: usize| match (i + t) % 13 {
+                    0 => -0.0,
+                    1 => 0.0,
+                    _ => rng.range(-1.0, 1.0),
+                };
+                let w = DMat::from_fn(r, c, |i, j| val(&mut rng, i * c + j));
+                let v = DMat::from_fn(c, c, |i, j| val(&mut rng, i * c + j + 3));
+                let sv: Vec<f64> = (0..c).map(|_| rng.range(0.1, 3.0)).collect();
+                let regular: Vec<usize> = (0..c).filter(|&i| (i + t) % 4 != 0).collect();
+                let (mut range0, mut pinv0) = (DMat::zeros(r, regular.len()), DMat::zeros(c, r));
+                for (q, &i) in regular.iter().enumerate() {
+                    let inv = 1.0 / sv[i];
+                    for row in 0..r {
+                        range0[(row, q)] = w[(row, i)] * inv;
+                    }
+                    for col in 0..c {
+                        for row in 0..r {
+                            pinv0[(col, row)] += v[(col, i)] * inv * range0[(row, q)];
+                        }
+                    }
+                }
+                let (mut range1, mut pinv1) = (DMat::zeros(r, regular.len()), DMat::zeros(c, r));
+                pinv_terms(r, c, &regular, &sv, &w, &v, &mut range1, &mut pinv1);
+                let bits = |m: &DMat| m.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&range0), bits(&range1), "{r}x{c} case {t}");
+                assert_eq!(bits(&pinv0), bits(&pinv1), "{r}x{c} case {t}");
+            }
+        }
     }
 
     #[test]
