@@ -542,51 +542,12 @@ fn dual_residuals(
     (res, scale)
 }
 
-/// For each row `i` of `g` (row-major `rows x n`), in increasing `i`:
-/// `v_i = v0_i + sum_j g_ij x_j` and (with `ABS`) `sc_i = sc0_i + sum_j
-/// |g_ij x_j|`, each summed in increasing `j` from `init(i) = (v0_i,
-/// sc0_i)`, then `out(i, v_i, sc_i)`. The same operations as one row at a
-/// time, bit for bit; four rows' sums are carried side by side (independent
-/// chains instead of one row's chain at a time).
-#[inline(always)]
-pub(super) fn row_sums<const ABS: bool>(
-    g: &[f64],
-    x: &[f64],
-    rows: usize,
-    n: usize,
-    init: impl Fn(usize) -> (f64, f64),
-    mut out: impl FnMut(usize, f64, f64),
-) {
-    const B: usize = 4;
-    let x = &x[..n];
-    let mut i = 0;
-    while i < rows {
-        let b = B.min(rows - i);
-        let (mut v, mut sc) = ([0.0f64; B], [0.0f64; B]);
-        for r in 0..b {
-            (v[r], sc[r]) = init(i + r);
-        }
-        let blk = &g[i * n..(i + b) * n];
-        for (j, &xj) in x.iter().enumerate() {
-            for r in 0..b {
-                let p = blk[r * n + j] * xj;
-                v[r] += p;
-                if ABS {
-                    sc[r] += p.abs();
-                }
-            }
-        }
-        for r in 0..b {
-            out(i + r, v[r], sc[r]);
-        }
-        i += b;
-    }
-}
-
 /// The primal residual `rz = G x + s - h` with its rounding scales: what
-/// `residuals` (tests) computes with `init(i) = (s_i - h_i, |h_i| + |s_i|)` and
-/// `terms(i) = (g_ij x_j for j in 0..n)`, bit for bit ([`row_sums`]; the
-/// maxima run over the rows in increasing `i`).
+/// `residuals` (tests) computes with `init(i) = (s_i - h_i, |h_i| + |s_i|)`
+/// and `terms(i) = (g_ij x_j for j in 0..n)`, bit for bit (each row sums
+/// its terms in increasing `j`, the maxima run over the rows in increasing
+/// `i`), as plain loops over the rows of `g` (no closures, no bounds
+/// checks in the inner loop).
 #[allow(clippy::too_many_arguments)]
 fn primal_residuals(
     rz: &mut [f64],
@@ -599,18 +560,23 @@ fn primal_residuals(
     n: usize,
 ) -> (f64, f64) {
     let (mut res, mut scale) = (0.0f64, scale0);
-    row_sums::<true>(
-        g,
-        x,
-        rows,
-        n,
-        |i| (s[i] - h[i], h[i].abs() + s[i].abs()),
-        |i, v, sc| {
-            rz[i] = v;
-            res = res.max(v.abs());
-            scale = scale.max(sc);
-        },
-    );
+    let x = &x[..n];
+    for (((row, o), &si), &hi) in g[..rows * n]
+        .chunks_exact(n)
+        .zip(&mut rz[..rows])
+        .zip(&s[..rows])
+        .zip(&h[..rows])
+    {
+        let (mut v, mut sc) = (si - hi, hi.abs() + si.abs());
+        for (gij, xj) in row.iter().zip(x) {
+            let p = gij * xj;
+            v += p;
+            sc += p.abs();
+        }
+        *o = v;
+        res = res.max(v.abs());
+        scale = scale.max(sc);
+    }
     (res, scale)
 }
 
@@ -675,11 +641,9 @@ mod tests {
     }
 
     #[test]
-    fn row_sums_are_the_row_loops_bit_for_bit() {
-        // The loops `row_sums` replaced: the primal residual (`residuals`,
-        // every output and both maxima) and the Newton step's dzt_i = t_i +
-        // sum_j g_ij dx_j one row at a time, dst_i = q_i - dzt_i. Signed
-        // zeros, NaN and infinite entries, row counts off the block of four.
+    fn primal_residuals_are_the_generic_residuals_bit_for_bit() {
+        // Against `residuals` (the loop it replaced): every output and both
+        // maxima; signed zeros, NaN and infinite entries.
         let mut rng = crate::synth::SplitMix64::new(57);
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         for (rows, n) in [(33, 7), (27, 4), (21, 1), (50, 12), (3, 2)] {
@@ -712,30 +676,6 @@ mod tests {
                     "{rows}x{n} case {t}"
                 );
                 assert_eq!(bits(&want), bits(&got), "{rows}x{n} case {t}");
-                // Newton: t = s, q = h.
-                let (mut dzt0, mut dst0) = (vec![0.0; rows], vec![0.0; rows]);
-                for i in 0..rows {
-                    let mut v = s[i];
-                    for j in 0..n {
-                        v += g[i * n + j] * x[j];
-                    }
-                    dzt0[i] = v;
-                    dst0[i] = h[i] - v;
-                }
-                let (mut dzt1, mut dst1) = (vec![0.0; rows], vec![0.0; rows]);
-                row_sums::<false>(
-                    &g,
-                    &x,
-                    rows,
-                    n,
-                    |i| (s[i], 0.0),
-                    |i, v, _| {
-                        dzt1[i] = v;
-                        dst1[i] = h[i] - v;
-                    },
-                );
-                assert_eq!(bits(&dzt0), bits(&dzt1), "{rows}x{n} case {t}");
-                assert_eq!(bits(&dst0), bits(&dst1), "{rows}x{n} case {t}");
             }
         }
     }

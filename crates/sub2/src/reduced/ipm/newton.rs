@@ -4,7 +4,7 @@
 //! corrector; also the least-squares initial point). No normal equations:
 //! their squared conditioning fails near the optimum.
 
-use super::{row_sums, Ipm};
+use super::Ipm;
 use crate::reduced::dense::qr::{apply_qt, householder_qr};
 use crate::reduced::dense::triangular::{solve, Diag, Tri};
 
@@ -79,19 +79,21 @@ impl Ipm {
             self.dx[j] -= self.qt[j];
         }
         solve(n, r, Tri::Upper, rd, &mut self.dx);
-        // dzt = t1 + W^-1 G dx (each row summed in increasing j), dst = q - dzt.
-        let (dzt, dst, q) = (&mut self.dzt, &mut self.dst, &self.q);
-        row_sums::<false>(
-            &self.gs[..rows * n],
-            &self.dx,
-            rows,
-            n,
-            |i| (t1[i], 0.0),
-            |i, v, _| {
-                dzt[i] = v;
-                dst[i] = q[i] - v;
-            },
-        );
+        let dx = &self.dx[..n];
+        for ((((row, &t), dzt), dst), &q) in self.gs[..rows * n]
+            .chunks_exact(n)
+            .zip(&t1[..rows])
+            .zip(&mut self.dzt[..rows])
+            .zip(&mut self.dst[..rows])
+            .zip(&self.q[..rows])
+        {
+            let mut v = t;
+            for (gij, dj) in row.iter().zip(dx) {
+                v += gij * dj;
+            }
+            *dzt = v;
+            *dst = q - v;
+        }
         self.t1 = t1;
         let (mut ds, mut dz) = (std::mem::take(&mut self.ds), std::mem::take(&mut self.dz));
         self.apply_w(&self.dst, &mut ds, false);
