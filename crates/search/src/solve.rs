@@ -301,6 +301,20 @@ pub fn planar_evaluator<'a>(s: &'a PlanarSetup, candidates: &'a [Candidate]) -> 
 /// generable with no-slip contacts, G^T a in the range of J. Returns the
 /// first (pose, acceleration vertex) where it fails. Relative tolerance 1e-8
 /// on the least-squares residual (the equality tolerance of Subproblem 2).
+///
+/// The range of J comes from the one-sided Jacobi SVD of `J^T`
+/// ([`sub2::reduced::jacobi_svd_in`]: `J^T V = W`, `V` orthogonal `(L d) x
+/// (L d)`, singular values the column norms of `W`), so `J = V W^T` and the
+/// range of J is spanned by the columns `v_i` of V whose singular value is
+/// above the rank cut `1e-10 s_max`. The least-squares residual of `J x = b`
+/// is then the part of b off that span: the root sum of `(v_i . b)^2` over
+/// the other columns (none when J has full row rank: the residual is 0).
+/// Jacobi's singular values and V are accurate to a few ulps; nalgebra
+/// 0.34's bidiagonal SVD, used here before, is not when two singular values
+/// nearly coincide (a backward error of 2e-10 on a 3x4 block with singular
+/// values 0.06410 and 0.06398, and a least-squares residual above the 1e-8
+/// cut on a well-conditioned full-rank 12x16 J: a feasible grasp called
+/// kinematically infeasible).
 pub fn kinematic_failure<E: Evaluator + ?Sized>(
     eval: &E,
     k: usize,
@@ -321,66 +335,31 @@ pub fn kinematic_failure<E: Evaluator + ?Sized>(
 struct KinWork {
     gt: DMat,
     b: DVec,
-    jx: DVec,
-    /// `U^T b` and the least-squares solution `x` ([`svd_solve_into`]).
-    ut_b: DVec,
-    x: DVec,
-}
-
-/// `x = V S^+ U^T b` of a thin SVD with `U` and `V^T`, singular values not
-/// above `eps` dropped: the operations of nalgebra's `SVD::solve` for one
-/// right-hand side (`U.ad_mul(b)`, `unscale` by each kept singular value,
-/// `V^T.ad_mul(..)`; `ad_mul` is `ad_mul_to` into a new matrix), so `x` is
-/// its result bit for bit, written into `ut_b` and `x` instead of two new
-/// vectors.
-fn svd_solve_into(
-    svd: &nalgebra::linalg::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>,
-    b: &DVec,
-    eps: f64,
-    ut_b: &mut DVec,
-    x: &mut DVec,
-) -> crate::Result<()> {
-    if eps < 0.0 {
-        return Err(crate::Error::Dimension(
-            "SVD solve: the epsilon must be non-negative".into(),
-        ));
-    }
-    let (Some(u), Some(v_t)) = (&svd.u, &svd.v_t) else {
-        return Err(crate::Error::Dimension(
-            "SVD solve: U and V^t have not been computed".into(),
-        ));
-    };
-    if ut_b.len() != u.ncols() {
-        *ut_b = DVec::zeros(u.ncols());
-    }
-    if x.len() != v_t.ncols() {
-        *x = DVec::zeros(v_t.ncols());
-    }
-    u.ad_mul_to(b, ut_b);
-    for (c, &val) in ut_b.iter_mut().zip(svd.singular_values.iter()) {
-        *c = if val > eps {
-            nalgebra::ComplexField::unscale(*c, val)
-        } else {
-            0.0
-        };
-    }
-    v_t.ad_mul_to(ut_b, x);
-    Ok(())
+    /// `J^T` and its Jacobi SVD.
+    jt: DMat,
+    svd: sub2::reduced::SvdWork,
+    /// Columns of V off the range of J (singular value at or below the cut).
+    off: Vec<usize>,
 }
 
 /// The kinematic test at one pose: the first acceleration vertex `a` of
 /// `acc` with `G^T a` not in the range of `j` (see [`kinematic_failure`]).
-/// `g^T` and the products go into `kw`'s buffers; the operations are those
-/// of `g.transpose() * a`, `j * x - b`.
 fn kinematic_failure_at(
     j: &DMat,
     g: &DMat,
     acc: &[DVec],
     kw: &mut KinWork,
 ) -> crate::Result<Option<usize>> {
-    let svd = j.clone().svd(true, true);
-    let smax = svd.singular_values.max();
+    if kw.jt.shape() != (j.ncols(), j.nrows()) {
+        kw.jt = DMat::zeros(j.ncols(), j.nrows());
+    }
+    j.transpose_to(&mut kw.jt);
+    sub2::reduced::jacobi_svd_in(&kw.jt, &mut kw.svd);
+    let smax = kw.svd.sv.iter().copied().fold(0.0f64, f64::max);
     let tol = 1e-10 * smax.max(1e-300);
+    kw.off.clear();
+    kw.off
+        .extend((0..kw.svd.sv.len()).filter(|&i| kw.svd.sv[i] <= tol || kw.svd.sv[i].is_nan()));
     if kw.gt.shape() != (g.ncols(), g.nrows()) {
         kw.gt = DMat::zeros(g.ncols(), g.nrows());
     }
@@ -388,15 +367,21 @@ fn kinematic_failure_at(
     if kw.b.len() != g.ncols() {
         kw.b = DVec::zeros(g.ncols());
     }
-    if kw.jx.len() != j.nrows() {
-        kw.jx = DVec::zeros(j.nrows());
+    if kw.b.len() != j.nrows() {
+        return Err(crate::Error::Dimension(format!(
+            "kinematic test: G^T a has {} rows, J {}",
+            kw.b.len(),
+            j.nrows()
+        )));
     }
     for (ai, a) in acc.iter().enumerate() {
         kw.gt.mul_to(a, &mut kw.b);
-        svd_solve_into(&svd, &kw.b, tol, &mut kw.ut_b, &mut kw.x)?;
-        j.mul_to(&kw.x, &mut kw.jx);
-        kw.jx -= &kw.b;
-        let r = kw.jx.norm();
+        let r2: f64 = kw
+            .off
+            .iter()
+            .map(|&i| kw.svd.v.column(i).dot(&kw.b).powi(2))
+            .sum();
+        let r = r2.sqrt();
         if r > 1e-8 * kw.b.norm().max(1e-12) && r > 1e-12 {
             return Ok(Some(ai));
         }
@@ -1230,35 +1215,169 @@ mod tests {
         set
     }
 
-    /// [`svd_solve_into`] returns nalgebra's `SVD::solve` bit for bit, with
-    /// reused buffers of the wrong size at first: a full-rank 4 x 4, a 6 x 4
-    /// of rank 3 (one singular value dropped by `eps`) and a 4 x 6.
+    /// The kinematic test on a 12x16 J of four 3x4 finger blocks (the
+    /// four-finger Allegro shape; random entries, condition number 18.95;
+    /// found by h1's probe of nalgebra's SVD) and a random b. Every block has
+    /// full row rank, so J x = b is solvable for every b: the test must pass.
+    /// nalgebra's SVD solve of this J leaves a residual above the 1e-8 cut
+    /// (asserted, so the case keeps its point). Then a rank-deficient J with
+    /// a known range (a zero row, a row the sum of two others, a zero
+    /// column): b inside passes, b off either deficiency fails, at the
+    /// right vertex.
     #[test]
-    fn svd_solve_into_is_nalgebras_solve_bit_for_bit() {
-        let mut rng = 0x9e3779b97f4a7c15u64;
-        let mut next = || {
-            rng ^= rng << 13;
-            rng ^= rng >> 7;
-            rng ^= rng << 17;
-            (rng >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
-        let (mut ut_b, mut x) = (DVec::zeros(1), DVec::zeros(9));
-        for (r, c, rank) in [(4, 4, 4), (6, 4, 3), (4, 6, 4)] {
-            let a = DMat::from_fn(r, rank, |_, _| next());
-            let m = &a * DMat::from_fn(rank, c, |_, _| next());
-            let b = DVec::from_fn(r, |_, _| next());
-            let svd = m.clone().svd(true, true);
-            let eps = 1e-10 * svd.singular_values.max();
-            let dropped = svd.singular_values.iter().filter(|&&s| s <= eps).count();
-            assert_eq!(dropped, c.min(r) - rank.min(c.min(r)), "{r} x {c}");
-            let want = svd.solve(&b, eps).unwrap();
-            svd_solve_into(&svd, &b, eps, &mut ut_b, &mut x).unwrap();
-            assert_eq!(x.len(), c);
-            let bits = |v: &DVec| v.iter().map(|t| t.to_bits()).collect::<Vec<_>>();
-            assert_eq!(bits(&x), bits(&want), "{r} x {c}");
+    fn kinematic_test_passes_a_full_rank_j_that_nalgebras_svd_fails() {
+        const BLOCKS: [[f64; 4]; 12] = [
+            [
+                -0.00540719201360439,
+                -0.004245530335318682,
+                0.01964183034627992,
+                -0.03485737352527448,
+            ],
+            [
+                0.028836955707445912,
+                0.03842211702834483,
+                -0.024350326866650254,
+                0.047821863946574165,
+            ],
+            [
+                -0.020709677868359557,
+                0.041150738041501135,
+                0.014628597588772309,
+                0.0406771191958985,
+            ],
+            [
+                0.04898716651037819,
+                -0.022334264859596678,
+                -0.006684907893032344,
+                -0.04629700977472036,
+            ],
+            [
+                0.019907840101681475,
+                0.04279308279516201,
+                0.03031567567859539,
+                -0.021920007010400623,
+            ],
+            [
+                0.04446795949069611,
+                0.041445102233419455,
+                0.029486939338115217,
+                -0.025823522466556604,
+            ],
+            [
+                0.002505375500799112,
+                -0.0010745354021055697,
+                -0.002595430847637548,
+                -0.008491848881775522,
+            ],
+            [
+                -0.01820877337409227,
+                -0.032740966698178865,
+                0.03430261994634517,
+                0.038325009267728596,
+            ],
+            [
+                -0.03945836729820375,
+                -0.035275191941797235,
+                -0.0219946574613638,
+                -0.02845266125656396,
+            ],
+            [
+                0.04737060772956267,
+                -0.04763145716587326,
+                0.04982673218126227,
+                -0.034762524146308336,
+            ],
+            [
+                -0.021297029475421315,
+                0.010210126690179545,
+                0.04308426780180389,
+                -0.0030483823345305084,
+            ],
+            [
+                -0.01634664023487754,
+                0.012460563384004631,
+                0.03203363711203538,
+                0.007120954242978705,
+            ],
+        ];
+        const B: [f64; 12] = [
+            0.1424352585397165,
+            -0.31744577546337094,
+            0.35039645994247326,
+            0.28019906340322254,
+            -0.0030985158138447932,
+            0.3366948071600102,
+            0.47634517797314957,
+            -0.2654781814369932,
+            0.21434876068674436,
+            0.34569317122172694,
+            0.2908297560446583,
+            0.2139824952206386,
+        ];
+        let mut j = DMat::zeros(12, 16);
+        for (r, row) in BLOCKS.iter().enumerate() {
+            for (c, &v) in row.iter().enumerate() {
+                j[(r, 4 * (r / 3) + c)] = v;
+            }
         }
-        let svd = DMat::identity(2, 2).svd(true, true);
-        assert!(svd_solve_into(&svd, &DVec::zeros(2), -1.0, &mut ut_b, &mut x).is_err());
+        let b = DVec::from_row_slice(&B);
+        let svd = j.clone().svd(true, true);
+        let x = svd.solve(&b, 1e-10 * svd.singular_values.max()).unwrap();
+        let nalgebra = (&j * &x - &b).norm() / b.norm();
+        assert!(nalgebra > 1e-8, "nalgebra's residual {nalgebra:e}");
+        let g = DMat::identity(12, 12); // G^T a = a
+        let mut kw = KinWork::default();
+        assert_eq!(
+            kinematic_failure_at(&j, &g, &[b.clone()], &mut kw).unwrap(),
+            None
+        );
+        assert!(kw.off.is_empty(), "full row rank: nothing off the range");
+        let mut j2 = j.clone();
+        for c in 4..8 {
+            j2[(5, c)] = j2[(3, c)] + j2[(4, c)];
+        }
+        for c in 0..16 {
+            j2[(0, c)] = 0.0;
+        }
+        for r in 0..12 {
+            j2[(r, 13)] = 0.0;
+        }
+        // The range of j2: zero in row 0, and b5 = b3 + b4.
+        let mut inside = b.clone();
+        inside[0] = 0.0;
+        inside[5] = inside[3] + inside[4];
+        assert_eq!(
+            kinematic_failure_at(&j2, &g, &[inside.clone()], &mut kw).unwrap(),
+            None
+        );
+        assert_eq!(kw.off.len(), 2, "rank 10 of 12");
+        let mut off_rank = inside.clone();
+        off_rank[5] += 1e-3;
+        let mut off_zero = inside.clone();
+        off_zero[0] = 1e-3;
+        let acc = [inside, off_rank, off_zero];
+        assert_eq!(
+            kinematic_failure_at(&j2, &g, &acc, &mut kw).unwrap(),
+            Some(1)
+        );
+        assert_eq!(
+            kinematic_failure_at(&j2, &g, &acc[2..], &mut kw).unwrap(),
+            Some(0)
+        );
+        // A tall J (more contact rows than joints, planar enveloping): the
+        // range of [1 0; 0 1; 1 1] is b3 = b1 + b2.
+        let tall = DMat::from_row_slice(3, 2, &[1.0, 0.0, 0.0, 1.0, 1.0, 1.0]);
+        let g3 = DMat::identity(3, 3);
+        let ok = DVec::from_row_slice(&[0.3, -0.2, 0.1]);
+        let bad = DVec::from_row_slice(&[0.3, -0.2, 0.2]);
+        assert_eq!(
+            kinematic_failure_at(&tall, &g3, &[ok.clone(), bad], &mut kw).unwrap(),
+            Some(1)
+        );
+        assert_eq!(
+            kinematic_failure_at(&tall, &g3, &[ok], &mut kw).unwrap(),
+            None
+        );
     }
 
     /// Jobs (row r, pose p) are numbered r * 3 + p: only the exact copy is

@@ -126,6 +126,7 @@ pub use ipm::{
 };
 
 use crate::math::{DMat, DVec};
+pub use dense::jacobi_svd::{jacobi_svd_in, SvdWork};
 use ipm::Ipm;
 pub use reduce::ReducedScratch;
 use residual::{abs_acc, classify, matvec_acc};

@@ -25,13 +25,13 @@ use nalgebra::DMatrix;
 /// work storage, kept by the caller across calls so that a matrix of a
 /// shape seen before allocates nothing.
 #[derive(Clone, Debug)]
-pub(crate) struct SvdWork {
+pub struct SvdWork {
     /// Singular values (column norms of `W`, unsorted).
-    pub(crate) sv: Vec<f64>,
+    pub sv: Vec<f64>,
     /// `W = A V` (`r x c`).
-    pub(crate) w: DMatrix<f64>,
+    pub w: DMatrix<f64>,
     /// Orthogonal `V` (`c x c`).
-    pub(crate) v: DMatrix<f64>,
+    pub v: DMatrix<f64>,
     /// Row supports of the columns of `W` (see [`jacobi_svd_impl`]).
     support: Vec<u64>,
 }
@@ -54,7 +54,7 @@ impl Default for SvdWork {
 /// (nalgebra's bidiagonal SVD was measured at ~1e-11 on grasp matrices with
 /// two nearly equal singular values, too coarse here), and deterministic
 /// (fixed cyclic sweep order).
-pub(crate) fn jacobi_svd_in(a: &DMatrix<f64>, out: &mut SvdWork) {
+pub fn jacobi_svd_in(a: &DMatrix<f64>, out: &mut SvdWork) {
     jacobi_svd_impl(a, true, out);
 }
 
