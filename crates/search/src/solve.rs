@@ -1328,7 +1328,7 @@ mod tests {
         let g = DMat::identity(12, 12); // G^T a = a
         let mut kw = KinWork::default();
         assert_eq!(
-            kinematic_failure_at(&j, &g, &[b.clone()], &mut kw).unwrap(),
+            kinematic_failure_at(&j, &g, std::slice::from_ref(&b), &mut kw).unwrap(),
             None
         );
         assert!(kw.off.is_empty(), "full row rank: nothing off the range");
@@ -1347,7 +1347,7 @@ mod tests {
         inside[0] = 0.0;
         inside[5] = inside[3] + inside[4];
         assert_eq!(
-            kinematic_failure_at(&j2, &g, &[inside.clone()], &mut kw).unwrap(),
+            kinematic_failure_at(&j2, &g, std::slice::from_ref(&inside), &mut kw).unwrap(),
             None
         );
         assert_eq!(kw.off.len(), 2, "rank 10 of 12");
