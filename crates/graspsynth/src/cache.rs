@@ -223,17 +223,18 @@ impl CandidateCache {
             return;
         };
         // In order: the key, the candidates, the counts, the report (with
-        // field names: it omits empty fields), the work counts.
-        let mut bytes = Vec::new();
-        let written = (|| -> Result<(), rmp_serde::encode::Error> {
-            rmp_serde::encode::write(&mut bytes, key)?;
-            rmp_serde::encode::write(&mut bytes, &g.candidates)?;
-            rmp_serde::encode::write(&mut bytes, &g.stats)?;
-            rmp_serde::encode::write_named(&mut bytes, &g.report)?;
-            rmp_serde::encode::write(&mut bytes, &g.work)
-        })()
-        .map_err(|e| e.to_string())
-        .and_then(|()| search::io::write_atomic(path, &bytes).map_err(|e| e.to_string()));
+        // field names: it omits empty fields), the work counts; streamed to
+        // the file (the dense task's cache is about 100 MB).
+        let written = search::io::write_atomic_with(path, |w| {
+            (|| -> Result<(), rmp_serde::encode::Error> {
+                rmp_serde::encode::write(w, key)?;
+                rmp_serde::encode::write(w, &g.candidates)?;
+                rmp_serde::encode::write(w, &g.stats)?;
+                rmp_serde::encode::write_named(w, &g.report)?;
+                rmp_serde::encode::write(w, &g.work)
+            })()
+            .map_err(std::io::Error::other)
+        });
         if let Err(e) = written {
             self.note(&format!(
                 "cannot write the candidate cache {}: {e} (the run goes on)",
