@@ -94,8 +94,8 @@
 
 use crate::error::{Error, Result};
 use crate::sub1::{
-    pose_order, pose_triples, run_pose, sub1, sub1_start, sub2_at, Evaluator, PoseRun, Sub1Options,
-    Sub1Outcome, Sub1Result, VertexIdx,
+    pose_order, run_pose, sub1, sub1_start, sub2_at, Evaluator, PoseRun, Sub1Options, Sub1Outcome,
+    Sub1Result, VertexIdx,
 };
 use rayon::prelude::*;
 use std::sync::Mutex;
@@ -489,18 +489,16 @@ impl Drop for Pooled<'_> {
     }
 }
 
-/// [`sub1`] in parallel (current rayon pool, solvers from `pool`): the same
-/// outcome and solve count as [`sub1`]. The first triple (the hint, where
-/// most evaluations that end do) is evaluated on this thread with `ws`; the
-/// rest of the evaluation order is then cut into parts, evaluated in
-/// parallel: the first pose's other triples in two halves, then each later
-/// pose. Each part runs in sub1's order within it and stops at its own end,
-/// and a part after one that ended stops early (its values cannot matter).
-/// The outcome is then replayed in sub1's order, part by part: every value
-/// is a pure function of (candidate, triple), the solves counted are those
-/// of the parts up to the one that ended, and the tie rule picks the
-/// largest value, then the smallest triple, in any grouping (a NaN value,
-/// for which it would not, makes the whole evaluation sequential).
+/// [`sub1`] with the poses after the first evaluated in parallel (current
+/// rayon pool, solvers from `pool`): the same outcome and solve count as
+/// [`sub1`]. The first pose (where most eliminations end) runs on this
+/// thread with `ws`; each later pose runs in sub1's order within the pose
+/// and stops at its own end, and a pose after one that ended stops early
+/// (its values cannot matter). The outcome is then replayed in sub1's pose
+/// order: every value is a pure function of (candidate, triple), and the
+/// tie rule picks the largest value, then the smallest triple, in any
+/// grouping (a NaN value, for which it would not, makes the whole
+/// evaluation sequential).
 fn sub1_par<E: Evaluator + ?Sized>(
     ws: &mut Sub2Solver,
     pool: &SolverPool,
@@ -514,36 +512,20 @@ fn sub1_par<E: Evaluator + ?Sized>(
         Err(done) => return Ok(done),
     };
     let hint = st.hint;
-    let tv = eval.vertices();
-    let poses = pose_order(tv.n_poses(), hint);
-    if let Some(done) = st.step(ws, eval, k, poses[0], 0..1, opts)? {
+    let poses = pose_order(eval.vertices().n_poses(), hint);
+    if let Some(done) = st.step(ws, eval, k, poses[0], opts)? {
         return Ok(done);
     }
-    // The first pose's remaining triples, in two halves, then the others.
-    let mid = 1 + pose_triples(tv, poses[0], hint, opts.known).count() / 2;
-    let parts: Vec<(usize, std::ops::Range<usize>)> =
-        [(poses[0], 1..mid), (poses[0], mid..usize::MAX)]
-            .into_iter()
-            .chain(poses[1..].iter().map(|&p| (p, 0..usize::MAX)))
-            .collect();
     let stop = AtomicUsize::new(usize::MAX);
-    let runs: Vec<Result<Option<PoseRun>>> = parts
+    let runs: Vec<Result<Option<PoseRun>>> = poses[1..]
         .par_iter()
         .enumerate()
         .map_init(
             || pool.take(),
-            |p, (i, (pose, part))| {
-                let r = run_pose(
-                    p.get(),
-                    eval,
-                    k,
-                    *pose,
-                    part.clone(),
-                    hint,
-                    opts,
-                    None,
-                    &|| stop.load(Ordering::Relaxed) < i,
-                );
+            |p, (i, &pose)| {
+                let r = run_pose(p.get(), eval, k, pose, hint, opts, None, &|| {
+                    stop.load(Ordering::Relaxed) < i
+                });
                 if !matches!(&r, Ok(Some(run)) if run.end.is_none()) {
                     stop.fetch_min(i, Ordering::Relaxed);
                 }
@@ -555,7 +537,7 @@ fn sub1_par<E: Evaluator + ?Sized>(
         return sub1(ws, eval, k, opts);
     }
     for r in runs {
-        // A part told to stop comes after one that ended: never reached.
+        // A pose told to stop comes after one that ended: never reached.
         let run = r?.ok_or_else(|| Error::Dimension("pose evaluation aborted".into()))?;
         if let Some(done) = st.merge(run) {
             return Ok(done);
@@ -881,14 +863,12 @@ mod tests {
     /// one returns (result, binding triple and value bit for bit, solve
     /// count), with and without a bound, hint and known values, on 1 and 2
     /// threads (at least one infeasible, one above-bound and one feasible
-    /// outcome ending at a pose after the first, and infeasible and
-    /// above-bound ones ending in the first pose after its first triple,
-    /// where the pose is cut into parts).
+    /// outcome ending at a pose after the first).
     #[test]
     fn parallel_sub1_equals_sequential_sub1() {
         let set = planar_candidate_set(77, 60, 6, 2, 4);
         let tv = set.vertices.clone();
-        let mut seen = [0usize; 5];
+        let mut seen = [0usize; 3];
         for threads in [1, 2] {
             in_pool(threads, || {
                 let pool = SolverPool::default();
@@ -920,21 +900,11 @@ mod tests {
                             let a = sub1(&mut ws, &set, k, &o).unwrap();
                             let b = sub1_par(&mut wp, &pool, &set, k, &o).unwrap();
                             assert_eq!(format!("{a:?}"), format!("{b:?}"), "candidate {k} {o:?}");
-                            let first = o.hint.map_or(0, |h| h.pose);
-                            let at_pose = |v: &VertexIdx| v.pose != first;
-                            // In the first pose's order, after its first
-                            // triple (one of the two parallel halves).
-                            let late = |v: &VertexIdx| {
-                                let order: Vec<_> =
-                                    pose_triples(&tv, first, o.hint, known).collect();
-                                order.iter().position(|x| x == v).is_some_and(|i| i >= 1)
-                            };
+                            let at_pose = |v: &VertexIdx| v.pose != hint.map_or(0, |h| h.pose);
                             match a.result {
                                 Sub1Result::Infeasible { at } if at_pose(&at) => seen[0] += 1,
                                 Sub1Result::Exceeded { at, .. } if at_pose(&at) => seen[1] += 1,
                                 Sub1Result::Feasible { .. } => seen[2] += 1,
-                                Sub1Result::Infeasible { at } if late(&at) => seen[3] += 1,
-                                Sub1Result::Exceeded { at, .. } if late(&at) => seen[4] += 1,
                                 _ => {}
                             }
                         }

@@ -402,50 +402,31 @@ pub(crate) fn pose_order(n_poses: usize, hint: Option<VertexIdx>) -> Vec<usize> 
         .collect()
 }
 
-/// The triples of pose `pose` in [`sub1`]'s order: the hint first if it is
-/// at this pose, then `(j, xi)` lexicographically, the known triples and
-/// the hint's second occurrence left out.
-pub(crate) fn pose_triples<'a>(
-    tv: &TaskVertices,
-    pose: usize,
-    hint: Option<VertexIdx>,
-    known: &'a [(VertexIdx, f64)],
-) -> impl Iterator<Item = VertexIdx> + 'a {
-    let (na, nf) = (tv.acc[pose].len(), tv.force[pose].len());
-    let first = hint.filter(|h| h.pose == pose);
-    first
-        .into_iter()
-        .chain(
-            (0..na)
-                .flat_map(move |acc| (0..nf).map(move |force| VertexIdx { pose, acc, force }))
-                .filter(move |&v| Some(v) != first),
-        )
-        .filter(move |&v| !known.iter().any(|&(kv, _)| kv == v))
-}
-
-/// Evaluates the triples at positions `part` of pose `pose`'s
-/// [`pose_triples`] (all of them: `0..usize::MAX`) of `candidate`,
-/// stopping at the first infeasible triple or value above the bound, its
-/// best folded from `best` (the running best of a sequential evaluation,
-/// or `None`). `abort` is asked before each solve; `Ok(None)` if it said to
-/// stop. The pose's data are loaded at the first solve (none if `part`
-/// holds no triple).
+/// Evaluates pose `pose` of `candidate` in [`sub1`]'s order (the hint
+/// first if it is at this pose, then `(j, xi)` lexicographically, known
+/// triples skipped), stopping at the first infeasible triple or value above
+/// the bound, its best folded from `best` (the running best of a
+/// sequential evaluation, or `None`). `abort` is asked before each solve;
+/// `Ok(None)` if it said to stop.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn run_pose<E: Evaluator + ?Sized>(
     ws: &mut Sub2Solver,
     eval: &E,
     candidate: usize,
     pose: usize,
-    part: std::ops::Range<usize>,
     hint: Option<VertexIdx>,
     opts: &Sub1Options<'_>,
     best: Option<(f64, VertexIdx)>,
     abort: &dyn Fn() -> bool,
 ) -> Result<Option<PoseRun>> {
     let tv = eval.vertices();
-    let order = pose_triples(tv, pose, hint, opts.known)
-        .skip(part.start)
-        .take(part.end.saturating_sub(part.start));
+    let is_known = |v: VertexIdx| opts.known.iter().any(|&(kv, _)| kv == v);
+    let (na, nf) = (tv.acc[pose].len(), tv.force[pose].len());
+    let order = hint
+        .filter(|h| h.pose == pose)
+        .into_iter()
+        .chain((0..na).flat_map(|acc| (0..nf).map(move |force| VertexIdx { pose, acc, force })))
+        .filter(|&v| !is_known(v));
     let mut run = PoseRun {
         solves: 0,
         best,
@@ -454,7 +435,10 @@ pub(crate) fn run_pose<E: Evaluator + ?Sized>(
     };
     let mut buf = BufGuard::take();
     let mut loaded: Option<&PoseData> = None;
-    for v in order {
+    for (n, v) in order.enumerate() {
+        if n > 0 && Some(v) == hint {
+            continue; // already evaluated first
+        }
         if abort() {
             return Ok(None);
         }
@@ -486,16 +470,14 @@ pub(crate) fn run_pose<E: Evaluator + ?Sized>(
 }
 
 impl Sub1State {
-    /// Evaluates the triples at positions `part` of `pose` ([`run_pose`])
-    /// continuing from the running best (the sequential order); the outcome
-    /// if Subproblem 1 ends there.
+    /// Evaluates `pose` continuing from the running best (the sequential
+    /// order); the outcome if Subproblem 1 ends there.
     pub(crate) fn step<E: Evaluator + ?Sized>(
         &mut self,
         ws: &mut Sub2Solver,
         eval: &E,
         candidate: usize,
         pose: usize,
-        part: std::ops::Range<usize>,
         opts: &Sub1Options<'_>,
     ) -> Result<Option<Sub1Outcome>> {
         let run = run_pose(
@@ -503,7 +485,6 @@ impl Sub1State {
             eval,
             candidate,
             pose,
-            part,
             self.hint,
             opts,
             self.best,
@@ -555,7 +536,7 @@ pub fn sub1<E: Evaluator + ?Sized>(
         Err(done) => return Ok(done),
     };
     for pose in pose_order(eval.vertices().n_poses(), st.hint) {
-        if let Some(done) = st.step(ws, eval, candidate, pose, 0..usize::MAX, opts)? {
+        if let Some(done) = st.step(ws, eval, candidate, pose, opts)? {
             return Ok(done);
         }
     }
