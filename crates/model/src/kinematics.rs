@@ -44,10 +44,22 @@ impl HandData {
 
 /// Compute the pose of every link for configuration `q` (length M).
 pub fn forward_kinematics(hand: &Hand, data: &mut HandData, q: &[f64]) {
+    update_links(hand, data, q, 1..hand.links.len());
+}
+
+/// The FK recursion over `links` (each after its parent): `data.q = q`, the
+/// palm's pose, then [`update_link`] of each link in order.
+#[inline]
+fn update_links(
+    hand: &Hand,
+    data: &mut HandData,
+    q: &[f64],
+    links: impl IntoIterator<Item = usize>,
+) {
     assert_eq!(q.len(), hand.nq(), "q has the wrong length");
     data.q.copy_from_slice(q);
     data.X_PL[0] = Iso3::identity();
-    for i in 1..hand.links.len() {
+    for i in links {
         update_link(hand, data, q, i);
     }
 }
@@ -60,9 +72,6 @@ pub fn forward_kinematics(hand: &Hand, data: &mut HandData, q: &[f64]) {
 /// the tip link walks the same path); a finger's IK uses it to skip the
 /// other fingers. `data.q` is set to `q`. No allocation.
 pub fn forward_kinematics_finger(hand: &Hand, data: &mut HandData, q: &[f64], finger: usize) {
-    assert_eq!(q.len(), hand.nq(), "q has the wrong length");
-    data.q.copy_from_slice(q);
-    data.X_PL[0] = Iso3::identity();
     // The path tip -> palm (exclusive), on the stack; chains are short.
     const MAX_DEPTH: usize = 64;
     let mut path = [0usize; MAX_DEPTH];
@@ -78,9 +87,7 @@ pub fn forward_kinematics_finger(hand: &Hand, data: &mut HandData, q: &[f64], fi
         n += 1;
         k = hand.links[k].parent.expect("non-palm link has a parent");
     }
-    for &i in path[..n].iter().rev() {
-        update_link(hand, data, q, i);
-    }
+    update_links(hand, data, q, path[..n].iter().rev().copied());
 }
 
 /// `links` and all their ancestors (the palm, link 0, excluded), sorted
@@ -106,12 +113,7 @@ pub fn with_ancestors(hand: &Hand, links: &[usize]) -> Vec<usize> {
 /// (each link's update reads only its parent's pose); other links keep
 /// what the previous FK left. `data.q` is set to `q`. No allocation.
 pub fn forward_kinematics_links(hand: &Hand, data: &mut HandData, q: &[f64], links: &[usize]) {
-    assert_eq!(q.len(), hand.nq(), "q has the wrong length");
-    data.q.copy_from_slice(q);
-    data.X_PL[0] = Iso3::identity();
-    for &i in links {
-        update_link(hand, data, q, i);
-    }
+    update_links(hand, data, q, links.iter().copied());
 }
 
 /// One link of the FK recursion (its parent already updated).
